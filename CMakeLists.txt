@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.22)
+project(craneguard VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CRANEGUARD_BUILD_TESTS "Build the tests" ON)
+option(CRANEGUARD_BUILD_BENCH "Build the benchmarks" ON)
+option(CRANEGUARD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(CRANEGUARD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(urdfdom REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(liblzf REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(octomap REQUIRED)
+
+# Plugins are found next to the library at run time; this is where they go.
+set(CRANEGUARD_PLUGIN_BUILD_DIR "${CMAKE_BINARY_DIR}/plugins")
+set(CRANEGUARD_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/craneguard/plugins")
+
+add_subdirectory(src)
+add_subdirectory(plugins)
+
+if(CRANEGUARD_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(CRANEGUARD_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+include(CMakePackageConfigHelpers)
+install(EXPORT craneguardTargets NAMESPACE craneguard:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/craneguard)
+configure_package_config_file(cmake/craneguardConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/craneguardConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/craneguard)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/craneguardConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/craneguardConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/craneguardConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/craneguard)
+install(DIRECTORY include/craneguard DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,27 @@
+#pragma once
+/// @file
+/// Point cloud files: PLY (ascii, binary little/big endian), PCD (ascii, binary,
+/// binary_compressed; any field layout containing x y z; organized clouds) and XYZ text.
+
+#include <string>
+
+#include "craneguard/geometry/point_cloud.h"
+
+namespace craneguard {
+
+/// Reads a cloud, choosing the format by extension (.ply, .pcd, .xyz/.txt/.csv).
+/// Points with a non-finite coordinate (organized PCD clouds use NaN for "no return") are
+/// dropped and counted in `report`.
+/// @throws LoadError naming the file (and line, where it has one) when it is missing, has an
+///         unknown extension, a malformed header, no x/y/z fields, or a truncated body.
+PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report = nullptr);
+
+PointCloud ReadPly(const std::string& path, CloudReadReport* report = nullptr);
+PointCloud ReadPcd(const std::string& path, CloudReadReport* report = nullptr);
+PointCloud ReadXyz(const std::string& path, CloudReadReport* report = nullptr);
+
+/// Writes the points as a PLY vertex list (binary little endian unless `ascii`).
+/// @throws LoadError naming the file when it cannot be written.
+void WritePly(const std::string& path, const PointCloud& cloud, bool ascii = false);
+
+}  // namespace craneguard

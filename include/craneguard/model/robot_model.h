@@ -1,0 +1,113 @@
+#pragma once
+/// @file
+/// The robot description after loading: a tree of links and joints with limits and collision
+/// geometry. Immutable once built; per-cycle state lives in KinematicsData.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "craneguard/geometry/triangle_mesh.h"
+
+namespace craneguard {
+
+enum class JointType { kFixed, kRevolute, kContinuous, kPrismatic };
+
+/// "fixed", "revolute", "continuous" or "prismatic".
+const char* ToString(JointType type);
+
+struct Joint {
+  std::string name;
+  JointType type = JointType::kFixed;
+  int parent_link = -1;  ///< index into RobotModel::links()
+  int child_link = -1;
+  /// Pose of the joint frame J in the parent link frame P (the URDF <origin>). The child link
+  /// frame C equals J moved by the joint: X_PC = X_PJ · Motion(q).
+  Eigen::Isometry3d X_PJ = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d axis_J = Eigen::Vector3d::UnitX();  ///< unit axis, in J (= in C)
+  double lower = 0.0;         ///< rad or m; -inf for continuous joints
+  double upper = 0.0;         ///< rad or m; +inf for continuous joints
+  double max_velocity = 0.0;  ///< rad/s or m/s; +inf when the description gives none
+  /// A non-actuated joint the controller cannot command but reads from a sensor (the grabber's
+  /// free swing axes). Marked in the URDF's <craneguard> element.
+  bool passive = false;
+  int q_index = -1;         ///< position in the full joint vector q; -1 for fixed joints
+  int actuated_index = -1;  ///< position in the actuated subset; -1 for fixed or passive
+
+  bool is_movable() const { return type != JointType::kFixed; }
+};
+
+/// One file or primitive that makes up a link's collision geometry.
+struct GeometrySource {
+  std::string description;  ///< the URI, or e.g. "box 0.1 0.2 0.3"
+  std::string path;         ///< resolved file path; empty for primitives
+  std::size_t triangles = 0;
+};
+
+struct Link {
+  std::string name;
+  int parent_joint = -1;  ///< -1 for the root link
+  /// All collision geometry of the link, in the link frame L, meters (URDF scale and collision
+  /// origins applied). Empty when the link has none.
+  TriangleMesh collision_mesh;
+  std::vector<GeometrySource> collision_sources;
+  bool collision_from_visual = false;  ///< no <collision>, so the <visual> geometry stands in
+};
+
+class RobotModel {
+ public:
+  RobotModel() = default;
+
+  /// Builds the model from links and joints in any order; sorts joints so that every joint comes
+  /// after the joint of its parent link and assigns q and actuated indices in that order.
+  /// @throws ArgumentError when the links and joints do not form one tree.
+  RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints, std::string tcp_link);
+
+  const std::string& name() const { return name_; }
+  const std::vector<Link>& links() const { return links_; }
+  const std::vector<Joint>& joints() const { return joints_; }
+  const Link& link(int i) const { return links_[static_cast<std::size_t>(i)]; }
+  const Joint& joint(int i) const { return joints_[static_cast<std::size_t>(i)]; }
+  int num_links() const { return static_cast<int>(links_.size()); }
+  int num_joints() const { return static_cast<int>(joints_.size()); }
+  /// Size of the full joint vector q (actuated and passive movable joints).
+  int num_positions() const { return num_positions_; }
+  /// Number of actuated joints: the columns of J_G and J_O.
+  int num_actuated() const { return num_actuated_; }
+  int root_link() const { return root_link_; }
+  /// The link whose origin is the tool centre point G.
+  int tcp_link() const { return tcp_link_; }
+
+  /// Index of the link or joint with that name, or -1.
+  int FindLink(const std::string& name) const;
+  int FindJoint(const std::string& name) const;
+  /// Index into `joints()` of the joint at q index i.
+  int joint_of_position(int q_index) const { return q_to_joint_[static_cast<std::size_t>(q_index)]; }
+  /// Movable joints between the root and link i, root first (indices into joints()).
+  const std::vector<int>& movable_chain(int link) const { return chains_[static_cast<std::size_t>(link)]; }
+
+  /// Lower/upper position limits and velocity limits over the full q (±inf where unlimited).
+  Eigen::VectorXd lower_limits() const;
+  Eigen::VectorXd upper_limits() const;
+  Eigen::VectorXd velocity_limits() const;
+
+  /// Non-fatal problems met while loading (e.g. a missing visual mesh).
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  void AddWarning(std::string w) { warnings_.push_back(std::move(w)); }
+
+ private:
+  std::string name_;
+  std::vector<Link> links_;
+  std::vector<Joint> joints_;
+  std::vector<int> q_to_joint_;
+  std::vector<std::vector<int>> chains_;
+  int num_positions_ = 0;
+  int num_actuated_ = 0;
+  int root_link_ = -1;
+  int tcp_link_ = -1;
+  std::vector<std::string> warnings_;
+};
+
+}  // namespace craneguard

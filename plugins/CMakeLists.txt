@@ -1,0 +1,1 @@
+# Distance backend plugins are added here, one folder each.

@@ -1,0 +1,24 @@
+add_library(craneguard SHARED
+  common/error.cc
+  geometry/triangle_mesh.cc
+  io/cloud_io.cc
+  io/mesh_io.cc
+  model/robot_model.cc
+  model/package_resolver.cc
+  model/urdf_loader.cc
+  model/surface_sampler.cc
+  kinematics/kinematics.cc
+)
+add_library(craneguard::craneguard ALIAS craneguard)
+target_include_directories(craneguard PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_options(craneguard PRIVATE -Wall -Wextra)
+target_link_libraries(craneguard
+  PUBLIC Eigen3::Eigen
+  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf)
+set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+install(TARGETS craneguard EXPORT craneguardTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+add_subdirectory(tools)

@@ -1,0 +1,495 @@
+#include "craneguard/io/cloud_io.h"
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include <liblzf/lzf.h>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+namespace {
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+std::vector<char> ReadAll(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
+  if (std::filesystem::is_directory(path)) throw LoadError(path, "is a directory, expected a point cloud file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw LoadError(path, "cannot open for reading");
+  return std::vector<char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Reads one '\n'-terminated header line starting at *pos; returns false at end of data.
+bool NextLine(const std::vector<char>& data, std::size_t* pos, std::string* line) {
+  if (*pos >= data.size()) return false;
+  const auto begin = data.begin() + static_cast<std::ptrdiff_t>(*pos);
+  const auto end = std::find(begin, data.end(), '\n');
+  line->assign(begin, end);
+  if (!line->empty() && line->back() == '\r') line->pop_back();
+  *pos = static_cast<std::size_t>(end - data.begin()) + (end == data.end() ? 0 : 1);
+  return true;
+}
+
+std::vector<std::string> Split(const std::string& line) {
+  std::istringstream in(line);
+  std::vector<std::string> words;
+  for (std::string w; in >> w;) words.push_back(w);
+  return words;
+}
+
+// A scalar type tag shared by PLY and PCD: size in bytes and kind.
+struct Scalar {
+  enum Kind { kSigned, kUnsigned, kFloat } kind = kFloat;
+  int size = 4;
+};
+
+double DecodeScalar(const char* p, Scalar s, bool big_endian) {
+  unsigned char b[8];
+  std::memcpy(b, p, static_cast<std::size_t>(s.size));
+  if (big_endian != (std::endian::native == std::endian::big)) std::reverse(b, b + s.size);
+  switch (s.kind) {
+    case Scalar::kFloat:
+      if (s.size == 4) { float f; std::memcpy(&f, b, 4); return f; }
+      { double d; std::memcpy(&d, b, 8); return d; }
+    case Scalar::kSigned:
+      switch (s.size) {
+        case 1: { int8_t v; std::memcpy(&v, b, 1); return v; }
+        case 2: { int16_t v; std::memcpy(&v, b, 2); return v; }
+        case 4: { int32_t v; std::memcpy(&v, b, 4); return v; }
+        default: { int64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
+      }
+    case Scalar::kUnsigned:
+      switch (s.size) {
+        case 1: { uint8_t v; std::memcpy(&v, b, 1); return v; }
+        case 2: { uint16_t v; std::memcpy(&v, b, 2); return v; }
+        case 4: { uint32_t v; std::memcpy(&v, b, 4); return v; }
+        default: { uint64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
+      }
+  }
+  return 0.0;
+}
+
+// Collects finite points; counts the rest.
+class PointSink {
+ public:
+  explicit PointSink(std::size_t expected) { xyz_.reserve(3 * expected); }
+  void Add(double x, double y, double z) {
+    ++seen_;
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) { ++dropped_; return; }
+    xyz_.push_back(static_cast<float>(x));
+    xyz_.push_back(static_cast<float>(y));
+    xyz_.push_back(static_cast<float>(z));
+  }
+  PointCloud Finish(CloudReadReport* report, std::string format, std::size_t declared) {
+    PointCloud cloud;
+    cloud.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz_.data(), 3, static_cast<Eigen::Index>(xyz_.size() / 3));
+    if (report) {
+      report->points_in_file = declared;
+      report->dropped_non_finite = dropped_;
+      report->format = std::move(format);
+    }
+    return cloud;
+  }
+
+ private:
+  std::vector<float> xyz_;
+  std::size_t seen_ = 0, dropped_ = 0;
+};
+
+std::size_t ParseCount(const std::string& path, int line_no, const std::string& word, const char* what) {
+  try {
+    std::size_t used = 0;
+    const long long v = std::stoll(word, &used);
+    if (used != word.size() || v < 0) throw std::invalid_argument(word);
+    return static_cast<std::size_t>(v);
+  } catch (const std::exception&) {
+    throw LoadError(path + ":" + std::to_string(line_no), std::string("bad ") + what + " '" + word + "'");
+  }
+}
+
+// ---------------------------------------------------------------- PLY
+
+Scalar PlyScalar(const std::string& path, int line_no, const std::string& name) {
+  const std::string n = Lower(name);
+  if (n == "char" || n == "int8") return {Scalar::kSigned, 1};
+  if (n == "uchar" || n == "uint8") return {Scalar::kUnsigned, 1};
+  if (n == "short" || n == "int16") return {Scalar::kSigned, 2};
+  if (n == "ushort" || n == "uint16") return {Scalar::kUnsigned, 2};
+  if (n == "int" || n == "int32") return {Scalar::kSigned, 4};
+  if (n == "uint" || n == "uint32") return {Scalar::kUnsigned, 4};
+  if (n == "float" || n == "float32") return {Scalar::kFloat, 4};
+  if (n == "double" || n == "float64") return {Scalar::kFloat, 8};
+  throw LoadError(path + ":" + std::to_string(line_no), "unknown PLY property type '" + name + "'");
+}
+
+struct PlyProperty {
+  std::string name;
+  Scalar type;
+  bool is_list = false;
+  Scalar count_type;
+};
+
+struct PlyElement {
+  std::string name;
+  std::size_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+}  // namespace
+
+PointCloud ReadPly(const std::string& path, CloudReadReport* report) {
+  const std::vector<char> data = ReadAll(path);
+  std::size_t pos = 0;
+  std::string line;
+  int line_no = 0;
+  if (!NextLine(data, &pos, &line) || line != "ply") throw LoadError(path + ":1", "not a PLY file (first line must be 'ply')");
+  ++line_no;
+  std::string format;
+  std::vector<PlyElement> elements;
+  bool header_done = false;
+  while (NextLine(data, &pos, &line)) {
+    ++line_no;
+    const auto w = Split(line);
+    if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
+    const std::string where = path + ":" + std::to_string(line_no);
+    if (w[0] == "format") {
+      if (w.size() < 2) throw LoadError(where, "format line without a format");
+      format = w[1];
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        throw LoadError(where, "unknown PLY format '" + format + "'");
+    } else if (w[0] == "element") {
+      if (w.size() != 3) throw LoadError(where, "expected 'element NAME COUNT'");
+      elements.push_back({w[1], ParseCount(path, line_no, w[2], "element count"), {}});
+    } else if (w[0] == "property") {
+      if (elements.empty()) throw LoadError(where, "property before any element");
+      PlyProperty p;
+      if (w.size() == 5 && w[1] == "list") {
+        p.is_list = true;
+        p.count_type = PlyScalar(path, line_no, w[2]);
+        p.type = PlyScalar(path, line_no, w[3]);
+        p.name = w[4];
+      } else if (w.size() == 3) {
+        p.type = PlyScalar(path, line_no, w[1]);
+        p.name = w[2];
+      } else {
+        throw LoadError(where, "expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
+      }
+      elements.back().properties.push_back(p);
+    } else if (w[0] == "end_header") {
+      header_done = true;
+      break;
+    } else {
+      throw LoadError(where, "unexpected PLY header line '" + line + "'");
+    }
+  }
+  if (!header_done) throw LoadError(path, "PLY header has no end_header");
+  if (format.empty()) throw LoadError(path, "PLY header has no format line");
+  const auto vertex_it = std::find_if(elements.begin(), elements.end(), [](const auto& e) { return e.name == "vertex"; });
+  if (vertex_it == elements.end()) throw LoadError(path, "PLY file has no 'vertex' element");
+  int ix = -1, iy = -1, iz = -1;
+  for (std::size_t i = 0; i < vertex_it->properties.size(); ++i) {
+    const auto& n = vertex_it->properties[i].name;
+    if (n == "x") ix = static_cast<int>(i);
+    if (n == "y") iy = static_cast<int>(i);
+    if (n == "z") iz = static_cast<int>(i);
+  }
+  if (ix < 0 || iy < 0 || iz < 0) throw LoadError(path, "PLY vertex element lacks x, y or z property");
+
+  PointSink sink(vertex_it->count);
+  if (format == "ascii") {
+    std::string body(data.begin() + static_cast<std::ptrdiff_t>(pos), data.end());
+    std::istringstream in(body);
+    for (const auto& e : elements) {
+      for (std::size_t k = 0; k < e.count; ++k) {
+        double xyz[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < e.properties.size(); ++i) {
+          const auto& p = e.properties[i];
+          double v;
+          if (p.is_list) {
+            if (!(in >> v)) throw LoadError(path, "truncated PLY body in element '" + e.name + "' " + std::to_string(k));
+            for (long long j = 0; j < static_cast<long long>(v); ++j) {
+              double skip;
+              if (!(in >> skip)) throw LoadError(path, "truncated PLY body in element '" + e.name + "'");
+            }
+            continue;
+          }
+          if (!(in >> v)) {
+            throw LoadError(path, "truncated PLY body: element '" + e.name + "' " + std::to_string(k) + " of " +
+                                      std::to_string(e.count));
+          }
+          if (&e == &*vertex_it) {
+            if (static_cast<int>(i) == ix) xyz[0] = v;
+            if (static_cast<int>(i) == iy) xyz[1] = v;
+            if (static_cast<int>(i) == iz) xyz[2] = v;
+          }
+        }
+        if (&e == &*vertex_it) sink.Add(xyz[0], xyz[1], xyz[2]);
+      }
+      if (&e == &*vertex_it) break;  // elements after the vertices are not needed
+    }
+  } else {
+    const bool big = format == "binary_big_endian";
+    for (const auto& e : elements) {
+      for (std::size_t k = 0; k < e.count; ++k) {
+        double xyz[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < e.properties.size(); ++i) {
+          const auto& p = e.properties[i];
+          std::size_t n = 1;
+          if (p.is_list) {
+            if (pos + static_cast<std::size_t>(p.count_type.size) > data.size())
+              throw LoadError(path, "truncated PLY body in element '" + e.name + "'");
+            n = static_cast<std::size_t>(DecodeScalar(&data[pos], p.count_type, big));
+            pos += static_cast<std::size_t>(p.count_type.size);
+          }
+          const std::size_t bytes = n * static_cast<std::size_t>(p.type.size);
+          if (pos + bytes > data.size()) {
+            throw LoadError(path, "truncated PLY body: element '" + e.name + "' " + std::to_string(k) + " of " +
+                                      std::to_string(e.count) + " ends past the file's " +
+                                      std::to_string(data.size()) + " bytes");
+          }
+          if (!p.is_list && &e == &*vertex_it) {
+            const double v = DecodeScalar(&data[pos], p.type, big);
+            if (static_cast<int>(i) == ix) xyz[0] = v;
+            if (static_cast<int>(i) == iy) xyz[1] = v;
+            if (static_cast<int>(i) == iz) xyz[2] = v;
+          }
+          pos += bytes;
+        }
+        if (&e == &*vertex_it) sink.Add(xyz[0], xyz[1], xyz[2]);
+      }
+      if (&e == &*vertex_it) break;
+    }
+  }
+  return sink.Finish(report, "ply " + format, vertex_it->count);
+}
+
+// ---------------------------------------------------------------- PCD
+
+namespace {
+
+struct PcdField {
+  std::string name;
+  Scalar type;
+  std::size_t count = 1;
+  std::size_t offset = 0;  // byte offset within a point record (binary layout)
+};
+
+}  // namespace
+
+PointCloud ReadPcd(const std::string& path, CloudReadReport* report) {
+  const std::vector<char> data = ReadAll(path);
+  std::size_t pos = 0;
+  std::string line;
+  int line_no = 0;
+  std::vector<std::string> names, sizes, types, counts;
+  std::size_t width = 0, height = 1, points = 0;
+  bool have_points = false, have_width = false;
+  std::string encoding;
+  while (NextLine(data, &pos, &line)) {
+    ++line_no;
+    const auto w = Split(line);
+    if (w.empty() || w[0][0] == '#') continue;
+    const std::string key = Lower(w[0]);
+    std::vector<std::string> rest(w.begin() + 1, w.end());
+    if (key == "version" || key == "viewpoint") continue;
+    if (key == "fields") names = rest;
+    else if (key == "size") sizes = rest;
+    else if (key == "type") types = rest;
+    else if (key == "count") counts = rest;
+    else if (key == "width" && rest.size() == 1) { width = ParseCount(path, line_no, rest[0], "WIDTH"); have_width = true; }
+    else if (key == "height" && rest.size() == 1) height = ParseCount(path, line_no, rest[0], "HEIGHT");
+    else if (key == "points" && rest.size() == 1) { points = ParseCount(path, line_no, rest[0], "POINTS"); have_points = true; }
+    else if (key == "data" && rest.size() == 1) { encoding = Lower(rest[0]); break; }
+    else throw LoadError(path + ":" + std::to_string(line_no), "unexpected PCD header line '" + line + "'");
+  }
+  if (encoding.empty()) throw LoadError(path, "PCD header has no DATA line (not a PCD file?)");
+  if (encoding != "ascii" && encoding != "binary" && encoding != "binary_compressed")
+    throw LoadError(path, "unknown PCD DATA encoding '" + encoding + "'");
+  if (names.empty()) throw LoadError(path, "PCD header has no FIELDS line");
+  if (counts.empty()) counts.assign(names.size(), "1");
+  if (sizes.size() != names.size() || types.size() != names.size() || counts.size() != names.size())
+    throw LoadError(path, "PCD FIELDS, SIZE, TYPE and COUNT lines have different lengths");
+  if (!have_width) throw LoadError(path, "PCD header has no WIDTH line");
+  if (!have_points) points = width * height;
+  if (points != width * height)
+    throw LoadError(path, "PCD POINTS " + std::to_string(points) + " differs from WIDTH×HEIGHT " +
+                              std::to_string(width * height));
+
+  std::vector<PcdField> fields(names.size());
+  std::size_t record = 0;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    auto& f = fields[i];
+    f.name = names[i];
+    f.type.size = static_cast<int>(ParseCount(path, 0, sizes[i], "SIZE"));
+    const std::string t = Lower(types[i]);
+    f.type.kind = t == "f" ? Scalar::kFloat : t == "i" ? Scalar::kSigned : t == "u" ? Scalar::kUnsigned : Scalar::kFloat;
+    if ((t != "f" && t != "i" && t != "u") ||
+        !(f.type.size == 1 || f.type.size == 2 || f.type.size == 4 || f.type.size == 8) ||
+        (t == "f" && f.type.size < 4))
+      throw LoadError(path, "unsupported PCD field type " + types[i] + sizes[i] + " for '" + f.name + "'");
+    f.count = ParseCount(path, 0, counts[i], "COUNT");
+    f.offset = record;
+    record += f.count * static_cast<std::size_t>(f.type.size);
+  }
+  auto find = [&](const char* n) {
+    for (std::size_t i = 0; i < fields.size(); ++i)
+      if (fields[i].name == n) return static_cast<int>(i);
+    return -1;
+  };
+  const int fx = find("x"), fy = find("y"), fz = find("z");
+  if (fx < 0 || fy < 0 || fz < 0) throw LoadError(path, "PCD FIELDS lack x, y or z");
+
+  PointSink sink(points);
+  const std::string format = "pcd " + encoding;
+  if (encoding == "ascii") {
+    // Column index of each field's first value in a whitespace-separated row.
+    std::vector<std::size_t> column(fields.size());
+    std::size_t ncols = 0;
+    for (std::size_t i = 0; i < fields.size(); ++i) { column[i] = ncols; ncols += fields[i].count; }
+    std::size_t n = 0;
+    while (n < points && NextLine(data, &pos, &line)) {
+      ++line_no;
+      const auto w = Split(line);
+      if (w.empty()) continue;
+      if (w.size() < ncols)
+        throw LoadError(path + ":" + std::to_string(line_no),
+                        "PCD row has " + std::to_string(w.size()) + " values, expected " + std::to_string(ncols));
+      auto value = [&](int f) {
+        const std::string& s = w[column[static_cast<std::size_t>(f)]];
+        if (Lower(s) == "nan") return std::nan("");
+        try { return std::stod(s); } catch (const std::exception&) {
+          throw LoadError(path + ":" + std::to_string(line_no), "bad number '" + s + "'");
+        }
+      };
+      sink.Add(value(fx), value(fy), value(fz));
+      ++n;
+    }
+    if (n < points)
+      throw LoadError(path, "truncated PCD body: " + std::to_string(n) + " of " + std::to_string(points) + " points");
+    return sink.Finish(report, format, points);
+  }
+
+  if (encoding == "binary") {
+    if (pos + points * record > data.size())
+      throw LoadError(path, "truncated PCD body: " + std::to_string(points) + " points of " + std::to_string(record) +
+                                " bytes need " + std::to_string(points * record) + " bytes, the file has " +
+                                std::to_string(data.size() - pos));
+    for (std::size_t k = 0; k < points; ++k) {
+      const char* rec = &data[pos + k * record];
+      sink.Add(DecodeScalar(rec + fields[fx].offset, fields[fx].type, false),
+               DecodeScalar(rec + fields[fy].offset, fields[fy].type, false),
+               DecodeScalar(rec + fields[fz].offset, fields[fz].type, false));
+    }
+    return sink.Finish(report, format, points);
+  }
+
+  // binary_compressed: two uint32 sizes, then LZF data holding the fields one after another
+  // (structure of arrays: all x, then all y, ...).
+  if (pos + 8 > data.size()) throw LoadError(path, "truncated PCD body: no compressed-size header");
+  uint32_t compressed = 0, uncompressed = 0;
+  std::memcpy(&compressed, &data[pos], 4);
+  std::memcpy(&uncompressed, &data[pos + 4], 4);
+  pos += 8;
+  if (pos + compressed > data.size())
+    throw LoadError(path, "truncated PCD body: compressed block of " + std::to_string(compressed) +
+                              " bytes, the file has " + std::to_string(data.size() - pos));
+  if (uncompressed != points * record)
+    throw LoadError(path, "PCD compressed block unpacks to " + std::to_string(uncompressed) + " bytes, expected " +
+                              std::to_string(points * record));
+  std::vector<char> raw(uncompressed);
+  if (uncompressed > 0) {
+    const unsigned got = lzf_decompress(&data[pos], compressed, raw.data(), uncompressed);
+    if (got != uncompressed) throw LoadError(path, "PCD compressed block is corrupt (LZF decoding failed)");
+  }
+  auto soa = [&](int f, std::size_t k) {
+    const auto& fd = fields[static_cast<std::size_t>(f)];
+    const std::size_t base = fd.offset * points;  // fields are laid out back to back
+    return DecodeScalar(&raw[base + k * fd.count * static_cast<std::size_t>(fd.type.size)], fd.type, false);
+  };
+  for (std::size_t k = 0; k < points; ++k) sink.Add(soa(fx, k), soa(fy, k), soa(fz, k));
+  return sink.Finish(report, format, points);
+}
+
+// ---------------------------------------------------------------- XYZ
+
+PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
+  const std::vector<char> data = ReadAll(path);
+  std::size_t pos = 0;
+  std::string line;
+  int line_no = 0;
+  PointSink sink(data.size() / 24);
+  std::size_t n = 0;
+  bool skipped_header = false;
+  while (NextLine(data, &pos, &line)) {
+    ++line_no;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::replace(line.begin(), line.end(), ';', ' ');
+    const auto w = Split(line);
+    if (w.empty() || w[0][0] == '#' || w[0] == "//") continue;
+    if (w.size() < 3)
+      throw LoadError(path + ":" + std::to_string(line_no), "expected at least 3 numbers (x y z), got '" + line + "'");
+    double v[3];
+    int bad = -1;
+    for (int i = 0; i < 3 && bad < 0; ++i) {
+      const std::string& word = w[static_cast<std::size_t>(i)];
+      try {
+        std::size_t used = 0;
+        v[i] = std::stod(word, &used);
+        if (used != word.size()) bad = i;
+      } catch (const std::exception&) {
+        bad = i;
+      }
+    }
+    if (bad >= 0) {
+      if (n == 0 && !skipped_header) {  // a first row of column names, e.g. "x y z"
+        skipped_header = true;
+        continue;
+      }
+      throw LoadError(path + ":" + std::to_string(line_no), "bad number '" + w[static_cast<std::size_t>(bad)] + "'");
+    }
+    sink.Add(v[0], v[1], v[2]);
+    ++n;
+  }
+  return sink.Finish(report, "xyz", n);
+}
+
+PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report) {
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  if (ext == ".ply") return ReadPly(path, report);
+  if (ext == ".pcd") return ReadPcd(path, report);
+  if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") return ReadXyz(path, report);
+  if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
+  throw LoadError(path, "unknown point cloud extension '" + ext + "' (expected .ply, .pcd, .xyz, .txt or .csv)");
+}
+
+void WritePly(const std::string& path, const PointCloud& cloud, bool ascii) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw LoadError(path, "cannot open for writing");
+  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\n"
+      << "comment craneguard point cloud, meters\n"
+      << "element vertex " << cloud.size() << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  if (ascii) {
+    out.precision(9);
+    for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
+      out << cloud.points(0, i) << ' ' << cloud.points(1, i) << ' ' << cloud.points(2, i) << '\n';
+  } else {
+    static_assert(std::endian::native == std::endian::little, "binary PLY writer assumes a little-endian host");
+    out.write(reinterpret_cast<const char*>(cloud.points.data()),
+              static_cast<std::streamsize>(sizeof(float) * 3 * cloud.size()));
+  }
+  if (!out) throw LoadError(path, "write failed");
+}
+
+}  // namespace craneguard

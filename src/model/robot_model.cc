@@ -1,0 +1,138 @@
+#include "craneguard/model/robot_model.h"
+
+#include <algorithm>
+#include <limits>
+#include <queue>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+
+const char* ToString(JointType type) {
+  switch (type) {
+    case JointType::kFixed: return "fixed";
+    case JointType::kRevolute: return "revolute";
+    case JointType::kContinuous: return "continuous";
+    case JointType::kPrismatic: return "prismatic";
+  }
+  return "unknown";
+}
+
+RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints, std::string tcp_link)
+    : name_(std::move(name)), links_(std::move(links)) {
+  CG_THROW_UNLESS(!links_.empty(), "robot '", name_, "' has no links");
+  const int nl = static_cast<int>(links_.size());
+  std::vector<int> parent_joint_of(links_.size(), -1);
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const Joint& jt = joints[j];
+    CG_THROW_UNLESS(jt.parent_link >= 0 && jt.parent_link < nl && jt.child_link >= 0 && jt.child_link < nl,
+                    "joint '", jt.name, "' names a link that does not exist");
+    CG_THROW_UNLESS(parent_joint_of[static_cast<std::size_t>(jt.child_link)] < 0, "link '",
+                    links_[static_cast<std::size_t>(jt.child_link)].name, "' is the child of two joints");
+    parent_joint_of[static_cast<std::size_t>(jt.child_link)] = static_cast<int>(j);
+  }
+  int roots = 0;
+  for (int l = 0; l < nl; ++l) {
+    if (parent_joint_of[static_cast<std::size_t>(l)] < 0) {
+      root_link_ = l;
+      ++roots;
+    }
+  }
+  CG_THROW_UNLESS(roots == 1, "robot '", name_, "' must have exactly one root link, found ", roots);
+
+  // Breadth-first from the root, so each joint follows its parent link's joint.
+  std::vector<std::vector<int>> children(links_.size());
+  for (std::size_t j = 0; j < joints.size(); ++j)
+    children[static_cast<std::size_t>(joints[j].parent_link)].push_back(static_cast<int>(j));
+  std::queue<int> open;
+  open.push(root_link_);
+  std::vector<int> order;
+  while (!open.empty()) {
+    const int l = open.front();
+    open.pop();
+    for (int j : children[static_cast<std::size_t>(l)]) {
+      order.push_back(j);
+      open.push(joints[static_cast<std::size_t>(j)].child_link);
+    }
+  }
+  CG_THROW_UNLESS(order.size() == joints.size(), "robot '", name_, "' has a kinematic loop");
+  for (int j : order) joints_.push_back(joints[static_cast<std::size_t>(j)]);
+
+  for (auto& l : links_) l.parent_joint = -1;
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    Joint& jt = joints_[j];
+    links_[static_cast<std::size_t>(jt.child_link)].parent_joint = static_cast<int>(j);
+    jt.q_index = jt.actuated_index = -1;
+    if (!jt.is_movable()) continue;
+    CG_THROW_UNLESS(jt.axis_J.norm() > 1e-9, "joint '", jt.name, "' has a zero axis");
+    jt.axis_J.normalize();
+    if (jt.type == JointType::kContinuous) {
+      jt.lower = -std::numeric_limits<double>::infinity();
+      jt.upper = std::numeric_limits<double>::infinity();
+    }
+    jt.q_index = num_positions_++;
+    q_to_joint_.push_back(static_cast<int>(j));
+    if (!jt.passive) jt.actuated_index = num_actuated_++;
+  }
+
+  chains_.resize(links_.size());
+  for (int l = 0; l < nl; ++l) {
+    std::vector<int> chain;
+    for (int j = links_[static_cast<std::size_t>(l)].parent_joint; j >= 0;
+         j = links_[static_cast<std::size_t>(joints_[static_cast<std::size_t>(j)].parent_link)].parent_joint) {
+      if (joints_[static_cast<std::size_t>(j)].is_movable()) chain.push_back(j);
+    }
+    std::reverse(chain.begin(), chain.end());
+    chains_[static_cast<std::size_t>(l)] = std::move(chain);
+  }
+
+  if (tcp_link.empty()) {
+    // Without a stated TCP, take the deepest leaf along actuated joints: the usual tool flange.
+    int best = root_link_;
+    std::size_t best_depth = 0;
+    for (int l = 0; l < nl; ++l) {
+      std::size_t depth = 0;
+      for (int j : chains_[static_cast<std::size_t>(l)]) depth += joints_[static_cast<std::size_t>(j)].passive ? 0 : 1;
+      if (depth > best_depth) { best = l; best_depth = depth; }
+    }
+    tcp_link_ = best;
+  } else {
+    tcp_link_ = FindLink(tcp_link);
+    CG_THROW_UNLESS(tcp_link_ >= 0, "TCP link '", tcp_link, "' is not a link of robot '", name_, "'");
+  }
+}
+
+int RobotModel::FindLink(const std::string& name) const {
+  for (std::size_t i = 0; i < links_.size(); ++i)
+    if (links_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int RobotModel::FindJoint(const std::string& name) const {
+  for (std::size_t i = 0; i < joints_.size(); ++i)
+    if (joints_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+Eigen::VectorXd RobotModel::lower_limits() const {
+  Eigen::VectorXd v(num_positions_);
+  for (const auto& j : joints_)
+    if (j.q_index >= 0) v[j.q_index] = j.lower;
+  return v;
+}
+
+Eigen::VectorXd RobotModel::upper_limits() const {
+  Eigen::VectorXd v(num_positions_);
+  for (const auto& j : joints_)
+    if (j.q_index >= 0) v[j.q_index] = j.upper;
+  return v;
+}
+
+Eigen::VectorXd RobotModel::velocity_limits() const {
+  Eigen::VectorXd v(num_positions_);
+  for (const auto& j : joints_)
+    if (j.q_index >= 0) v[j.q_index] = j.max_velocity;
+  return v;
+}
+
+}  // namespace craneguard

@@ -1,0 +1,143 @@
+#include "craneguard/model/surface_sampler.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <nanoflann.hpp>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+namespace {
+
+// splitmix64: a fixed, portable generator (std distributions differ between libraries).
+class Rng {
+ public:
+  explicit Rng(uint64_t seed) : state_(seed) {}
+  uint64_t Next() {
+    uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
+
+ private:
+  uint64_t state_;
+};
+
+// Draws area-weighted uniform points on the surface.
+class SurfaceDrawer {
+ public:
+  explicit SurfaceDrawer(const TriangleMesh& mesh) : mesh_(mesh) {
+    cumulative_.reserve(mesh.num_triangles());
+    double total = 0.0;
+    for (Eigen::Index t = 0; t < mesh.triangles.cols(); ++t) {
+      total += 0.5 * (Vertex(t, 1) - Vertex(t, 0)).cross(Vertex(t, 2) - Vertex(t, 0)).norm();
+      cumulative_.push_back(total);
+    }
+    area_ = total;
+  }
+  double area() const { return area_; }
+  Eigen::Vector3d Draw(Rng* rng) const {
+    const double r = rng->Uniform() * area_;
+    const auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), r);
+    const Eigen::Index t = std::min<Eigen::Index>(it - cumulative_.begin(), mesh_.triangles.cols() - 1);
+    double u = rng->Uniform(), v = rng->Uniform();
+    if (u + v > 1.0) { u = 1.0 - u; v = 1.0 - v; }
+    return Vertex(t, 0) + u * (Vertex(t, 1) - Vertex(t, 0)) + v * (Vertex(t, 2) - Vertex(t, 0));
+  }
+
+ private:
+  Eigen::Vector3d Vertex(Eigen::Index t, int k) const { return mesh_.vertices.col(mesh_.triangles(k, t)); }
+  const TriangleMesh& mesh_;
+  std::vector<double> cumulative_;
+  double area_ = 0.0;
+};
+
+struct CloudAdaptor {
+  const Eigen::Matrix3Xf* points;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, unsigned>;
+
+uint64_t Fnv1a(const std::string& s) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+}  // namespace
+
+SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& options) {
+  CG_THROW_UNLESS(options.num_points >= 1, "the sample count must be at least 1, got ", options.num_points);
+  CG_THROW_UNLESS(!mesh.empty(), "the mesh has no triangles");
+  CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.check_points >= 1, "sampler options must be positive");
+  const SurfaceDrawer drawer(mesh);
+  CG_THROW_UNLESS(drawer.area() > 0.0, "the mesh has zero surface area");
+  Rng rng(options.seed);
+
+  // Candidate pool: random surface points plus the vertices, which FPS needs to reach corners.
+  const std::size_t n = static_cast<std::size_t>(options.num_points);
+  const std::size_t random_count = std::max<std::size_t>(n * static_cast<std::size_t>(options.candidates_per_point), 4096);
+  const std::size_t vertex_stride = std::max<std::size_t>(1, mesh.num_vertices() / random_count + 1);
+  std::vector<Eigen::Vector3d> candidates;
+  candidates.reserve(random_count + mesh.num_vertices() / vertex_stride + 1);
+  for (std::size_t i = 0; i < random_count; ++i) candidates.push_back(drawer.Draw(&rng));
+  for (std::size_t v = 0; v < mesh.num_vertices(); v += vertex_stride) candidates.push_back(mesh.vertices.col(static_cast<Eigen::Index>(v)));
+
+  // Farthest-point selection: each new sample is the candidate farthest from those chosen.
+  std::vector<double> dist_sq(candidates.size(), std::numeric_limits<double>::infinity());
+  SampledSurface out;
+  out.surface_area_m2 = drawer.area();
+  out.cloud.points.resize(3, static_cast<Eigen::Index>(n));
+  std::size_t pick = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector3d chosen = candidates[pick];
+    out.cloud.points.col(static_cast<Eigen::Index>(k)) = chosen.cast<float>();
+    std::size_t next = 0;
+    double farthest = -1.0;
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      const double d = (candidates[c] - chosen).squaredNorm();
+      if (d < dist_sq[c]) dist_sq[c] = d;
+      if (dist_sq[c] > farthest) { farthest = dist_sq[c]; next = c; }
+    }
+    pick = next;
+  }
+
+  // Covering radius: nearest sample of a dense, independent check sample and of every vertex.
+  CloudAdaptor adaptor{&out.cloud.points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  Rng check_rng(options.seed ^ 0xC0FFEE1234567ull);
+  double worst_sq = 0.0;
+  auto probe = [&](const Eigen::Vector3d& p) {
+    const float q[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+    unsigned index;
+    float d_sq;
+    tree.knnSearch(q, 1, &index, &d_sq);
+    worst_sq = std::max(worst_sq, static_cast<double>(d_sq));
+  };
+  for (int i = 0; i < options.check_points; ++i) probe(drawer.Draw(&check_rng));
+  for (Eigen::Index v = 0; v < mesh.vertices.cols(); ++v) probe(mesh.vertices.col(v));
+  out.covering_radius_m = std::sqrt(worst_sq);
+  return out;
+}
+
+std::vector<LinkCloud> SampleRobot(const RobotModel& model, const SamplerOptions& options) {
+  std::vector<LinkCloud> clouds;
+  for (int l = 0; l < model.num_links(); ++l) {
+    const Link& link = model.link(l);
+    if (link.collision_mesh.empty()) continue;
+    SamplerOptions link_options = options;
+    link_options.seed = options.seed ^ Fnv1a(link.name);
+    clouds.push_back({l, link.name, SampleSurface(link.collision_mesh, link_options)});
+  }
+  return clouds;
+}
+
+}  // namespace craneguard

@@ -1,0 +1,227 @@
+#include "craneguard/model/urdf_loader.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <console_bridge/console.h>
+#include <tinyxml2.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/io/mesh_io.h"
+#include "craneguard/model/package_resolver.h"
+
+namespace craneguard {
+namespace {
+
+// urdfdom reports why it rejected a file only through console_bridge; keep the last error.
+class CapturingOutputHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) last_error = text;
+  }
+  std::string last_error;
+};
+
+Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() << pose.position.x, pose.position.y, pose.position.z;
+  X.linear() = Eigen::Quaterniond(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z)
+                   .normalized()
+                   .toRotationMatrix();
+  return X;
+}
+
+struct CraneguardExtension {
+  std::string tcp_link;
+  std::vector<std::pair<std::string, int>> passive;  // joint name, line
+};
+
+CraneguardExtension ReadExtension(const tinyxml2::XMLDocument& doc, const std::string& path) {
+  CraneguardExtension ext;
+  const auto* robot = doc.FirstChildElement("robot");
+  if (!robot) throw LoadError(path, "no <robot> element");
+  for (const auto* cg = robot->FirstChildElement("craneguard"); cg; cg = cg->NextSiblingElement("craneguard")) {
+    for (const auto* e = cg->FirstChildElement(); e; e = e->NextSiblingElement()) {
+      const std::string where = path + ":" + std::to_string(e->GetLineNum());
+      const std::string tag = e->Name();
+      if (tag == "tcp") {
+        const char* link = e->Attribute("link");
+        if (!link) throw LoadError(where, "<tcp> needs a link attribute");
+        ext.tcp_link = link;
+      } else if (tag == "passive") {
+        const char* joint = e->Attribute("joint");
+        if (!joint) throw LoadError(where, "<passive> needs a joint attribute");
+        ext.passive.emplace_back(joint, e->GetLineNum());
+      } else {
+        throw LoadError(where, "unknown element <" + tag + "> in <craneguard> (expected <tcp> or <passive>)");
+      }
+    }
+  }
+  return ext;
+}
+
+TriangleMesh GeometryMesh(const urdf::Geometry& g, const std::string& urdf_path, PackageResolver* resolver,
+                          GeometrySource* source, const std::string& link_name) {
+  switch (g.type) {
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(g);
+      source->description = "box " + std::to_string(b.dim.x) + " " + std::to_string(b.dim.y) + " " + std::to_string(b.dim.z);
+      return MakeBoxMesh({b.dim.x, b.dim.y, b.dim.z});
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& c = static_cast<const urdf::Cylinder&>(g);
+      source->description = "cylinder r=" + std::to_string(c.radius) + " l=" + std::to_string(c.length);
+      return MakeCylinderMesh(c.radius, c.length);
+    }
+    case urdf::Geometry::SPHERE: {
+      const auto& s = static_cast<const urdf::Sphere&>(g);
+      source->description = "sphere r=" + std::to_string(s.radius);
+      return MakeSphereMesh(s.radius);
+    }
+    case urdf::Geometry::MESH: {
+      const auto& m = static_cast<const urdf::Mesh&>(g);
+      source->description = m.filename;
+      source->path = resolver->Resolve(m.filename, urdf_path);
+      TriangleMesh mesh;
+      try {
+        mesh = LoadMesh(source->path);
+      } catch (const LoadError& e) {
+        throw LoadError(urdf_path, "link '" + link_name + "': " + e.what());
+      }
+      const Eigen::Vector3d scale(m.scale.x, m.scale.y, m.scale.z);
+      mesh.vertices = scale.asDiagonal() * mesh.vertices;
+      return mesh;
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
+RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
+  if (!std::filesystem::exists(path)) throw LoadError(path, "no such URDF file");
+  std::ifstream in(path);
+  if (!in) throw LoadError(path, "cannot open for reading");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string xml = ss.str();
+
+  // tinyxml2 first: it gives the line of a syntax error, which urdfdom does not.
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
+    throw LoadError(path + ":" + std::to_string(doc.ErrorLineNum()),
+                    std::string("not well-formed XML: ") + doc.ErrorName() + (doc.ErrorStr() ? std::string(" (") + doc.ErrorStr() + ")" : ""));
+  }
+  const CraneguardExtension ext = ReadExtension(doc, path);
+
+  CapturingOutputHandler capture;
+  console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
+  console_bridge::useOutputHandler(&capture);
+  const urdf::ModelInterfaceSharedPtr urdf_model = urdf::parseURDF(xml);
+  console_bridge::useOutputHandler(previous);
+  if (!urdf_model) throw LoadError(path, "not a valid URDF: " + (capture.last_error.empty() ? "rejected by urdfdom" : capture.last_error));
+
+  std::vector<Link> links;
+  std::map<std::string, int> link_index;
+  for (const auto& [name, l] : urdf_model->links_) {
+    link_index[name] = static_cast<int>(links.size());
+    links.push_back(Link{name, -1, {}, {}, false});
+  }
+
+  std::set<std::string> passive_names;
+  for (const auto& [name, line] : ext.passive) {
+    if (!urdf_model->getJoint(name))
+      throw LoadError(path + ":" + std::to_string(line), "<passive joint=\"" + name + "\"> names no joint of the robot");
+    passive_names.insert(name);
+  }
+
+  std::vector<Joint> joints;
+  for (const auto& [name, uj] : urdf_model->joints_) {
+    Joint j;
+    j.name = name;
+    switch (uj->type) {
+      case urdf::Joint::FIXED: j.type = JointType::kFixed; break;
+      case urdf::Joint::REVOLUTE: j.type = JointType::kRevolute; break;
+      case urdf::Joint::CONTINUOUS: j.type = JointType::kContinuous; break;
+      case urdf::Joint::PRISMATIC: j.type = JointType::kPrismatic; break;
+      default:
+        throw LoadError(path, "joint '" + name + "': floating and planar joints are not supported (use fixed, revolute, continuous or prismatic)");
+    }
+    j.parent_link = link_index.at(uj->parent_link_name);
+    j.child_link = link_index.at(uj->child_link_name);
+    j.X_PJ = ToIsometry(uj->parent_to_joint_origin_transform);
+    j.axis_J << uj->axis.x, uj->axis.y, uj->axis.z;
+    if (j.is_movable() && j.axis_J.norm() < 1e-12) throw LoadError(path, "joint '" + name + "' has a zero axis");
+    j.lower = -std::numeric_limits<double>::infinity();
+    j.upper = std::numeric_limits<double>::infinity();
+    j.max_velocity = std::numeric_limits<double>::infinity();
+    if (uj->limits) {
+      if (j.type == JointType::kRevolute || j.type == JointType::kPrismatic) {
+        j.lower = uj->limits->lower;
+        j.upper = uj->limits->upper;
+        if (!(j.lower <= j.upper))
+          throw LoadError(path, "joint '" + name + "': lower limit " + std::to_string(j.lower) + " above upper limit " + std::to_string(j.upper));
+      }
+      if (uj->limits->velocity > 0) j.max_velocity = uj->limits->velocity;
+    }
+    j.passive = passive_names.count(name) > 0;
+    if (j.passive && !j.is_movable()) throw LoadError(path, "joint '" + name + "' is fixed and cannot be passive");
+    joints.push_back(j);
+  }
+
+  std::vector<std::string> warnings;
+  if (options.load_geometry) {
+    PackageResolver resolver(options.package_paths, options.use_ros_package_path);
+    for (const auto& [name, ul] : urdf_model->links_) {
+      Link& link = links[static_cast<std::size_t>(link_index[name])];
+      // Missing visual meshes only matter to viewers; note them when collision geometry exists.
+      for (const auto& v : ul->visual_array) {
+        if (!v || !v->geometry || v->geometry->type != urdf::Geometry::MESH) continue;
+        const auto& m = static_cast<const urdf::Mesh&>(*v->geometry);
+        std::string resolved;
+        try {
+          resolved = resolver.Resolve(m.filename, path);
+        } catch (const LoadError&) {
+        }
+        if ((resolved.empty() || !std::filesystem::exists(resolved)) && !ul->collision_array.empty())
+          warnings.push_back("link '" + name + "': visual mesh '" + m.filename + "' not found; collision geometry is used");
+      }
+      bool from_visual = false;
+      std::vector<std::pair<const urdf::Geometry*, urdf::Pose>> geoms;
+      for (const auto& c : ul->collision_array)
+        if (c && c->geometry) geoms.emplace_back(c->geometry.get(), c->origin);
+      if (geoms.empty()) {
+        for (const auto& v : ul->visual_array)
+          if (v && v->geometry) geoms.emplace_back(v->geometry.get(), v->origin);
+        from_visual = !geoms.empty();
+      }
+      for (const auto& [g, origin] : geoms) {
+        GeometrySource source;
+        const TriangleMesh part = GeometryMesh(*g, path, &resolver, &source, name);
+        source.triangles = part.num_triangles();
+        link.collision_mesh.Append(part, ToIsometry(origin));
+        link.collision_sources.push_back(source);
+      }
+      link.collision_from_visual = from_visual;
+      if (from_visual) warnings.push_back("link '" + name + "' has no <collision>; its <visual> geometry is used");
+    }
+  }
+
+  std::string tcp = options.tcp_link.empty() ? ext.tcp_link : options.tcp_link;
+  if (!tcp.empty() && !link_index.count(tcp)) throw LoadError(path, "TCP link '" + tcp + "' is not a link of the robot");
+  try {
+    RobotModel model(urdf_model->getName(), std::move(links), std::move(joints), tcp);
+    for (auto& w : warnings) model.AddWarning(std::move(w));
+    return model;
+  } catch (const ArgumentError& e) {
+    throw LoadError(path, e.what());
+  }
+}
+
+}  // namespace craneguard

@@ -1,0 +1,9 @@
+add_executable(craneguard_cli
+  craneguard_main.cc
+  model_info_command.cc
+  sample_command.cc
+)
+set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
+target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)
+target_link_libraries(craneguard_cli PRIVATE craneguard CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS craneguard_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

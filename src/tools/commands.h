@@ -1,0 +1,11 @@
+#pragma once
+// The craneguard command line: each subcommand registers its options and its action.
+
+#include <CLI/CLI.hpp>
+
+namespace craneguard::tools {
+
+void AddModelInfoCommand(CLI::App* app);
+void AddSampleCommand(CLI::App* app);
+
+}  // namespace craneguard::tools
