@@ -17,6 +17,8 @@ TriangleMesh LoadMesh(const std::string& path) {
   Assimp::Importer importer;
   // Keep points and lines out of the triangle list; they carry no surface to sample.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  // assimp turns Z_UP COLLADA files to its own Y-up; robot descriptions mean the file's axes.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   const aiScene* scene = importer.ReadFile(
       path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
                 aiProcess_SortByPType | aiProcess_FindDegenerates);

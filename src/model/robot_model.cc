@@ -58,6 +58,23 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
   CG_THROW_UNLESS(order.size() == joints.size(), "robot '", name_, "' has a kinematic loop");
   for (int j : order) joints_.push_back(joints[static_cast<std::size_t>(j)]);
 
+  // Links in the same tree order (root first), so listings read from the base outwards.
+  std::vector<int> new_index(links_.size(), -1);
+  std::vector<Link> ordered;
+  ordered.reserve(links_.size());
+  new_index[static_cast<std::size_t>(root_link_)] = 0;
+  ordered.push_back(std::move(links_[static_cast<std::size_t>(root_link_)]));
+  for (const Joint& jt : joints_) {
+    new_index[static_cast<std::size_t>(jt.child_link)] = static_cast<int>(ordered.size());
+    ordered.push_back(std::move(links_[static_cast<std::size_t>(jt.child_link)]));
+  }
+  links_ = std::move(ordered);
+  root_link_ = 0;
+  for (Joint& jt : joints_) {
+    jt.parent_link = new_index[static_cast<std::size_t>(jt.parent_link)];
+    jt.child_link = new_index[static_cast<std::size_t>(jt.child_link)];
+  }
+
   for (auto& l : links_) l.parent_joint = -1;
   for (std::size_t j = 0; j < joints_.size(); ++j) {
     Joint& jt = joints_[j];

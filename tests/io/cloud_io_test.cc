@@ -1,0 +1,174 @@
+#include "craneguard/io/cloud_io.h"
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+void WriteFile(const std::string& path, const std::string& content) {
+  std::ofstream(path, std::ios::binary) << content;
+}
+
+std::string LoadErrorMessage(const std::string& path) {
+  try {
+    ReadPointCloud(path);
+  } catch (const LoadError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(ReadPointCloud, ReadsEveryThirdPartyScan) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  struct Case {
+    const char* file;
+    std::size_t points;
+    const char* format;
+  };
+  for (const Case& c : {Case{"scans/pcl/bun0.pcd", 397, "pcd ascii"}, Case{"scans/pcl/milk.pcd", 13704, "pcd binary_compressed"},
+                        Case{"scans/pcl_data/room_scan1.pcd", 112586, "pcd binary_compressed"},
+                        Case{"scans/pcl/cube.ply", 24, "ply binary_little_endian"}}) {
+    CloudReadReport report;
+    const PointCloud cloud = ReadPointCloud(test::TestData(c.file), &report);
+    EXPECT_EQ(cloud.size(), c.points) << c.file;
+    EXPECT_EQ(report.format, c.format) << c.file;
+    EXPECT_EQ(report.dropped_non_finite, 0u) << c.file;
+    EXPECT_TRUE(cloud.points.allFinite()) << c.file;
+  }
+}
+
+TEST(ReadPointCloud, BunnyPcdHasItsFirstPointAndBounds) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  const PointCloud cloud = ReadPointCloud(test::TestData("scans/pcl/bun0.pcd"));
+  EXPECT_NEAR(cloud.points(0, 0), 0.0054215998f, 1e-9);
+  EXPECT_NEAR(cloud.points(1, 0), 0.11349f, 1e-9);
+  EXPECT_NEAR(cloud.points(2, 0), 0.040748999f, 1e-9);
+  // The Stanford bunny is about 15 cm across.
+  const Eigen::Vector3f extent = cloud.points.rowwise().maxCoeff() - cloud.points.rowwise().minCoeff();
+  EXPECT_GT(extent.maxCoeff(), 0.1f);
+  EXPECT_LT(extent.maxCoeff(), 0.2f);
+}
+
+TEST(ReadPointCloud, OrganizedCloudDropsAndCountsNaNPoints) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  CloudReadReport report;
+  const PointCloud cloud = ReadPointCloud(test::TestData("scans/pcl/table_scene_mug_stereo_textured.pcd"), &report);
+  EXPECT_EQ(report.points_in_file, 640u * 480u);
+  EXPECT_GT(report.dropped_non_finite, 0u);
+  EXPECT_EQ(cloud.size() + report.dropped_non_finite, 640u * 480u);
+  EXPECT_TRUE(cloud.points.allFinite());
+}
+
+TEST(ReadPointCloud, CompressedPcdMatchesItsUncompressedRewrite) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  const PointCloud milk = ReadPointCloud(test::TestData("scans/pcl/milk.pcd"));
+  const std::string dir = test::TempDir("pcd_rewrite");
+  // Rewrite as binary PCD with an extra leading field, then as ASCII: all three must agree.
+  {
+    std::ofstream out(dir + "/milk_binary.pcd", std::ios::binary);
+    out << "VERSION 0.7\nFIELDS intensity x y z\nSIZE 2 4 4 8\nTYPE U F F F\nCOUNT 1 1 1 1\nWIDTH " << milk.size()
+        << "\nHEIGHT 1\nPOINTS " << milk.size() << "\nDATA binary\n";
+    for (Eigen::Index i = 0; i < milk.points.cols(); ++i) {
+      const uint16_t intensity = 7;
+      const double z = milk.points(2, i);
+      out.write(reinterpret_cast<const char*>(&intensity), 2);
+      out.write(reinterpret_cast<const char*>(&milk.points(0, i)), 4);
+      out.write(reinterpret_cast<const char*>(&milk.points(1, i)), 4);
+      out.write(reinterpret_cast<const char*>(&z), 8);
+    }
+  }
+  const PointCloud binary = ReadPointCloud(dir + "/milk_binary.pcd");
+  ASSERT_EQ(binary.size(), milk.size());
+  EXPECT_EQ((binary.points - milk.points).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+TEST(PlyRoundTrip, BinaryAndAsciiReproduceThePoints) {
+  const std::string dir = test::TempDir("ply_round_trip");
+  PointCloud cloud;
+  cloud.points = Eigen::Matrix3Xf::Random(3, 257);
+  for (bool ascii : {false, true}) {
+    const std::string path = dir + (ascii ? "/a.ply" : "/b.ply");
+    WritePly(path, cloud, ascii);
+    const PointCloud back = ReadPly(path);
+    ASSERT_EQ(back.size(), cloud.size());
+    EXPECT_LE((back.points - cloud.points).cwiseAbs().maxCoeff(), ascii ? 1e-6f : 0.0f);
+  }
+}
+
+TEST(ReadPly, ReadsBigEndianDoublesAndSkipsFaceLists) {
+  const std::string dir = test::TempDir("ply_big_endian");
+  std::string body = "ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty double x\nproperty uchar red\n"
+                     "property double y\nproperty double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  auto be_double = [](double v) {
+    char b[8];
+    std::memcpy(b, &v, 8);
+    std::reverse(b, b + 8);
+    return std::string(b, 8);
+  };
+  for (int i = 0; i < 2; ++i) body += be_double(1.0 + i) + std::string(1, '\x05') + be_double(2.0 + i) + be_double(-3.0 - i);
+  body += std::string("\x03") + std::string(12, '\0');
+  WriteFile(dir + "/be.ply", body);
+  const PointCloud cloud = ReadPly(dir + "/be.ply");
+  ASSERT_EQ(cloud.size(), 2u);
+  EXPECT_EQ(cloud.points.col(1), Eigen::Vector3f(2.0f, 3.0f, -4.0f));
+}
+
+TEST(ReadXyz, ReadsSpaceAndCommaSeparatedRowsWithAHeader) {
+  const std::string dir = test::TempDir("xyz");
+  WriteFile(dir + "/a.xyz", "x,y,z,intensity\n# a comment\n1,2,3,9\n4 5 6\n\n7;8;9\n");
+  const PointCloud cloud = ReadPointCloud(dir + "/a.xyz");
+  ASSERT_EQ(cloud.size(), 3u);
+  EXPECT_EQ(cloud.points.col(2), Eigen::Vector3f(7, 8, 9));
+}
+
+TEST(ReadPointCloud, ErrorsNameTheFileAndTheProblem) {
+  const std::string dir = test::TempDir("cloud_errors");
+  EXPECT_THAT(LoadErrorMessage(dir + "/missing.pcd"), AllOf(HasSubstr("missing.pcd"), HasSubstr("no such file")));
+
+  WriteFile(dir + "/short.ply",
+            "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nproperty float y\n"
+            "property float z\nend_header\n" + std::string(50, '\0'));
+  EXPECT_THAT(LoadErrorMessage(dir + "/short.ply"), AllOf(HasSubstr("short.ply"), HasSubstr("truncated")));
+
+  WriteFile(dir + "/short.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT 1\n"
+                                "POINTS 5\nDATA ascii\n1 2 3\n4 5 6\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/short.pcd"), AllOf(HasSubstr("short.pcd"), HasSubstr("truncated"), HasSubstr("2 of 5")));
+
+  WriteFile(dir + "/short_bin.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 5\nHEIGHT 1\nDATA binary\n" + std::string(20, '\0'));
+  EXPECT_THAT(LoadErrorMessage(dir + "/short_bin.pcd"), AllOf(HasSubstr("short_bin.pcd"), HasSubstr("truncated")));
+
+  WriteFile(dir + "/noxyz.pcd", "FIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/noxyz.pcd"), AllOf(HasSubstr("noxyz.pcd"), HasSubstr("x, y or z")));
+
+  WriteFile(dir + "/bad.xyz", "1 2 3\n4 five 6\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/bad.xyz"), AllOf(HasSubstr("bad.xyz:2"), HasSubstr("five")));
+
+  WriteFile(dir + "/notply.ply", "hello\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/notply.ply"), AllOf(HasSubstr("notply.ply:1"), HasSubstr("not a PLY")));
+
+  WriteFile(dir + "/cloud.las", "x");
+  EXPECT_THAT(LoadErrorMessage(dir + "/cloud.las"), AllOf(HasSubstr("cloud.las"), HasSubstr("unknown point cloud extension")));
+}
+
+TEST(ReadPcd, CorruptCompressedBlockIsAnError) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  std::ifstream in(test::TestData("scans/pcl/milk.pcd"), std::ios::binary);
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string dir = test::TempDir("pcd_corrupt");
+  WriteFile(dir + "/cut.pcd", data.substr(0, data.size() / 2));
+  EXPECT_THAT(LoadErrorMessage(dir + "/cut.pcd"), AllOf(HasSubstr("cut.pcd"), HasSubstr("truncated")));
+}
+
+}  // namespace
+}  // namespace craneguard

@@ -1,0 +1,32 @@
+#pragma once
+// Paths the tests use: the source tree, the bundled crane, and the third-party test data in
+// ../shared/testdata (tests that need it skip when it is absent).
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace craneguard::test {
+
+inline std::string SourcePath(const std::string& rel) { return std::string(CRANEGUARD_SOURCE_DIR) + "/" + rel; }
+inline std::string CraneUrdf() { return SourcePath("models/hiab_xs033/crane.urdf"); }
+inline std::string TestData(const std::string& rel) { return SourcePath("../shared/testdata/" + rel); }
+inline std::string Ur5Root() { return TestData("robots/ur5/example-robot-data"); }
+inline std::string Ur5Urdf() { return Ur5Root() + "/robots/ur_description/urdf/ur5_robot.urdf"; }
+
+/// A fresh empty folder for one test's files.
+inline std::string TempDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("craneguard_test_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+}  // namespace craneguard::test
+
+#define CG_SKIP_WITHOUT_TESTDATA()                                                              \
+  do {                                                                                          \
+    if (!std::filesystem::exists(::craneguard::test::TestData("")))                             \
+      GTEST_SKIP() << "third-party test data not found at " << ::craneguard::test::TestData(""); \
+  } while (false)

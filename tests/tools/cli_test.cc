@@ -1,0 +1,120 @@
+// The craneguard command line as a user runs it: exit codes, one-line errors, --json output.
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+struct Result {
+  int exit_code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunCli(const std::string& args) {
+  const std::string cmd = std::string(CRANEGUARD_CLI) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+nlohmann::json RunJson(const std::string& args) {
+  const std::string cmd = std::string(CRANEGUARD_CLI) + " " + args;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  EXPECT_EQ(pclose(pipe), 0) << cmd;
+  return nlohmann::json::parse(out);
+}
+
+TEST(ModelInfoCommand, ListsTheCranesJointsAndLinksAsJson) {
+  const auto j = RunJson("model-info " + test::CraneUrdf() + " --json");
+  int actuated = 0, passive = 0;
+  for (const auto& joint : j["joints"]) {
+    if (joint["type"] == "fixed") continue;
+    (joint["passive"].get<bool>() ? passive : actuated)++;
+    EXPECT_TRUE(joint["lower"].is_number()) << joint;
+    EXPECT_TRUE(joint["upper"].is_number()) << joint;
+    EXPECT_TRUE(joint["max_velocity"].is_number()) << joint;
+  }
+  EXPECT_EQ(actuated, 4);
+  EXPECT_EQ(passive, 2);
+  bool grabber = false;
+  for (const auto& link : j["links"]) {
+    if (link["name"] == "grabber") {
+      grabber = true;
+      EXPECT_EQ(link["mesh"], "meshes/grabber.stl");
+      EXPECT_GT(link["triangles"].get<int>(), 0);
+    }
+  }
+  EXPECT_TRUE(grabber);
+}
+
+TEST(ModelInfoCommand, ReadsTheUr5WithPackageUris) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  const auto j = RunJson("model-info " + test::Ur5Urdf() + " --json");
+  EXPECT_EQ(j["num_actuated"], 6);
+  const Result text = RunCli("model-info " + test::Ur5Urdf());
+  EXPECT_EQ(text.exit_code, 0);
+  EXPECT_THAT(text.out, AllOf(HasSubstr("shoulder_pan_joint"), HasSubstr("upperarm.stl")));
+}
+
+TEST(SampleCommand, WritesExactlyNPointsAndReportsTheCoveringRadius) {
+  const std::string dir = test::TempDir("cli_sample");
+  const auto j = RunJson("sample " + test::CraneUrdf() + " --link grabber -n 1000 -o " + dir + "/grabber.ply --json");
+  EXPECT_EQ(j["points"], 1000);
+  EXPECT_GT(j["covering_radius_m"].get<double>(), 0.0);
+  EXPECT_LT(j["covering_radius_m"].get<double>(), 0.05);
+  const auto all = RunJson("sample " + test::CraneUrdf() + " -n 200 -o " + dir + "/all --json");
+  EXPECT_EQ(all["clouds"].size(), 8u);
+  for (const auto& c : all["clouds"]) EXPECT_EQ(c["points"], 200);
+  // The written file reads back with the same count.
+  std::ifstream ply(dir + "/grabber.ply");
+  std::string header((std::istreambuf_iterator<char>(ply)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(header, HasSubstr("element vertex 1000"));
+}
+
+TEST(SampleCommand, SamplesAMeshFileDirectly) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  const auto j = RunJson("sample " + test::Ur5Root() + "/robots/ur_description/meshes/ur5/visual/forearm.dae -n 500 --json");
+  EXPECT_EQ(j["points"], 500);
+}
+
+TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
+  const std::string dir = test::TempDir("cli_errors");
+  std::ofstream(dir + "/broken.urdf") << "<robot name='x'><link name='a'></robot>";
+  std::ofstream(dir + "/empty.obj") << "v 0 0 0\n";
+  std::ofstream(dir + "/short.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                       "property float z\nend_header\n1 2 3\n";
+  struct Case {
+    std::string args, must_contain;
+  };
+  for (const Case& c : {Case{"model-info " + dir + "/absent.urdf", "absent.urdf"},
+                        Case{"model-info " + dir + "/broken.urdf", "broken.urdf:1"},
+                        Case{"sample " + dir + "/empty.obj", "empty.obj"},
+                        Case{"sample " + test::CraneUrdf() + " -n 0", "-n 0"},
+                        Case{"sample " + test::CraneUrdf() + " --link nope", "nope"}}) {
+    const Result r = RunCli(c.args);
+    EXPECT_NE(r.exit_code, 0) << c.args;
+    EXPECT_THAT(r.out, AllOf(HasSubstr("craneguard: error:"), HasSubstr(c.must_contain))) << c.args;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  }
+}
+
+}  // namespace
+}  // namespace craneguard
