@@ -8,6 +8,12 @@ add_library(craneguard SHARED
   model/urdf_loader.cc
   model/surface_sampler.cc
   kinematics/kinematics.cc
+  geometry/box.cc
+  geometry/point_octree.cc
+  distance/backend_config.cc
+  distance/backend_registry.cc
+  distance/closest_pair.cc
+  distance/distance_backend.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PUBLIC
@@ -16,7 +22,9 @@ target_include_directories(craneguard PUBLIC
 target_compile_options(craneguard PRIVATE -Wall -Wextra)
 target_link_libraries(craneguard
   PUBLIC Eigen3::Eigen
-  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf)
+  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp ${CMAKE_DL_LIBS})
+set_source_files_properties(distance/backend_registry.cc PROPERTIES COMPILE_DEFINITIONS
+  "CRANEGUARD_PLUGIN_BUILD_DIR=\"${CRANEGUARD_PLUGIN_BUILD_DIR}\";CRANEGUARD_PLUGIN_INSTALL_DIR=\"${CRANEGUARD_PLUGIN_INSTALL_DIR}\"")
 set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 install(TARGETS craneguard EXPORT craneguardTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,0 +1,1 @@
+craneguard_backend_plugin(brute brute_backend.cc)

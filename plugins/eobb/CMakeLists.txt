@@ -1,0 +1,1 @@
+craneguard_backend_plugin(eobb eobb_backend.cc)

@@ -1,0 +1,136 @@
+// eobb: the paper's Table I. Octrees and δx-extended AABBs per object (init), then per query:
+// extended OBBs from the poses, a separating-axis test, the overlap bounded in each object's own
+// frame, octree range queries, and the exact closest pair among the points found.
+//
+// Exactness: let (a*, b*) be a closest pair with |a* − b*| ≤ δ. Then a* lies within δ of B's
+// tight box, so inside B's box extended by δ, and inside A's own box: a* is in the overlap region
+// bounded in A's frame, and likewise b* in B's. Both octree queries return them, so the result
+// equals brute force over the same points. δ is max(delta_x, the query's margin), so every
+// result within the margin is exact.
+
+#include <algorithm>
+#include <vector>
+
+#include "craneguard/common/error.h"
+#include "craneguard/distance/backend_registry.h"
+#include "craneguard/distance/closest_pair.h"
+#include "craneguard/geometry/box.h"
+#include "craneguard/geometry/point_octree.h"
+
+namespace craneguard {
+namespace {
+
+class EobbBackend final : public DistanceBackend {
+ public:
+  std::string name() const override { return "eobb"; }
+
+  void Configure(const BackendConfig& config) override {
+    config.CheckOnlyKeys({"delta_x", "leaf_size"});
+    delta_x_ = config.GetDouble("delta_x", config.margin);
+    leaf_size_ = config.GetInt("leaf_size", 16);
+    if (!(delta_x_ >= config.margin))
+      throw LoadError(config.source + ".delta_x", "must be ≥ the margin (" + std::to_string(config.margin) +
+                                                      " m) for results within the margin to be exact, got " +
+                                                      std::to_string(delta_x_));
+    if (leaf_size_ < 1) throw LoadError(config.source + ".leaf_size", "must be ≥ 1, got " + std::to_string(leaf_size_));
+  }
+
+  ObjectId AddObject(const ObjectGeometry& object) override {
+    objects_.push_back(MakeObject(object));
+    return static_cast<ObjectId>(objects_.size() - 1);
+  }
+
+  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
+    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
+    objects_[static_cast<std::size_t>(id)] = MakeObject(object);
+    for (auto& p : pairs_) SizeWorkspace(&p);
+  }
+
+  PairId AddPair(ObjectId a, ObjectId b) override {
+    CG_THROW_UNLESS(a >= 0 && b >= 0 && a < static_cast<ObjectId>(objects_.size()) && b < static_cast<ObjectId>(objects_.size()),
+                    "unknown object id in pair (", a, ", ", b, ")");
+    pairs_.push_back(Pair{a, b, {}, {}, {}, {}});
+    SizeWorkspace(&pairs_.back());
+    return static_cast<PairId>(pairs_.size() - 1);
+  }
+
+ protected:
+  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
+
+  void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
+                         PairResult* result) noexcept override {
+    Pair& pair = pairs_[static_cast<std::size_t>(id)];
+    const Object& a = objects_[static_cast<std::size_t>(pair.a)];
+    const Object& b = objects_[static_cast<std::size_t>(pair.b)];
+    const double delta = std::max(delta_x_, margin);
+    // Step 5: extended OBBs from the tight AABBs and the poses.
+    const Obb eobb_a{X_WA, a.tight.Inflated(delta)};
+    const Obb eobb_b{X_WB, b.tight.Inflated(delta)};
+    // Step 6: separated boxes, no risk.
+    if (!ObbsIntersect(eobb_a, eobb_b)) return;
+    // Steps 7–8: the overlap, bounded in each object's own frame.
+    const Aabb region_a = OverlapBoundsInFrameOf(eobb_a, eobb_b);
+    const Aabb region_b = OverlapBoundsInFrameOf(eobb_b, eobb_a);
+    if (region_a.empty() || region_b.empty()) return;
+    // Step 9: the octree points inside.
+    const int32_t na = a.octree.QueryBox(region_a, pair.index_a.data(), static_cast<int>(pair.index_a.size()));
+    const int32_t nb = b.octree.QueryBox(region_b, pair.index_b.data(), static_cast<int>(pair.index_b.size()));
+    result->examined_a = na;
+    result->examined_b = nb;
+    if (na == 0 || nb == 0) return;
+    // Steps 10–11: both subsets in A's frame, then the exact closest pair among them.
+    TransformPoints(Eigen::Isometry3d::Identity(), a.octree.points(), pair.index_a.data(), na, &pair.a_sub);
+    TransformPoints(X_WA.inverse() * X_WB, b.octree.points(), pair.index_b.data(), nb, &pair.b_sub);
+    const ClosestPair best = FindClosestPair(pair.a_sub.x.data(), pair.a_sub.y.data(), pair.a_sub.z.data(), na,
+                                             pair.b_sub.x.data(), pair.b_sub.y.data(), pair.b_sub.z.data(), nb);
+    const int32_t ia = pair.index_a[static_cast<std::size_t>(best.a)];
+    const int32_t ib = pair.index_b[static_cast<std::size_t>(best.b)];
+    FillPointResult(X_WA, X_WB, a.octree.points().col(ia).cast<double>(), b.octree.points().col(ib).cast<double>(),
+                    a.octree.original_index()[static_cast<std::size_t>(ia)],
+                    b.octree.original_index()[static_cast<std::size_t>(ib)], margin, result);
+    result->examined_a = na;
+    result->examined_b = nb;
+  }
+
+ private:
+  struct Object {
+    PointOctree octree;
+    Aabb tight;  // tight bounds in the object's frame; extended by δ per query
+  };
+  struct Pair {
+    ObjectId a, b;
+    std::vector<int32_t> index_a, index_b;  // scratch, sized to each whole cloud
+    PointsSoA a_sub, b_sub;
+  };
+
+  Object MakeObject(const ObjectGeometry& object) const {
+    CG_THROW_UNLESS(!object.points.empty(), "object '", object.name, "' has an empty point cloud");
+    CG_THROW_UNLESS(object.points.points.allFinite(), "object '", object.name, "' has non-finite points");
+    Object o{PointOctree(object.points, leaf_size_), Aabb::Of(object.points.points)};
+    return o;
+  }
+
+  void SizeWorkspace(Pair* p) const {
+    const std::size_t na = objects_[static_cast<std::size_t>(p->a)].octree.size();
+    const std::size_t nb = objects_[static_cast<std::size_t>(p->b)].octree.size();
+    p->index_a.assign(na, 0);
+    p->index_b.assign(nb, 0);
+    p->a_sub.resize(na);
+    p->b_sub.resize(nb);
+  }
+
+  double delta_x_ = 0.3;
+  int leaf_size_ = 16;
+  std::vector<Object> objects_;
+  std::vector<Pair> pairs_;
+};
+
+}  // namespace
+}  // namespace craneguard
+
+extern "C" int craneguard_plugin_abi_version() { return craneguard::kPluginAbiVersion; }
+
+extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
+  registry->Register("eobb", "the paper's Table I: extended OBBs, SAT, octree range queries, exact within δx",
+                     [] { return std::make_unique<craneguard::EobbBackend>(); });
+}

@@ -1,0 +1,1 @@
+craneguard_backend_plugin(fcl fcl_backend.cc)

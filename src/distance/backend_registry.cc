@@ -1,0 +1,139 @@
+#include "craneguard/distance/backend_registry.h"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "craneguard/common/error.h"
+
+namespace fs = std::filesystem;
+
+namespace craneguard {
+
+BackendRegistry& BackendRegistry::Global() {
+  static BackendRegistry registry;
+  return registry;
+}
+
+void BackendRegistry::Register(const std::string& name, const std::string& description, Factory factory) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  entries_[name] = Entry{description, std::move(factory)};
+}
+
+std::vector<std::string> BackendRegistry::DefaultSearchPath() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("CRANEGUARD_PLUGIN_PATH")) {
+    std::stringstream ss(env);
+    for (std::string d; std::getline(ss, d, ':');)
+      if (!d.empty()) dirs.push_back(d);
+  }
+  dirs.push_back(CRANEGUARD_PLUGIN_BUILD_DIR);
+  dirs.push_back(CRANEGUARD_PLUGIN_INSTALL_DIR);
+  return dirs;
+}
+
+int BackendRegistry::LoadPluginsFrom(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return 0;
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string f = entry.path().filename().string();
+    if (f.rfind("libcraneguard_backend_", 0) == 0 && entry.path().extension() == ".so") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  int loaded = 0;
+  for (const auto& path : files) {
+    const std::string canonical = fs::weakly_canonical(path, ec).string();
+    const std::string stem = path.filename().string();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      // One module per file name: the first folder on the search path wins.
+      bool seen = false;
+      for (const auto& f : loaded_files_) seen = seen || fs::path(f).filename() == stem;
+      if (seen) continue;
+    }
+    // Plugins stay loaded for the life of the process: backends they created may outlive any
+    // owner that could unload them.
+    std::string error;
+    void (*reg)(BackendRegistry*) = nullptr;
+    if (void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL); !handle) {
+      error = dlerror();
+    } else {
+      auto version = reinterpret_cast<int (*)()>(dlsym(handle, "craneguard_plugin_abi_version"));
+      reg = reinterpret_cast<void (*)(BackendRegistry*)>(dlsym(handle, "craneguard_register_backends"));
+      if (!version || !reg) error = "not a craneguard plugin (entry points missing)";
+      else if (version() != kPluginAbiVersion)
+        error = "plugin ABI " + std::to_string(version()) + ", expected " + std::to_string(kPluginAbiVersion);
+    }
+    if (!error.empty()) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      load_errors_.push_back(canonical + ": " + error);
+      continue;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      loaded_files_.push_back(canonical);
+    }
+    reg(this);  // calls Register, which takes the lock itself
+    ++loaded;
+  }
+  return loaded;
+}
+
+void BackendRegistry::LoadDefaultPlugins() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (defaults_loaded_) return;
+    defaults_loaded_ = true;
+  }
+  for (const auto& dir : DefaultSearchPath()) LoadPluginsFrom(dir);
+}
+
+std::vector<std::string> BackendRegistry::names() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> out;
+  for (const auto& [name, e] : entries_) out.push_back(name);
+  return out;
+}
+
+std::string BackendRegistry::description(const std::string& name) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = entries_.find(name);
+  return it == entries_.end() ? std::string() : it->second.description;
+}
+
+std::vector<std::string> BackendRegistry::load_errors() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return load_errors_;
+}
+
+std::unique_ptr<DistanceBackend> BackendRegistry::Create(const std::string& name, const std::string& where) const {
+  Factory factory;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = entries_.find(name);
+    if (it != entries_.end()) factory = it->second.factory;
+  }
+  if (!factory) {
+    std::string found;
+    for (const auto& n : names()) found += (found.empty() ? "" : ", ") + n;
+    std::string searched;
+    for (const auto& d : DefaultSearchPath()) searched += (searched.empty() ? "" : ":") + d;
+    throw LoadError(where, "unknown distance backend '" + name + "'; found: " + (found.empty() ? "none" : found) +
+                               " (plugin path " + searched + ")");
+  }
+  return factory();
+}
+
+std::unique_ptr<DistanceBackend> CreateBackend(const BackendConfig& config) {
+  BackendRegistry& registry = BackendRegistry::Global();
+  registry.LoadDefaultPlugins();
+  std::unique_ptr<DistanceBackend> backend = registry.Create(config.backend, config.source + ".backend");
+  backend->Configure(config);
+  return backend;
+}
+
+}  // namespace craneguard

@@ -1,0 +1,210 @@
+// Every point backend against brute force on the same clouds: results within the margin must be
+// exact (distance to 1e-6 m, closest pair up to ties), and no pair within the margin may be
+// reported beyond it.
+
+#include <fstream>
+#include <random>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/distance/backend_registry.h"
+#include "craneguard/io/mesh_io.h"
+#include "craneguard/model/surface_sampler.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+PointCloud SampleBox(const Eigen::Vector3d& size, int n, uint64_t seed) {
+  SamplerOptions o;
+  o.num_points = n;
+  o.seed = seed;
+  o.check_points = 1000;
+  return SampleSurface(MakeBoxMesh(size), o).cloud;
+}
+
+// A floor patch and a 1 × 1 × 1.5 m box on it, like the paper's scene, as one environment cloud.
+PointCloud Environment() {
+  PointCloud floor = SampleBox({6.0, 6.0, 0.02}, 3000, 11);
+  PointCloud box = SampleBox({1.0, 1.0, 1.5}, 2500, 12);
+  box.points.row(2).array() += 0.75f;
+  box.points.row(0).array() += 2.5f;
+  PointCloud env;
+  env.points.resize(3, floor.points.cols() + box.points.cols());
+  env.points << floor.points, box.points;
+  return env;
+}
+
+Eigen::Isometry3d RandomPose(std::mt19937* rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector4d q(n(*rng), n(*rng), n(*rng), n(*rng));
+  X.linear() = Eigen::Quaterniond(q.normalized()).toRotationMatrix();
+  for (int i = 0; i < 3; ++i) X.translation()[i] = lo[i] + (hi[i] - lo[i]) * u(*rng);
+  return X;
+}
+
+std::unique_ptr<DistanceBackend> Make(const std::string& name, double margin, const std::string& extra = "") {
+  return CreateBackend(ParseBackendConfig("distance: {backend: " + name + ", margin: " + std::to_string(margin) + extra + "}", "test"));
+}
+
+class PointBackendTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PointBackendTest, EqualsBruteForceWithinTheMargin) {
+  const double margin = 0.3;
+  auto backend = Make(GetParam(), margin);
+  auto brute = Make("brute", margin);
+  SamplerOptions o;
+  o.check_points = 1000;
+  const PointCloud grabber = SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
+  const PointCloud env = Environment();
+  for (DistanceBackend* b : {backend.get(), brute.get()}) {
+    b->AddObject({"grabber", grabber, nullptr, nullptr});
+    b->AddObject({"env", env, nullptr, nullptr});
+    b->AddPair(0, 1);
+  }
+  std::mt19937 rng(7);
+  int within = 0, beyond = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    // Around the obstacle, from inside it to well beyond the margin.
+    const Eigen::Isometry3d X_WA = RandomPose(&rng, {1.2, -1.2, 0.2}, {3.8, 1.2, 2.8});
+    const Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+    PairResult r, truth;
+    backend->ComputeDistance(0, X_WA, X_WB, margin, &r);
+    brute->ComputeDistance(0, X_WA, X_WB, margin, &truth);
+    ASSERT_EQ(truth.status == DistanceStatus::kWithinMargin, truth.distance <= margin);
+    if (truth.within_margin()) {
+      ++within;
+      ASSERT_EQ(r.status, DistanceStatus::kWithinMargin) << "false negative at trial " << trial << ", brute " << truth.distance;
+      EXPECT_NEAR(r.distance, truth.distance, 1e-6) << trial;
+      if (r.index_a != truth.index_a || r.index_b != truth.index_b) {
+        // A tie: another pair at the same distance.
+        EXPECT_NEAR((r.p_WCa - r.p_WCb).norm(), truth.distance, 1e-9);
+      }
+      EXPECT_NEAR((r.p_WCa - r.p_WCb).norm(), r.distance, 1e-9);
+      EXPECT_NEAR(r.nhat_BA_W.norm(), 1.0, 1e-9);
+      EXPECT_TRUE((X_WA * r.p_ACa).isApprox(r.p_WCa, 1e-9));
+      EXPECT_TRUE((X_WB * r.p_BCb).isApprox(r.p_WCb, 1e-9));
+      EXPECT_TRUE(r.p_ACa.cast<float>().isApprox(grabber.points.col(r.index_a), 1e-6f));
+    } else {
+      ++beyond;
+      EXPECT_EQ(r.status, DistanceStatus::kBeyondMargin) << trial;
+    }
+  }
+  EXPECT_GT(within, 50);  // the draw covers both sides of the margin
+  EXPECT_GT(beyond, 50);
+}
+
+TEST_P(PointBackendTest, MatchesBruteForceOnSmallRandomClouds) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 100; ++trial) {
+    const double margin = 0.05 + 0.5 * (trial % 7) / 7.0;
+    auto backend = Make(GetParam(), margin);
+    auto brute = Make("brute", margin);
+    const PointCloud a = SampleBox({0.5, 0.2, 0.1}, 50 + trial, 100 + trial);
+    const PointCloud b = SampleBox({0.3, 0.3, 0.3}, 80, 200 + trial);
+    for (DistanceBackend* be : {backend.get(), brute.get()}) {
+      be->AddObject({"a", a, nullptr, nullptr});
+      be->AddObject({"b", b, nullptr, nullptr});
+      be->AddPair(0, 1);
+      be->AddPair(1, 0);
+    }
+    const Eigen::Isometry3d X_WA = RandomPose(&rng, {-0.5, -0.5, -0.5}, {0.5, 0.5, 0.5});
+    const Eigen::Isometry3d X_WB = RandomPose(&rng, {-0.5, -0.5, -0.5}, {0.5, 0.5, 0.5});
+    for (PairId p : {0, 1}) {
+      PairResult r, truth;
+      backend->ComputeDistance(p, p ? X_WB : X_WA, p ? X_WA : X_WB, margin, &r);
+      brute->ComputeDistance(p, p ? X_WB : X_WA, p ? X_WA : X_WB, margin, &truth);
+      ASSERT_EQ(r.status, truth.status) << trial;
+      if (truth.within_margin()) EXPECT_NEAR(r.distance, truth.distance, 1e-6);
+    }
+  }
+}
+
+TEST_P(PointBackendTest, RejectsBadInputWithAStatusOrAnError) {
+  auto backend = Make(GetParam(), 0.3);
+  EXPECT_THROW(backend->AddObject({"empty", PointCloud{}, nullptr, nullptr}), ArgumentError);
+  PointCloud nan_cloud;
+  nan_cloud.points = Eigen::Matrix3Xf::Constant(3, 2, std::nanf(""));
+  EXPECT_THROW(backend->AddObject({"nan", nan_cloud, nullptr, nullptr}), ArgumentError);
+  backend->AddObject({"a", SampleBox({1, 1, 1}, 10, 1), nullptr, nullptr});
+  EXPECT_THROW(backend->AddPair(0, 5), ArgumentError);
+  backend->AddPair(0, 0);
+  PairResult r;
+  Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
+  bad.translation().x() = std::nan("");
+  backend->ComputeDistance(0, bad, Eigen::Isometry3d::Identity(), 0.3, &r);
+  EXPECT_EQ(r.status, DistanceStatus::kInvalidInput);
+  Eigen::Isometry3d sheared = Eigen::Isometry3d::Identity();
+  sheared.linear()(0, 1) = 0.5;
+  backend->ComputeDistance(0, sheared, Eigen::Isometry3d::Identity(), 0.3, &r);
+  EXPECT_EQ(r.status, DistanceStatus::kInvalidInput);
+  for (double margin : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    backend->ComputeDistance(0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), margin, &r);
+    EXPECT_EQ(r.status, DistanceStatus::kInvalidInput) << margin;
+  }
+  backend->ComputeDistance(3, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), 0.3, &r);
+  EXPECT_EQ(r.status, DistanceStatus::kInvalidInput);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, PointBackendTest, ::testing::Values("eobb", "brute"),
+                         [](const auto& info) { return info.param; });
+
+TEST(Eobb, SeparatedBoxesExamineNoPoints) {
+  auto eobb = Make("eobb", 0.3);
+  eobb->AddObject({"a", SampleBox({1, 1, 1}, 100, 1), nullptr, nullptr});
+  eobb->AddObject({"b", SampleBox({1, 1, 1}, 100, 2), nullptr, nullptr});
+  eobb->AddPair(0, 1);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translation().x() = 1.0 + 2 * 0.3 + 0.01;  // EOBBs 1 cm apart
+  PairResult r;
+  eobb->ComputeDistance(0, Eigen::Isometry3d::Identity(), X_WB, 0.3, &r);
+  EXPECT_EQ(r.status, DistanceStatus::kBeyondMargin);
+  EXPECT_EQ(r.examined_a + r.examined_b, 0);
+  X_WB.translation().x() = 1.2;  // 0.2 m gap: within the margin, only the facing sides examined
+  eobb->ComputeDistance(0, Eigen::Isometry3d::Identity(), X_WB, 0.3, &r);
+  EXPECT_EQ(r.status, DistanceStatus::kWithinMargin);
+  EXPECT_NEAR(r.distance, 0.2, 0.05);
+  EXPECT_LT(r.examined_a, 100);
+  EXPECT_LT(r.examined_b, 100);
+}
+
+TEST(BackendConfig, BadValuesNameTheKey) {
+  auto message = [](const std::string& yaml) {
+    try {
+      CreateBackend(ParseBackendConfig(yaml, "cfg.yaml"));
+    } catch (const LoadError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("distance: {backend: nosuch}"),
+              AllOf(HasSubstr("cfg.yaml: distance.backend"), HasSubstr("nosuch"), HasSubstr("eobb"), HasSubstr("brute")));
+  EXPECT_THAT(message("distance: {backend: eobb, margin: 0}"), HasSubstr("distance.margin"));
+  EXPECT_THAT(message("distance: {backend: eobb, margin: -0.1}"), HasSubstr("distance.margin"));
+  EXPECT_THAT(message("distance: {backend: eobb, margin: .nan}"), HasSubstr("distance.margin"));
+  EXPECT_THAT(message("distance: {backend: eobb, margin: nan}"), HasSubstr("distance.margin"));
+  EXPECT_THAT(message("distance: {backend: eobb, margin: 0.3, delta_x: 0.2}"), AllOf(HasSubstr("distance.delta_x"), HasSubstr("margin")));
+  EXPECT_THAT(message("distance: {backend: eobb, delta: 0.2}"), AllOf(HasSubstr("distance.delta"), HasSubstr("unknown option")));
+  EXPECT_THAT(message("distance: {backend: eobb, leaf_size: many}"), HasSubstr("distance.leaf_size"));
+  EXPECT_THAT(message("distance: [1, 2"), HasSubstr("cfg.yaml:"));
+}
+
+TEST(BackendConfig, SwappingTheBackendKeyInAFileSwapsTheBackend) {
+  const std::string dir = test::TempDir("config_swap");
+  for (const char* name : {"eobb", "brute"}) {
+    std::ofstream(dir + "/c.yaml") << "distance:\n  backend: " << name << "\n  margin: 0.25\n";
+    const BackendConfig config = LoadBackendConfig(dir + "/c.yaml");
+    EXPECT_EQ(config.margin, 0.25);
+    EXPECT_EQ(CreateBackend(config)->name(), name);
+  }
+}
+
+}  // namespace
+}  // namespace craneguard
