@@ -11,4 +11,4 @@ endfunction()
 
 add_subdirectory(brute)
 add_subdirectory(eobb)
-# add_subdirectory(fcl)
+add_subdirectory(fcl)

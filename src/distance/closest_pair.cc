@@ -20,16 +20,19 @@ void TransformPoints(const Eigen::Isometry3d& X_AB, const Eigen::Matrix3Xf& poin
 
 // Built for AVX2 and for plain x86-64; the loader picks the best the CPU runs. Both clones do
 // the same IEEE operations (no FMA contraction in ISO C++ mode), so results are identical.
+// The squared distances are finite sums of squares, so finite-math lets GCC vectorize the min
+// reduction without changing any result.
 #if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx2", "default")))
 #endif
+__attribute__((optimize("finite-math-only", "no-signed-zeros")))
 ClosestPair FindClosestPair(const double* ax, const double* ay, const double* az, int32_t na, const double* bx,
                             const double* by, const double* bz, int32_t nb) noexcept {
   ClosestPair best;
   for (int32_t j = 0; j < nb; ++j) {
     const double px = bx[j], py = by[j], pz = bz[j];
     // Min over A first (vectorizable), then locate it: the inner loops carry no index.
-    double m = std::numeric_limits<double>::infinity();
+    double m = std::numeric_limits<double>::max();
     for (int32_t i = 0; i < na; ++i) {
       const double dx = ax[i] - px, dy = ay[i] - py, dz = az[i] - pz;
       const double d = dx * dx + dy * dy + dz * dz;

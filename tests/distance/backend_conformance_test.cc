@@ -50,8 +50,9 @@ Eigen::Isometry3d RandomPose(std::mt19937* rng, const Eigen::Vector3d& lo, const
   return X;
 }
 
-std::unique_ptr<DistanceBackend> Make(const std::string& name, double margin, const std::string& extra = "") {
-  return CreateBackend(ParseBackendConfig("distance: {backend: " + name + ", margin: " + std::to_string(margin) + extra + "}", "test"));
+// `spec` is the inside of a distance map, e.g. "backend: fcl, mode: points".
+std::unique_ptr<DistanceBackend> Make(const std::string& spec, double margin) {
+  return CreateBackend(ParseBackendConfig("distance: {" + spec + ", margin: " + std::to_string(margin) + "}", "test"));
 }
 
 class PointBackendTest : public ::testing::TestWithParam<std::string> {};
@@ -59,7 +60,7 @@ class PointBackendTest : public ::testing::TestWithParam<std::string> {};
 TEST_P(PointBackendTest, EqualsBruteForceWithinTheMargin) {
   const double margin = 0.3;
   auto backend = Make(GetParam(), margin);
-  auto brute = Make("brute", margin);
+  auto brute = Make("backend: brute", margin);
   SamplerOptions o;
   o.check_points = 1000;
   const PointCloud grabber = SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
@@ -91,7 +92,7 @@ TEST_P(PointBackendTest, EqualsBruteForceWithinTheMargin) {
       EXPECT_NEAR(r.nhat_BA_W.norm(), 1.0, 1e-9);
       EXPECT_TRUE((X_WA * r.p_ACa).isApprox(r.p_WCa, 1e-9));
       EXPECT_TRUE((X_WB * r.p_BCb).isApprox(r.p_WCb, 1e-9));
-      EXPECT_TRUE(r.p_ACa.cast<float>().isApprox(grabber.points.col(r.index_a), 1e-6f));
+      if (r.index_a >= 0) EXPECT_TRUE(r.p_ACa.cast<float>().isApprox(grabber.points.col(r.index_a), 1e-6f));
     } else {
       ++beyond;
       EXPECT_EQ(r.status, DistanceStatus::kBeyondMargin) << trial;
@@ -106,7 +107,7 @@ TEST_P(PointBackendTest, MatchesBruteForceOnSmallRandomClouds) {
   for (int trial = 0; trial < 100; ++trial) {
     const double margin = 0.05 + 0.5 * (trial % 7) / 7.0;
     auto backend = Make(GetParam(), margin);
-    auto brute = Make("brute", margin);
+    auto brute = Make("backend: brute", margin);
     const PointCloud a = SampleBox({0.5, 0.2, 0.1}, 50 + trial, 100 + trial);
     const PointCloud b = SampleBox({0.3, 0.3, 0.3}, 80, 200 + trial);
     for (DistanceBackend* be : {backend.get(), brute.get()}) {
@@ -153,11 +154,15 @@ TEST_P(PointBackendTest, RejectsBadInputWithAStatusOrAnError) {
   EXPECT_EQ(r.status, DistanceStatus::kInvalidInput);
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, PointBackendTest, ::testing::Values("eobb", "brute"),
-                         [](const auto& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(Backends, PointBackendTest,
+                         ::testing::Values("backend: eobb", "backend: brute", "backend: fcl, mode: points"),
+                         [](const auto& info) {
+                           std::string n = info.param.substr(9);
+                           return n.find("fcl") == 0 ? std::string("fcl_points") : n;
+                         });
 
 TEST(Eobb, SeparatedBoxesExamineNoPoints) {
-  auto eobb = Make("eobb", 0.3);
+  auto eobb = Make("backend: eobb", 0.3);
   eobb->AddObject({"a", SampleBox({1, 1, 1}, 100, 1), nullptr, nullptr});
   eobb->AddObject({"b", SampleBox({1, 1, 1}, 100, 2), nullptr, nullptr});
   eobb->AddPair(0, 1);

@@ -64,10 +64,6 @@ class DistanceBackend {
   void ComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                        PairResult* result) noexcept;
 
-  /// Worst-case difference between this backend's distance and the exact point-to-point distance
-  /// of the same clouds, for results within the margin (0 for exact point backends).
-  virtual double point_error_bound() const { return 0.0; }
-
  protected:
   /// Called with validated inputs: finite poses, 0 < margin < inf, a known pair.
   virtual void DoComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB,
