@@ -14,15 +14,23 @@ add_library(craneguard SHARED
   distance/backend_registry.cc
   distance/closest_pair.cc
   distance/distance_backend.cc
+  common/yaml_reader.cc
+  environment/scene.cc
+  environment/scanner_simulation.cc
+  environment/cloud_filters.cc
+  environment/occupancy_map.cc
+  environment/environment.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
+target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(craneguard PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  ${OCTOMAP_INCLUDE_DIRS}
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(craneguard PRIVATE -Wall -Wextra)
 target_link_libraries(craneguard
-  PUBLIC Eigen3::Eigen
-  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp ${CMAKE_DL_LIBS})
+  PUBLIC Eigen3::Eigen ${OCTOMAP_LIBRARIES}
+  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
 set_source_files_properties(distance/backend_registry.cc PROPERTIES COMPILE_DEFINITIONS
   "CRANEGUARD_PLUGIN_BUILD_DIR=\"${CRANEGUARD_PLUGIN_BUILD_DIR}\";CRANEGUARD_PLUGIN_INSTALL_DIR=\"${CRANEGUARD_PLUGIN_INSTALL_DIR}\"")
 set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -2,6 +2,7 @@ add_executable(craneguard_cli
   craneguard_main.cc
   model_info_command.cc
   sample_command.cc
+  scan_command.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)

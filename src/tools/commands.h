@@ -7,5 +7,6 @@ namespace craneguard::tools {
 
 void AddModelInfoCommand(CLI::App* app);
 void AddSampleCommand(CLI::App* app);
+void AddScanCommand(CLI::App* app);
 
 }  // namespace craneguard::tools

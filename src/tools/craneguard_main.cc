@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   craneguard::tools::AddModelInfoCommand(&app);
   craneguard::tools::AddSampleCommand(&app);
+  craneguard::tools::AddScanCommand(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

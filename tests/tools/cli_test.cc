@@ -95,6 +95,30 @@ TEST(SampleCommand, SamplesAMeshFileDirectly) {
   EXPECT_EQ(j["points"], 500);
 }
 
+TEST(ScanCommand, SimulatesThePaperSceneAndWritesCloudAndMap) {
+  const std::string dir = test::TempDir("cli_scan");
+  const auto j = RunJson("scan " + test::SourcePath("models/scenes/paper.yaml") + " -o " + dir + "/env.ply --octomap " +
+                         dir + "/env.bt --json");
+  EXPECT_GT(j["raw_points"].get<int>(), j["points"].get<int>());
+  EXPECT_GE(j["points"].get<int>(), 5000);
+  EXPECT_LE(j["points"].get<int>(), 6000);
+  EXPECT_EQ(j["bounds_min"].size(), 3u);
+  EXPECT_EQ(j["bounds_max"].size(), 3u);
+  EXPECT_GT(j["seconds"].get<double>(), 0.0);
+  // The written files load back as an environment.
+  const auto from_ply = RunJson("scan --input " + dir + "/env.ply --spacing 0 --json");
+  EXPECT_EQ(from_ply["points"], j["points"]);
+  const auto from_bt = RunJson("scan --input " + dir + "/env.bt --json");
+  EXPECT_GT(from_bt["points"].get<int>(), 1000);
+}
+
+TEST(ScanCommand, FiltersARealScan) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  const auto j = RunJson("scan --input " + test::TestData("scans/pcl/table_scene_mug_stereo_textured.pcd") + " --spacing 0.02 --json");
+  EXPECT_LT(j["points"].get<int>(), j["raw_points"].get<int>());
+  EXPECT_GT(j["points"].get<int>(), 100);
+}
+
 TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
   const std::string dir = test::TempDir("cli_errors");
   std::ofstream(dir + "/broken.urdf") << "<robot name='x'><link name='a'></robot>";
@@ -108,7 +132,9 @@ TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
                         Case{"model-info " + dir + "/broken.urdf", "broken.urdf:1"},
                         Case{"sample " + dir + "/empty.obj", "empty.obj"},
                         Case{"sample " + test::CraneUrdf() + " -n 0", "-n 0"},
-                        Case{"sample " + test::CraneUrdf() + " --link nope", "nope"}}) {
+                        Case{"sample " + test::CraneUrdf() + " --link nope", "nope"},
+                        Case{"scan " + dir + "/absent.yaml", "absent.yaml"},
+                        Case{"scan --input " + dir + "/short.ply", "short.ply"}}) {
     const Result r = RunCli(c.args);
     EXPECT_NE(r.exit_code, 0) << c.args;
     EXPECT_THAT(r.out, AllOf(HasSubstr("craneguard: error:"), HasSubstr(c.must_contain))) << c.args;

@@ -1,0 +1,81 @@
+#pragma once
+/// @file
+/// The environment the distance queries see: a filtered cloud and an OctoMap, built from a
+/// simulated or real scan, and a live holder that merges new scans while queries keep using the
+/// previous version.
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "craneguard/environment/occupancy_map.h"
+#include "craneguard/environment/scene.h"
+
+namespace craneguard {
+
+/// One immutable version of the environment.
+struct EnvironmentModel {
+  PointCloud cloud;                        ///< W; the points the point backends use
+  std::shared_ptr<const octomap::OcTree> octree;  ///< W; may be null for clouds without origins
+  Aabb bounds;                             ///< of `cloud`
+  uint64_t version = 0;                    ///< increases with every merge
+  double built_at_s = 0;                   ///< steady-clock seconds when it was built (its age)
+};
+
+/// Point counts through the pipeline, and the time it took.
+struct EnvironmentReport {
+  std::size_t raw_points = 0;
+  std::size_t in_working_area = 0;
+  std::size_t after_self_filter = 0;
+  std::size_t points = 0;
+  double seconds = 0;
+};
+
+/// Which cloud the environment offers the backends.
+enum class EnvironmentCloudSource {
+  kFilteredScan,   ///< the scan, cropped, self-filtered and thinned (the paper's)
+  kOccupiedVoxels, ///< occupied OctoMap voxel centres (plus the unknown frontier if conservative)
+};
+
+struct EnvironmentOptions {
+  EnvironmentProcessing processing;
+  EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
+  bool build_octomap = true;
+};
+
+/// Crops, self-filters (against `crane_points_W`, may be null), thins, and builds the OctoMap.
+EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& options, const PointCloud* crane_points_W,
+                                  EnvironmentReport* report = nullptr);
+
+/// A real scan from a file: PLY/PCD/XYZ (points, with the same crop and thinning; the OctoMap
+/// marks the points occupied, as the file has no sensor origins) or .bt/.ot (the map, and its
+/// occupied voxel centres as the cloud).
+/// @throws LoadError naming the file.
+EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report = nullptr);
+
+/// Holds the current environment. Readers take a snapshot (a shared pointer) and keep using it;
+/// Merge builds the next version aside and swaps it in. Current() is lock-free.
+class LiveEnvironment {
+ public:
+  LiveEnvironment(EnvironmentModel initial, EnvironmentOptions options);
+
+  std::shared_ptr<const EnvironmentModel> Current() const { return std::atomic_load(&current_); }
+
+  /// Merges a new scan (self-filtered against `crane_points_W`) into a copy of the current
+  /// version and publishes it. Returns the seconds the rebuild took. Not real-time; one merge at
+  /// a time (serialised internally).
+  double Merge(const Scan& scan, const PointCloud* crane_points_W);
+
+ private:
+  EnvironmentOptions options_;
+  std::shared_ptr<const EnvironmentModel> current_;
+  std::vector<float> accumulated_;  // every filtered scan point so far, before thinning
+  std::mutex merge_mutex_;
+};
+
+/// Seconds on the steady clock (the time base of EnvironmentModel::built_at_s).
+double SteadySeconds();
+
+}  // namespace craneguard

@@ -1,0 +1,32 @@
+#pragma once
+/// @file
+/// A tilting 2D laser scanner simulated by ray casting (Embree) against triangle meshes.
+
+#include <cstdint>
+#include <vector>
+
+#include "craneguard/environment/scene.h"
+#include "craneguard/geometry/point_cloud.h"
+
+namespace craneguard {
+
+/// Every return of one sweep, with the sensor origin each was seen from (for OctoMap insertion).
+struct Scan {
+  PointCloud points;                      ///< in W
+  std::vector<int32_t> line;              ///< per point: its scan line
+  std::vector<Eigen::Vector3d> origins_W; ///< per scan line: the optical centre in W
+  std::vector<double> encoder_angle;      ///< per scan line: the tilt encoder reading, rad
+  std::size_t rays = 0;                   ///< beams cast, hit or not
+
+  /// Appends another scan (its lines after this one's).
+  void Append(const Scan& other);
+};
+
+/// Casts one full tilting sweep: lines at tilt_start, tilt_start + tilt_step, … ≤ tilt_end; in
+/// each, beams across the field of view at the angular resolution. Ranges get Gaussian noise,
+/// are quantised to the range resolution, and are dropped outside [min_range, max_range].
+/// Occlusion is real: a beam stops at the first surface it meets.
+/// @throws ArgumentError when `world_W` has no triangles.
+Scan SimulateScan(const TriangleMesh& world_W, const ScannerConfig& scanner);
+
+}  // namespace craneguard

@@ -1,0 +1,69 @@
+#pragma once
+/// @file
+/// The static world around the crane, from a scene YAML file (models/scenes/*.yaml): primitives
+/// and meshes with poses, the laser scanner, the working area and the processing settings.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "craneguard/geometry/box.h"
+#include "craneguard/geometry/triangle_mesh.h"
+
+namespace craneguard {
+
+/// A tilting 2D laser scanner (SICK LMS511 class, the paper's section IV). Frame S: x forward,
+/// y left, z up; the scan plane is S's x-y plane, tilted about S's y axis by the encoder angle.
+struct ScannerConfig {
+  Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();  ///< the tilt axis frame in W
+  Eigen::Vector3d p_SO_tilted = Eigen::Vector3d::Zero();   ///< optical centre O from the tilt axis, in the tilted frame
+  double angular_resolution = 0.25 * M_PI / 180;  ///< rad between beams of one scan line
+  double field_of_view = 190.0 * M_PI / 180;      ///< rad, centred on S's x axis
+  double scan_rate_hz = 25.0;                     ///< scan lines per second
+  double tilt_rate = 5.0 * M_PI / 180;            ///< rad/s of the tilt mechanism
+  double tilt_start = -10.0 * M_PI / 180;         ///< rad, encoder angle of the first line (positive tilts the beam down)
+  double tilt_end = 60.0 * M_PI / 180;            ///< rad, encoder angle of the last line
+  double min_range = 0.7;                         ///< m; closer returns are dropped
+  double max_range = 80.0;                        ///< m; no return beyond
+  double range_noise_sigma = 0.006;               ///< m, Gaussian statistical error
+  double range_resolution = 0.001;                ///< m, the quantum of the reported range
+  uint64_t seed = 1;
+
+  /// Encoder angle step between lines: tilt_rate / scan_rate_hz (0.2° for the paper's setting).
+  double tilt_step() const { return tilt_rate / scan_rate_hz; }
+};
+
+/// Processing of a scan into the environment cloud and map.
+struct EnvironmentProcessing {
+  Aabb working_area{Eigen::Vector3d(-10, -10, -1), Eigen::Vector3d(10, 10, 10)};  ///< W; points outside are cropped
+  double min_spacing = 0.03;      ///< m; downsample so no two points are closer
+  double octomap_resolution = 0.05;  ///< m, leaf size of the OctoMap
+  double octomap_max_range = 12.0;   ///< m; farther returns only carve free space up to this range
+  double self_filter_radius = 0.08;  ///< m; scan points this close to the crane's own cloud are removed
+  bool conservative_unknown = false;  ///< unknown cells in the working area next to free space count as occupied
+};
+
+struct SceneObject {
+  std::string name;
+  std::string type;        ///< "box", "cylinder", "plane" or "mesh"
+  TriangleMesh mesh_W;     ///< its surface in W
+  std::string source;      ///< the mesh file, for type "mesh"
+};
+
+struct Scene {
+  std::string name;
+  std::string file;
+  std::vector<SceneObject> objects;
+  ScannerConfig scanner;
+  EnvironmentProcessing processing;
+
+  /// Every object's surface in one mesh, in W.
+  TriangleMesh CombinedMesh() const;
+};
+
+/// @throws LoadError naming the file and key: unknown primitive or key, a missing mesh,
+///         non-positive sizes or resolutions, a scanner inside an obstacle.
+Scene LoadScene(const std::string& path);
+
+}  // namespace craneguard

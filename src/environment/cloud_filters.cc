@@ -1,0 +1,104 @@
+#include "craneguard/environment/cloud_filters.h"
+
+#include <cmath>
+#include <unordered_map>
+
+#include <nanoflann.hpp>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+namespace {
+
+struct CloudAdaptor {
+  const Eigen::Matrix3Xf* points;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, unsigned>;
+
+struct CellHash {
+  std::size_t operator()(const Eigen::Vector3i& c) const {
+    return (static_cast<std::size_t>(c.x()) * 73856093u) ^ (static_cast<std::size_t>(c.y()) * 19349663u) ^
+           (static_cast<std::size_t>(c.z()) * 83492791u);
+  }
+};
+
+}  // namespace
+
+std::vector<bool> InsideBox(const PointCloud& cloud, const Aabb& box) {
+  std::vector<bool> keep(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) keep[i] = box.Contains(cloud.points.col(static_cast<Eigen::Index>(i)).cast<double>());
+  return keep;
+}
+
+std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, double radius) {
+  std::vector<bool> keep(cloud.size(), true);
+  if (other.empty() || radius <= 0) return keep;
+  CloudAdaptor adaptor{&other.points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  const float r_sq = static_cast<float>(radius * radius);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    unsigned index;
+    float d_sq;
+    tree.knnSearch(cloud.points.col(static_cast<Eigen::Index>(i)).data(), 1, &index, &d_sq);
+    keep[i] = d_sq > r_sq;
+  }
+  return keep;
+}
+
+PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
+  CG_THROW_UNLESS(keep.size() == cloud.size(), "mask of ", keep.size(), " for ", cloud.size(), " points");
+  PointCloud out;
+  out.points.resize(3, static_cast<Eigen::Index>(std::count(keep.begin(), keep.end(), true)));
+  Eigen::Index k = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) out.points.col(k++) = cloud.points.col(static_cast<Eigen::Index>(i));
+  return out;
+}
+
+Scan SelectPoints(const Scan& scan, const std::vector<bool>& keep) {
+  Scan out;
+  out.points = SelectPoints(scan.points, keep);
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) out.line.push_back(scan.line[i]);
+  out.origins_W = scan.origins_W;
+  out.encoder_angle = scan.encoder_angle;
+  out.rays = scan.rays;
+  return out;
+}
+
+PointCloud ThinToMinSpacing(const PointCloud& cloud, double spacing) {
+  if (spacing <= 0) return cloud;
+  // Hash grid of cell size = spacing: a kept neighbour closer than `spacing` lies in one of the
+  // 27 cells around the point.
+  std::unordered_map<Eigen::Vector3i, std::vector<Eigen::Index>, CellHash> grid;
+  grid.reserve(cloud.size());
+  std::vector<Eigen::Index> kept;
+  const double s_sq = spacing * spacing;
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+    const Eigen::Vector3d p = cloud.points.col(i).cast<double>();
+    const Eigen::Vector3i cell = (p / spacing).array().floor().cast<int>();
+    bool near = false;
+    for (int dx = -1; dx <= 1 && !near; ++dx)
+      for (int dy = -1; dy <= 1 && !near; ++dy)
+        for (int dz = -1; dz <= 1 && !near; ++dz) {
+          const auto it = grid.find(cell + Eigen::Vector3i(dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (Eigen::Index j : it->second)
+            if ((cloud.points.col(j).cast<double>() - p).squaredNorm() < s_sq) { near = true; break; }
+        }
+    if (near) continue;
+    grid[cell].push_back(i);
+    kept.push_back(i);
+  }
+  PointCloud out;
+  out.points.resize(3, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) out.points.col(static_cast<Eigen::Index>(k)) = cloud.points.col(kept[k]);
+  return out;
+}
+
+}  // namespace craneguard

@@ -1,0 +1,130 @@
+#include "craneguard/environment/environment.h"
+
+#include <chrono>
+#include <filesystem>
+
+#include "craneguard/common/error.h"
+#include "craneguard/environment/cloud_filters.h"
+#include "craneguard/io/cloud_io.h"
+
+namespace craneguard {
+namespace {
+
+// The scan without the crane's own returns (the OctoMap takes all of it: beams through the
+// outside of the working area still carve free space), and that restricted to the working area
+// (the points the environment cloud is made from).
+struct FilteredScan {
+  Scan without_crane;
+  Scan in_area;
+};
+
+FilteredScan FilterScan(const Scan& scan, const EnvironmentProcessing& p, const PointCloud* crane_points_W,
+                        EnvironmentReport* report) {
+  std::vector<bool> far(scan.points.size(), true);
+  if (crane_points_W && !crane_points_W->empty()) far = FartherThan(scan.points, *crane_points_W, p.self_filter_radius);
+  const std::vector<bool> inside = InsideBox(scan.points, p.working_area);
+  std::vector<bool> keep(scan.points.size());
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = inside[i] && far[i];
+  if (report) {
+    report->raw_points = scan.points.size();
+    report->in_working_area = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), true));
+    report->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+  }
+  return {SelectPoints(scan, far), SelectPoints(scan, keep)};
+}
+
+PointCloud CloudFromMap(const EnvironmentModel& m, const EnvironmentOptions& o) {
+  return OccupiedVoxelCentres(*m.octree, o.processing.working_area, o.processing.conservative_unknown);
+}
+
+}  // namespace
+
+double SteadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& options, const PointCloud* crane_points_W,
+                                  EnvironmentReport* report) {
+  const double start = SteadySeconds();
+  EnvironmentReport local;
+  EnvironmentReport* r = report ? report : &local;
+  const FilteredScan filtered = FilterScan(scan, options.processing, crane_points_W, r);
+  EnvironmentModel m;
+  if (options.build_octomap || options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels) {
+    // The map covers the working area and a border of one metre around it.
+    const Aabb limit = options.processing.working_area.Inflated(1.0);
+    m.octree = BuildOctoMap(filtered.without_crane, options.processing.octomap_resolution,
+                            options.processing.octomap_max_range, &limit);
+  }
+  m.cloud = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels
+                ? CloudFromMap(m, options)
+                : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
+  m.bounds = Aabb::Of(m.cloud.points);
+  m.built_at_s = SteadySeconds();
+  r->points = m.cloud.size();
+  r->seconds = m.built_at_s - start;
+  return m;
+}
+
+EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report) {
+  const double start = SteadySeconds();
+  EnvironmentReport local;
+  EnvironmentReport* r = report ? report : &local;
+  const std::string ext = std::filesystem::path(path).extension().string();
+  EnvironmentModel m;
+  if (ext == ".bt" || ext == ".ot") {
+    m.octree = LoadOctoMap(path);
+    m.cloud = OccupiedVoxelCentres(*m.octree, options.processing.working_area, options.processing.conservative_unknown);
+    r->raw_points = r->in_working_area = r->after_self_filter = m.cloud.size();
+  } else {
+    CloudReadReport read;
+    const PointCloud raw = ReadPointCloud(path, &read);
+    r->raw_points = raw.size();
+    const PointCloud cropped = SelectPoints(raw, InsideBox(raw, options.processing.working_area));
+    r->in_working_area = r->after_self_filter = cropped.size();
+    m.cloud = ThinToMinSpacing(cropped, options.processing.min_spacing);
+    if (options.build_octomap) m.octree = OctoMapFromPoints(cropped, options.processing.octomap_resolution);
+  }
+  if (m.cloud.empty()) throw LoadError(path, "no points left inside the working area");
+  m.bounds = Aabb::Of(m.cloud.points);
+  m.built_at_s = SteadySeconds();
+  r->points = m.cloud.size();
+  r->seconds = m.built_at_s - start;
+  return m;
+}
+
+LiveEnvironment::LiveEnvironment(EnvironmentModel initial, EnvironmentOptions options)
+    : options_(std::move(options)), current_(std::make_shared<const EnvironmentModel>(std::move(initial))) {
+  const auto& c = current_->cloud.points;
+  accumulated_.assign(c.data(), c.data() + 3 * c.cols());
+}
+
+double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W) {
+  std::lock_guard<std::mutex> lock(merge_mutex_);
+  const double start = SteadySeconds();
+  const std::shared_ptr<const EnvironmentModel> old = Current();
+  auto next = std::make_shared<EnvironmentModel>();
+  const FilteredScan filtered = FilterScan(scan, options_.processing, crane_points_W, nullptr);
+  if (old->octree) {
+    auto tree = std::make_shared<octomap::OcTree>(*old->octree);
+    const Aabb limit = options_.processing.working_area.Inflated(1.0);
+    InsertScan(filtered.without_crane, tree.get(), options_.processing.octomap_max_range, &limit);
+    next->octree = tree;
+  }
+  if (options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree) {
+    next->cloud = CloudFromMap(*next, options_);
+  } else {
+    const auto& p = filtered.in_area.points.points;
+    accumulated_.insert(accumulated_.end(), p.data(), p.data() + 3 * p.cols());
+    PointCloud all;
+    all.points = Eigen::Map<const Eigen::Matrix3Xf>(accumulated_.data(), 3, static_cast<Eigen::Index>(accumulated_.size() / 3));
+    next->cloud = ThinToMinSpacing(all, options_.processing.min_spacing);
+  }
+  next->bounds = Aabb::Of(next->cloud.points);
+  next->version = old->version + 1;
+  next->built_at_s = SteadySeconds();
+  std::atomic_store(&current_, std::shared_ptr<const EnvironmentModel>(std::move(next)));
+  return SteadySeconds() - start;
+}
+
+}  // namespace craneguard

@@ -1,0 +1,175 @@
+#include "craneguard/environment/occupancy_map.h"
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include <octomap/AbstractOcTree.h>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+
+namespace {
+
+// Clips the segment from a to b to the box (slab method); false when it misses the box.
+bool ClipSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, Eigen::Vector3d* a_out,
+                 Eigen::Vector3d* b_out) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = b - a;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(d[i]) < 1e-12) {
+      if (a[i] < box.min[i] || a[i] > box.max[i]) return false;
+      continue;
+    }
+    double lo = (box.min[i] - a[i]) / d[i], hi = (box.max[i] - a[i]) / d[i];
+    if (lo > hi) std::swap(lo, hi);
+    t0 = std::max(t0, lo);
+    t1 = std::min(t1, hi);
+    if (t0 > t1) return false;
+  }
+  *a_out = a + t0 * d;
+  *b_out = a + t1 * d;
+  return true;
+}
+
+octomap::point3d ToOcto(const Eigen::Vector3d& p) {
+  return octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+}
+
+}  // namespace
+
+void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb* limit) {
+  const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
+  const Aabb& box = limit && !limit->empty() ? *limit : everywhere;
+  std::vector<std::vector<Eigen::Index>> lines(scan.origins_W.size());
+  for (std::size_t i = 0; i < scan.line.size(); ++i) lines[static_cast<std::size_t>(scan.line[i])].push_back(static_cast<Eigen::Index>(i));
+  octomap::KeyRay ray;
+  for (std::size_t l = 0; l < lines.size(); ++l) {
+    const Eigen::Vector3d& o = scan.origins_W[l];
+    octomap::KeySet free_cells, occupied_cells;
+    for (Eigen::Index i : lines[l]) {
+      Eigen::Vector3d p = scan.points.points.col(i).cast<double>();
+      bool hit = true;
+      if (max_range > 0 && (p - o).norm() > max_range) {
+        p = o + max_range * (p - o).normalized();
+        hit = false;
+      }
+      hit = hit && box.Contains(p);
+      Eigen::Vector3d a, b;
+      if (ClipSegment(o, p, box, &a, &b) && tree->computeRayKeys(ToOcto(a), ToOcto(b), ray))
+        free_cells.insert(ray.begin(), ray.end());
+      if (hit) occupied_cells.insert(tree->coordToKey(ToOcto(p)));
+    }
+    for (const auto& k : free_cells)
+      if (!occupied_cells.count(k)) tree->updateNode(k, false, true);
+    for (const auto& k : occupied_cells) tree->updateNode(k, true, true);
+  }
+  tree->updateInnerOccupancy();
+}
+
+std::shared_ptr<octomap::OcTree> BuildOctoMap(const Scan& scan, double resolution, double max_range, const Aabb* limit) {
+  CG_THROW_UNLESS(resolution > 0, "the OctoMap resolution must be > 0 m, got ", resolution);
+  auto tree = std::make_shared<octomap::OcTree>(resolution);
+  InsertScan(scan, tree.get(), max_range, limit);
+  return tree;
+}
+
+std::shared_ptr<octomap::OcTree> OctoMapFromPoints(const PointCloud& cloud, double resolution) {
+  CG_THROW_UNLESS(resolution > 0, "the OctoMap resolution must be > 0 m, got ", resolution);
+  auto tree = std::make_shared<octomap::OcTree>(resolution);
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
+    tree->updateNode(octomap::point3d(cloud.points(0, i), cloud.points(1, i), cloud.points(2, i)), true, true);
+  tree->updateInnerOccupancy();
+  return tree;
+}
+
+void SaveOctoMap(const octomap::OcTree& tree, const std::string& path) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  bool ok = false;
+  if (ext == ".bt") ok = const_cast<octomap::OcTree&>(tree).writeBinary(path);
+  else if (ext == ".ot") ok = tree.write(path);
+  else throw LoadError(path, "unknown OctoMap extension '" + ext + "' (expected .bt or .ot)");
+  if (!ok) throw LoadError(path, "cannot write the OctoMap");
+}
+
+std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw LoadError(path, "no such OctoMap file");
+  const std::string ext = std::filesystem::path(path).extension().string();
+  std::ifstream in(path, std::ios::binary);
+  std::string first;
+  std::getline(in, first);
+  in.seekg(0);
+  if (ext == ".bt") {
+    if (first.rfind("# Octomap OcTree binary file", 0) != 0) throw LoadError(path, "not an OctoMap binary (.bt) file");
+    auto tree = std::make_shared<octomap::OcTree>(0.1);
+    if (!tree->readBinary(in)) throw LoadError(path, "malformed or truncated OctoMap binary file");
+    return tree;
+  }
+  if (ext == ".ot") {
+    if (first.rfind("# Octomap OcTree file", 0) != 0) throw LoadError(path, "not an OctoMap (.ot) file");
+    std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(in));
+    auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
+    if (!oc) throw LoadError(path, "malformed, truncated or not an OcTree (only OcTree maps are supported)");
+    tree.release();
+    return std::shared_ptr<octomap::OcTree>(oc);
+  }
+  throw LoadError(path, "unknown OctoMap extension '" + ext + "' (expected .bt or .ot)");
+}
+
+CellState CellAt(const octomap::OcTree& tree, const Eigen::Vector3d& p_W) {
+  const octomap::OcTreeNode* node = tree.search(p_W.x(), p_W.y(), p_W.z());
+  if (!node) return CellState::kUnknown;
+  return tree.isNodeOccupied(node) ? CellState::kOccupied : CellState::kFree;
+}
+
+PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown) {
+  const double res = tree.getResolution();
+  std::vector<float> xyz;
+  auto add = [&](const octomap::point3d& c) {
+    if (!area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z()))) return;
+    xyz.insert(xyz.end(), {c.x(), c.y(), c.z()});
+  };
+  const octomap::point3d lo(static_cast<float>(area.min.x()), static_cast<float>(area.min.y()), static_cast<float>(area.min.z()));
+  const octomap::point3d hi(static_cast<float>(area.max.x()), static_cast<float>(area.max.y()), static_cast<float>(area.max.z()));
+  std::set<octomap::OcTreeKey, bool (*)(const octomap::OcTreeKey&, const octomap::OcTreeKey&)> unknown(
+      [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+        return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
+      });
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs_bbx(lo, hi), end = tree.end_leafs_bbx(); it != end; ++it) {
+    const unsigned span = 1u << (max_depth - it.getDepth());  // leaf size in finest cells
+    octomap::OcTreeKey base = it.getIndexKey();
+    if (tree.isNodeOccupied(*it)) {
+      // A coarse occupied leaf stands for span³ occupied cells: emit each one's centre.
+      for (unsigned i = 0; i < span; ++i)
+        for (unsigned j = 0; j < span; ++j)
+          for (unsigned k = 0; k < span; ++k)
+            add(tree.keyToCoord(octomap::OcTreeKey(base[0] + i, base[1] + j, base[2] + k)));
+      continue;
+    }
+    if (!conservative_unknown) continue;
+    // Free leaf: its unknown face neighbours are the frontier of what was seen.
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int side = 0; side < 2; ++side) {
+        for (unsigned i = 0; i < span; ++i) {
+          for (unsigned j = 0; j < span; ++j) {
+            octomap::OcTreeKey k = base;
+            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+            k[u] = static_cast<octomap::key_type>(base[u] + i);
+            k[v] = static_cast<octomap::key_type>(base[v] + j);
+            k[axis] = static_cast<octomap::key_type>(side == 0 ? base[axis] - 1 : base[axis] + span);
+            if (tree.search(k) == nullptr) unknown.insert(k);
+          }
+        }
+      }
+    }
+  }
+  for (const auto& k : unknown) add(tree.keyToCoord(k));
+  (void)res;
+  PointCloud cloud;
+  cloud.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+  return cloud;
+}
+
+}  // namespace craneguard

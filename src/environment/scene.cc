@@ -1,0 +1,164 @@
+#include "craneguard/environment/scene.h"
+
+#include <cmath>
+
+#include "common/yaml_reader.h"
+#include "craneguard/common/error.h"
+#include "craneguard/io/mesh_io.h"
+
+namespace craneguard {
+namespace {
+
+using internal::YamlReader;
+
+double Positive(const YamlReader& r, const std::string& key, double fallback) {
+  const double v = r.Double(key, fallback);
+  if (!(v > 0)) throw LoadError(r.Where(key), "must be > 0, got " + std::to_string(v));
+  return v;
+}
+
+double Degrees(const YamlReader& r, const std::string& key, double fallback_rad) {
+  return r.Double(key, fallback_rad * 180 / M_PI) * M_PI / 180;
+}
+
+// Inside a closed mesh: a ray along +x crosses its surface an odd number of times.
+bool Inside(const TriangleMesh& mesh, const Eigen::Vector3d& p) {
+  int crossings = 0;
+  const Eigen::Vector3d dir = Eigen::Vector3d(1.0, 1e-7, 2e-7).normalized();  // off-axis: no edge hits
+  for (Eigen::Index t = 0; t < mesh.triangles.cols(); ++t) {
+    const Eigen::Vector3d a = mesh.vertices.col(mesh.triangles(0, t)), b = mesh.vertices.col(mesh.triangles(1, t)),
+                          c = mesh.vertices.col(mesh.triangles(2, t));
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, h = dir.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-14) continue;
+    const Eigen::Vector3d s = p - a;
+    const double u = s.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = dir.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    if (e2.dot(q) / det > 0) ++crossings;
+  }
+  return crossings % 2 == 1;
+}
+
+SceneObject ReadObject(const YamlReader& r, int index) {
+  SceneObject o;
+  o.name = r.String("name", "object" + std::to_string(index));
+  o.type = r.String("type");
+  const Eigen::Isometry3d X_WO = r.Pose("pose");
+  if (o.type == "box") {
+    r.CheckKeys({"name", "type", "pose", "size"});
+    const Eigen::Vector3d size = r.Vector3("size");
+    if ((size.array() <= 0).any()) throw LoadError(r.Where("size"), "every side must be > 0 m");
+    o.mesh_W.Append(MakeBoxMesh(size), X_WO);
+  } else if (o.type == "cylinder") {
+    r.CheckKeys({"name", "type", "pose", "radius", "length"});
+    o.mesh_W.Append(MakeCylinderMesh(Positive(r, "radius", 0), Positive(r, "length", 0), 48), X_WO);
+  } else if (o.type == "plane") {
+    // A square patch of the plane z = 0 of its pose, `size` on a side; one-sided geometry is
+    // enough for rays and distances from above.
+    r.CheckKeys({"name", "type", "pose", "size"});
+    const double s = Positive(r, "size", 0) / 2;
+    TriangleMesh quad;
+    quad.vertices.resize(3, 4);
+    quad.vertices << -s, s, s, -s, -s, -s, s, s, 0, 0, 0, 0;
+    quad.triangles.resize(3, 2);
+    quad.triangles << 0, 0, 1, 2, 2, 3;
+    o.mesh_W.Append(quad, X_WO);
+  } else if (o.type == "mesh") {
+    r.CheckKeys({"name", "type", "pose", "file", "scale"});
+    o.source = r.ResolvePath(r.String("file"));
+    TriangleMesh m;
+    try {
+      m = LoadMesh(o.source);
+    } catch (const LoadError& e) {
+      throw LoadError(r.Where("file"), e.what());
+    }
+    const Eigen::Vector3d scale = r.Vector3("scale", Eigen::Vector3d::Ones());
+    if ((scale.array() <= 0).any()) throw LoadError(r.Where("scale"), "must be > 0");
+    m.vertices = scale.asDiagonal() * m.vertices;
+    o.mesh_W.Append(m, X_WO);
+  } else {
+    throw LoadError(r.Where("type"), "unknown primitive '" + o.type + "' (expected box, cylinder, plane or mesh)");
+  }
+  return o;
+}
+
+ScannerConfig ReadScanner(const YamlReader& r) {
+  r.CheckKeys({"pose", "optical_offset", "angular_resolution_deg", "field_of_view_deg", "scan_rate_hz",
+               "tilt_rate_deg_s", "tilt_start_deg", "tilt_end_deg", "min_range", "max_range", "range_noise_sigma",
+               "range_resolution", "seed"});
+  ScannerConfig s;
+  s.X_WS = r.Pose("pose");
+  s.p_SO_tilted = r.Vector3("optical_offset", s.p_SO_tilted);
+  s.angular_resolution = Degrees(r, "angular_resolution_deg", s.angular_resolution);
+  s.field_of_view = Degrees(r, "field_of_view_deg", s.field_of_view);
+  s.scan_rate_hz = Positive(r, "scan_rate_hz", s.scan_rate_hz);
+  s.tilt_rate = Degrees(r, "tilt_rate_deg_s", s.tilt_rate);
+  s.tilt_start = Degrees(r, "tilt_start_deg", s.tilt_start);
+  s.tilt_end = Degrees(r, "tilt_end_deg", s.tilt_end);
+  s.min_range = r.Double("min_range", s.min_range);
+  s.max_range = Positive(r, "max_range", s.max_range);
+  s.range_noise_sigma = r.Double("range_noise_sigma", s.range_noise_sigma);
+  s.range_resolution = r.Double("range_resolution", s.range_resolution);
+  s.seed = static_cast<uint64_t>(r.Int("seed", 1));
+  if (!(s.angular_resolution > 0)) throw LoadError(r.Where("angular_resolution_deg"), "must be > 0");
+  if (!(s.field_of_view > 0 && s.field_of_view <= 2 * M_PI)) throw LoadError(r.Where("field_of_view_deg"), "must be in (0, 360]");
+  if (!(s.tilt_rate > 0)) throw LoadError(r.Where("tilt_rate_deg_s"), "must be > 0");
+  if (!(s.tilt_end > s.tilt_start)) throw LoadError(r.Where("tilt_end_deg"), "must be above tilt_start_deg");
+  if (!(s.min_range >= 0 && s.min_range < s.max_range)) throw LoadError(r.Where("min_range"), "must be in [0, max_range)");
+  if (!(s.range_noise_sigma >= 0)) throw LoadError(r.Where("range_noise_sigma"), "must be ≥ 0");
+  if (!(s.range_resolution >= 0)) throw LoadError(r.Where("range_resolution"), "must be ≥ 0");
+  return s;
+}
+
+EnvironmentProcessing ReadProcessing(const YamlReader& r) {
+  r.CheckKeys({"working_area", "min_spacing", "octomap_resolution", "octomap_max_range", "self_filter_radius", "conservative_unknown"});
+  EnvironmentProcessing p;
+  if (r.Has("working_area")) {
+    const YamlReader w = r.Child("working_area");
+    w.CheckKeys({"min", "max"});
+    p.working_area = {w.Vector3("min"), w.Vector3("max")};
+    if (p.working_area.empty()) throw LoadError(w.Where(), "min must be below max on every axis");
+  }
+  p.min_spacing = r.Double("min_spacing", p.min_spacing);
+  if (!(p.min_spacing >= 0)) throw LoadError(r.Where("min_spacing"), "must be ≥ 0 m (0 keeps every point)");
+  p.octomap_resolution = Positive(r, "octomap_resolution", p.octomap_resolution);
+  p.octomap_max_range = Positive(r, "octomap_max_range", p.octomap_max_range);
+  p.self_filter_radius = r.Double("self_filter_radius", p.self_filter_radius);
+  if (!(p.self_filter_radius >= 0)) throw LoadError(r.Where("self_filter_radius"), "must be ≥ 0 m");
+  p.conservative_unknown = r.Bool("conservative_unknown", p.conservative_unknown);
+  return p;
+}
+
+}  // namespace
+
+TriangleMesh Scene::CombinedMesh() const {
+  TriangleMesh all;
+  for (const auto& o : objects) all.Append(o.mesh_W, Eigen::Isometry3d::Identity());
+  return all;
+}
+
+Scene LoadScene(const std::string& path) {
+  const YamlReader root_file = YamlReader::LoadFile(path);
+  const YamlReader root = root_file.Has("scene") ? root_file.Child("scene") : root_file;
+  root.CheckKeys({"name", "objects", "scanner", "processing"});
+  Scene scene;
+  scene.file = path;
+  scene.name = root.String("name", "scene");
+  const YamlReader objects = root.Child("objects");
+  if (!objects.IsSequence() || objects.size() == 0) throw LoadError(objects.Where(), "expected a non-empty list of objects");
+  for (std::size_t i = 0; i < objects.size(); ++i) scene.objects.push_back(ReadObject(objects[i], static_cast<int>(i)));
+  if (root.Has("scanner")) scene.scanner = ReadScanner(root.Child("scanner"));
+  if (root.Has("processing")) scene.processing = ReadProcessing(root.Child("processing"));
+  const Eigen::Vector3d p_WO = scene.scanner.X_WS.translation();
+  for (const auto& o : scene.objects) {
+    if (o.type != "plane" && Inside(o.mesh_W, p_WO))
+      throw LoadError(root.Where("scanner.pose"), "the scanner at (" + std::to_string(p_WO.x()) + ", " + std::to_string(p_WO.y()) +
+                                                      ", " + std::to_string(p_WO.z()) + ") is inside object '" + o.name + "'");
+  }
+  return scene;
+}
+
+}  // namespace craneguard

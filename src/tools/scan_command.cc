@@ -1,0 +1,110 @@
+// craneguard scan SCENE.yaml -o env.ply --octomap env.bt: the simulated tilting laser scan of a
+// scene, filtered into the environment cloud; or, with --input, the same filters on a real scan.
+
+#include <iomanip>
+#include <iostream>
+
+#include "commands.h"
+#include "json_util.h"
+#include "craneguard/common/error.h"
+#include "craneguard/environment/environment.h"
+#include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/io/cloud_io.h"
+
+namespace craneguard::tools {
+namespace {
+
+struct ScanArgs {
+  std::string scene;
+  std::string input;
+  std::string output;
+  std::string octomap;
+  double resolution = 0;
+  double spacing = -1;
+  bool voxels = false;
+  bool conservative = false;
+  bool json = false;
+};
+
+void Run(const ScanArgs& args) {
+  const double start = SteadySeconds();
+  EnvironmentOptions options;
+  Scene scene;
+  if (!args.scene.empty()) {
+    scene = LoadScene(args.scene);
+    options.processing = scene.processing;
+  }
+  if (args.resolution != 0) {
+    if (!(args.resolution > 0)) throw ArgumentError("--resolution " + std::to_string(args.resolution) + ": must be > 0 m");
+    options.processing.octomap_resolution = args.resolution;
+  }
+  if (args.spacing >= 0) options.processing.min_spacing = args.spacing;
+  if (args.conservative) options.processing.conservative_unknown = true;
+  options.cloud_source = args.voxels ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan;
+  options.build_octomap = !args.octomap.empty() || args.voxels;
+
+  EnvironmentReport report;
+  EnvironmentModel env;
+  std::size_t rays = 0, lines = 0;
+  if (!args.input.empty()) {
+    env = LoadEnvironment(args.input, options, &report);
+  } else {
+    if (args.scene.empty()) throw ArgumentError("give a SCENE.yaml to simulate, or --input FILE for a real scan");
+    const Scan scan = SimulateScan(scene.CombinedMesh(), scene.scanner);
+    rays = scan.rays;
+    lines = scan.origins_W.size();
+    env = BuildEnvironment(scan, options, nullptr, &report);
+  }
+  if (!args.output.empty()) WritePly(args.output, env.cloud);
+  if (!args.octomap.empty()) {
+    if (!env.octree) throw ArgumentError("no OctoMap was built");
+    SaveOctoMap(*env.octree, args.octomap);
+  }
+  const double seconds = SteadySeconds() - start;
+  const Eigen::Vector3d lo = env.bounds.min, hi = env.bounds.max;
+  if (args.json) {
+    nlohmann::json j;
+    j["scene"] = args.scene.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.scene);
+    j["input"] = args.input.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.input);
+    j["rays"] = rays;
+    j["scan_lines"] = lines;
+    j["raw_points"] = report.raw_points;
+    j["in_working_area"] = report.in_working_area;
+    j["after_self_filter"] = report.after_self_filter;
+    j["points"] = report.points;
+    j["bounds_min"] = Vec3(lo);
+    j["bounds_max"] = Vec3(hi);
+    j["octomap_resolution"] = options.processing.octomap_resolution;
+    j["octomap_leaves"] = env.octree ? env.octree->getNumLeafNodes() : 0;
+    j["build_seconds"] = report.seconds;
+    j["seconds"] = seconds;
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << std::fixed << std::setprecision(3);
+  if (rays) std::cout << "rays " << rays << " in " << lines << " scan lines\n";
+  std::cout << "raw points " << report.raw_points << ", in working area " << report.in_working_area << ", after self-filter "
+            << report.after_self_filter << ", environment points " << report.points << "\n"
+            << "bounds [" << lo.transpose() << "] .. [" << hi.transpose() << "] m\n";
+  if (env.octree) std::cout << "octomap " << env.octree->getNumLeafNodes() << " leaves at " << options.processing.octomap_resolution << " m\n";
+  std::cout << "time " << seconds << " s (filtering and map " << report.seconds << " s)\n";
+}
+
+}  // namespace
+
+void AddScanCommand(CLI::App* app) {
+  auto args = std::make_shared<ScanArgs>();
+  CLI::App* cmd = app->add_subcommand("scan", "Simulate a tilting laser scan of a scene (or load a real one) and filter it");
+  cmd->add_option("scene", args->scene, "Scene YAML (models/scenes/*.yaml)");
+  cmd->add_option("--input", args->input, "A real scan instead: PLY, PCD, XYZ or an OctoMap .bt/.ot");
+  cmd->add_option("-o,--output", args->output, "Environment cloud (.ply)");
+  cmd->add_option("--octomap", args->octomap, "OctoMap to write (.bt or .ot)");
+  cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)");
+  cmd->add_option("--spacing", args->spacing, "Minimum point spacing, m (overrides the scene)");
+  cmd->add_flag("--voxels", args->voxels, "Use occupied voxel centres as the environment cloud");
+  cmd->add_flag("--conservative", args->conservative, "Treat unknown voxels bordering free space as occupied");
+  cmd->add_flag("--json", args->json, "Print one JSON object");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace craneguard::tools

@@ -1,0 +1,245 @@
+#include "craneguard/environment/environment.h"
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/environment/cloud_filters.h"
+#include "craneguard/environment/scanner_simulation.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+std::string PaperScene() { return test::SourcePath("models/scenes/paper.yaml"); }
+
+std::size_t CountIn(const PointCloud& cloud, const Aabb& box) {
+  const auto keep = InsideBox(cloud, box);
+  return static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+}
+
+class PaperSceneTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = new Scene(LoadScene(PaperScene()));
+    scan_ = new Scan(SimulateScan(scene_->CombinedMesh(), scene_->scanner));
+    EnvironmentOptions options;
+    options.processing = scene_->processing;
+    env_ = new EnvironmentModel(BuildEnvironment(*scan_, options, nullptr, &report_));
+  }
+  static void TearDownTestSuite() {
+    delete env_;
+    delete scan_;
+    delete scene_;
+  }
+  static Scene* scene_;
+  static Scan* scan_;
+  static EnvironmentModel* env_;
+  static EnvironmentReport report_;
+};
+Scene* PaperSceneTest::scene_ = nullptr;
+Scan* PaperSceneTest::scan_ = nullptr;
+EnvironmentModel* PaperSceneTest::env_ = nullptr;
+EnvironmentReport PaperSceneTest::report_;
+
+TEST_F(PaperSceneTest, GivesAboutThePapersPointCountWithMinimumSpacing) {
+  EXPECT_GE(env_->cloud.size(), 5000u);
+  EXPECT_LE(env_->cloud.size(), 6000u);
+  EXPECT_GT(report_.raw_points, env_->cloud.size());
+  // No two points closer than 3 cm (checked on a sample of pairs would miss some: check all).
+  const auto& p = env_->cloud.points;
+  for (Eigen::Index i = 0; i < p.cols(); ++i)
+    ASSERT_GE((p.colwise() - p.col(i)).colwise().squaredNorm().array().segment(i + 1, p.cols() - i - 1).minCoeff(), 0.03f * 0.03f - 1e-7f)
+        << i;
+}
+
+TEST_F(PaperSceneTest, LeavesAShadowBehindTheObstacle) {
+  // The obstacle spans x 2.8..3.8, y -0.5..0.5; the scanner stands at (2.2, -3.2). Behind the
+  // obstacle as seen from there (its +y side, on the floor), nothing can be seen.
+  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(3.0, 0.6, -0.05), Eigen::Vector3d(3.7, 1.5, 0.05)}), 0u);
+  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(2.9, 0.49, 0.05), Eigen::Vector3d(3.8, 0.6, 1.45)}), 0u)
+      << "the back face must be unseen";
+  // The near face (y = -0.5) is seen densely; the far floor beside it is not.
+  const std::size_t near_face = CountIn(env_->cloud, {Eigen::Vector3d(2.9, -0.55, 0.1), Eigen::Vector3d(3.7, -0.45, 1.4)});
+  const double near_density = near_face / (0.8 * 1.3);
+  const std::size_t far_floor = CountIn(env_->cloud, {Eigen::Vector3d(4.0, 0.8, -0.05), Eigen::Vector3d(4.6, 1.6, 0.05)});
+  const double far_density = far_floor / (0.6 * 0.8);
+  EXPECT_GT(near_density, 2.0 * far_density) << near_density << " vs " << far_density << " points/m²";
+}
+
+TEST_F(PaperSceneTest, RawScanIsDenserNearTheScanner) {
+  // Two 0.4 m floor patches on one bearing from the scanner (110°, clear of the obstacle), at
+  // 2 m and 5 m: points per m² fall with range.
+  const std::size_t near = CountIn(scan_->points, {Eigen::Vector3d(1.32, -1.52, -0.05), Eigen::Vector3d(1.72, -1.12, 0.05)});
+  const std::size_t far = CountIn(scan_->points, {Eigen::Vector3d(0.29, 1.30, -0.05), Eigen::Vector3d(0.69, 1.70, 0.05)});
+  EXPECT_GT(far, 0u);
+  EXPECT_GT(near, 3 * far);
+}
+
+TEST_F(PaperSceneTest, ScannerGeometryMatchesThePaper) {
+  // 0.25° beams over 190°, 0.2° between lines at 5°/s and 25 Hz.
+  EXPECT_NEAR(scene_->scanner.tilt_step() * 180 / M_PI, 0.2, 1e-12);
+  const std::size_t beams = 761;
+  EXPECT_EQ(scan_->rays, beams * scan_->origins_W.size());
+  for (std::size_t l = 1; l < scan_->encoder_angle.size(); ++l)
+    ASSERT_NEAR(scan_->encoder_angle[l] - scan_->encoder_angle[l - 1], 0.2 * M_PI / 180, 1e-12);
+  // Every point carries the origin it was seen from, within the sensor's range of it.
+  for (std::size_t i = 0; i < scan_->line.size(); i += 97) {
+    const double r = (scan_->points.points.col(static_cast<Eigen::Index>(i)).cast<double>() -
+                      scan_->origins_W[static_cast<std::size_t>(scan_->line[i])]).norm();
+    ASSERT_GE(r, scene_->scanner.min_range - 1e-3);
+    ASSERT_LE(r, scene_->scanner.max_range);
+  }
+}
+
+TEST_F(PaperSceneTest, OctoMapCarvesFreeSpaceAndLeavesTheShadowUnknown) {
+  ASSERT_TRUE(env_->octree);
+  const octomap::OcTree& tree = *env_->octree;
+  EXPECT_EQ(CellAt(tree, {3.3, -0.52, 0.75}), CellState::kOccupied);  // the seen face
+  EXPECT_EQ(CellAt(tree, {3.0, -1.5, 1.0}), CellState::kFree);        // between scanner and obstacle
+  EXPECT_EQ(CellAt(tree, {3.3, 0.0, 0.75}), CellState::kUnknown);     // inside the obstacle
+  EXPECT_EQ(CellAt(tree, {3.3, 1.0, 0.3}), CellState::kUnknown);      // in its shadow
+  // The round trip through .bt keeps every cell's state.
+  const std::string dir = test::TempDir("octomap_round_trip");
+  for (const char* name : {"/m.bt", "/m.ot"}) {
+    SaveOctoMap(tree, dir + name);
+    const auto back = LoadOctoMap(dir + name);
+    EXPECT_EQ(back->getResolution(), tree.getResolution());
+    EXPECT_EQ(back->getNumLeafNodes(), tree.getNumLeafNodes());
+    for (const Eigen::Vector3d p : {Eigen::Vector3d(3.3, -0.52, 0.75), Eigen::Vector3d(3.0, -1.5, 1.0), Eigen::Vector3d(3.3, 1.0, 0.3)})
+      EXPECT_EQ(CellAt(*back, p), CellAt(tree, p)) << name;
+  }
+}
+
+TEST_F(PaperSceneTest, ConservativeUnknownFillsTheShadow) {
+  EnvironmentOptions options;
+  options.processing = scene_->processing;
+  const PointCloud plain = OccupiedVoxelCentres(*env_->octree, options.processing.working_area, false);
+  const PointCloud cautious = OccupiedVoxelCentres(*env_->octree, options.processing.working_area, true);
+  // Unseen space is bounded by the frontier of the carved free space: the surface of the
+  // shadow volume behind the obstacle, which the plain map leaves open.
+  const Aabb shadow{Eigen::Vector3d(3.0, 0.6, -0.05), Eigen::Vector3d(3.7, 1.5, 1.6)};
+  EXPECT_EQ(CountIn(plain, shadow), 0u);
+  EXPECT_GT(CountIn(cautious, shadow), 50u);
+  EXPECT_GT(cautious.size(), plain.size());
+}
+
+TEST(SimpleScene, FreeOccupiedAndUnknownWhereExpected) {
+  // A wall 5 m in front of a level scanner: free up to it, occupied at it, unknown behind.
+  const std::string dir = test::TempDir("simple_scene");
+  std::ofstream(dir + "/wall.yaml") << R"(scene:
+  objects:
+    - {name: wall, type: box, size: [0.2, 6.0, 4.0], pose: {xyz: [5.1, 0, 0]}}
+  scanner:
+    pose: {xyz: [0, 0, 0]}
+    tilt_start_deg: -20
+    tilt_end_deg: 20
+    range_noise_sigma: 0
+)";
+  const Scene scene = LoadScene(dir + "/wall.yaml");
+  const Scan scan = SimulateScan(scene.CombinedMesh(), scene.scanner);
+  const auto tree = BuildOctoMap(scan, 0.1);
+  EXPECT_EQ(CellAt(*tree, {2.5, 0.0, 0.0}), CellState::kFree);
+  EXPECT_EQ(CellAt(*tree, {5.02, 0.0, 0.0}), CellState::kOccupied);
+  EXPECT_EQ(CellAt(*tree, {6.5, 0.0, 0.0}), CellState::kUnknown);
+  EXPECT_EQ(CellAt(*tree, {-2.0, 0.0, 3.0}), CellState::kUnknown);  // never in view
+}
+
+TEST(LoadEnvironment, RealScanFromAnotherProjectLoadsAndFilters) {
+  CG_SKIP_WITHOUT_TESTDATA();
+  EnvironmentOptions options;
+  options.processing.working_area = {Eigen::Vector3d::Constant(-100), Eigen::Vector3d::Constant(100)};
+  options.processing.min_spacing = 0.05;
+  EnvironmentReport report;
+  const EnvironmentModel env = LoadEnvironment(test::TestData("scans/pcl_data/room_scan1.pcd"), options, &report);
+  EXPECT_EQ(report.raw_points, 112586u);
+  EXPECT_GT(env.cloud.size(), 1000u);
+  EXPECT_LT(env.cloud.size(), report.raw_points);
+  ASSERT_TRUE(env.octree);
+  // A tighter working area crops.
+  options.processing.working_area = {env.bounds.min, env.bounds.center()};
+  EXPECT_LT(LoadEnvironment(test::TestData("scans/pcl_data/room_scan1.pcd"), options).cloud.size(), env.cloud.size());
+}
+
+TEST(LiveEnvironment, MergesANewScanWhileReadersKeepTheOldVersion) {
+  const Scene scene = LoadScene(PaperScene());
+  ScannerConfig first = scene.scanner;
+  first.tilt_end = 20 * M_PI / 180;
+  ScannerConfig second = scene.scanner;
+  second.tilt_start = 20 * M_PI / 180;
+  EnvironmentOptions options;
+  options.processing = scene.processing;
+  LiveEnvironment live(BuildEnvironment(SimulateScan(scene.CombinedMesh(), first), options, nullptr), options);
+  const auto before = live.Current();
+  std::atomic<bool> stop{false};
+  std::atomic<std::size_t> reads{0};
+  std::thread reader([&] {
+    while (!stop) {
+      const auto snapshot = live.Current();
+      ASSERT_FALSE(snapshot->cloud.empty());
+      ++reads;
+    }
+  });
+  const double seconds = live.Merge(SimulateScan(scene.CombinedMesh(), second), nullptr);
+  stop = true;
+  reader.join();
+  const auto after = live.Current();
+  EXPECT_EQ(after->version, before->version + 1);
+  EXPECT_GT(after->cloud.size(), before->cloud.size());
+  EXPECT_GT(seconds, 0.0);
+  EXPECT_GT(reads.load(), 0u);
+  EXPECT_EQ(before->version, 0u);  // the old snapshot is untouched
+}
+
+TEST(LoadScene, BadFilesNameTheFileAndKey) {
+  const std::string dir = test::TempDir("bad_scenes");
+  auto message = [&](const std::string& name, const std::string& body) {
+    std::ofstream(dir + "/" + name) << body;
+    try {
+      LoadScene(dir + "/" + name);
+    } catch (const LoadError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("prim.yaml", "scene:\n  objects:\n    - {type: pyramid, size: [1, 1, 1]}\n"),
+              AllOf(HasSubstr("prim.yaml"), HasSubstr("objects[0].type"), HasSubstr("pyramid")));
+  EXPECT_THAT(message("mesh.yaml", "scene:\n  objects:\n    - {type: mesh, file: nowhere.stl}\n"),
+              AllOf(HasSubstr("mesh.yaml"), HasSubstr("objects[0].file"), HasSubstr("nowhere.stl")));
+  EXPECT_THAT(message("res.yaml", "scene:\n  objects:\n    - {type: box, size: [1, 1, 1]}\n  processing:\n    octomap_resolution: -0.05\n"),
+              AllOf(HasSubstr("res.yaml"), HasSubstr("processing.octomap_resolution")));
+  EXPECT_THAT(message("inside.yaml",
+                      "scene:\n  objects:\n    - {name: block, type: box, size: [2, 2, 2]}\n  scanner:\n    pose: {xyz: [0.1, 0, 0]}\n"),
+              AllOf(HasSubstr("inside.yaml"), HasSubstr("scanner.pose"), HasSubstr("block")));
+  EXPECT_THAT(message("size.yaml", "scene:\n  objects:\n    - {type: box, size: [1, 0, 1]}\n"),
+              AllOf(HasSubstr("size.yaml"), HasSubstr("objects[0].size")));
+  EXPECT_THAT(message("key.yaml", "scene:\n  objects:\n    - {type: box, size: [1, 1, 1], colour: red}\n"),
+              AllOf(HasSubstr("key.yaml"), HasSubstr("objects[0].colour")));
+  EXPECT_THAT(message("yaml.yaml", "scene: [\n"), HasSubstr("yaml.yaml:"));
+  EXPECT_THAT(message("none.yaml", "scene:\n  name: x\n"), AllOf(HasSubstr("none.yaml"), HasSubstr("objects")));
+}
+
+TEST(LoadOctoMap, BadFilesNameTheFile) {
+  const std::string dir = test::TempDir("bad_octomaps");
+  std::ofstream(dir + "/junk.bt") << "hello";
+  EXPECT_THROW(LoadOctoMap(dir + "/junk.bt"), LoadError);
+  EXPECT_THROW(LoadOctoMap(dir + "/missing.bt"), LoadError);
+  std::ofstream(dir + "/cut.bt") << "# Octomap OcTree binary file\nid OcTree\nsize 100\nres 0.1\ndata\n\x01\x02";
+  try {
+    LoadOctoMap(dir + "/cut.bt");
+    FAIL() << "a truncated map loaded";
+  } catch (const LoadError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("cut.bt"));
+  }
+}
+
+}  // namespace
+}  // namespace craneguard
