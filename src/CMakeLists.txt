@@ -8,6 +8,7 @@ add_library(craneguard SHARED
   model/urdf_loader.cc
   model/surface_sampler.cc
   kinematics/kinematics.cc
+  kinematics/inverse_kinematics.cc
   geometry/box.cc
   geometry/point_octree.cc
   distance/backend_config.cc

@@ -51,8 +51,8 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
   const FilteredScan filtered = FilterScan(scan, options.processing, crane_points_W, r);
   EnvironmentModel m;
   if (options.build_octomap || options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels) {
-    // The map covers the working area and a border of one metre around it.
-    const Aabb limit = options.processing.working_area.Inflated(1.0);
+    // The map covers the working area: the region whose contents the crane must avoid.
+    const Aabb limit = options.processing.working_area;
     m.octree = BuildOctoMap(filtered.without_crane, options.processing.octomap_resolution,
                             options.processing.octomap_max_range, &limit);
   }
@@ -107,7 +107,7 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   const FilteredScan filtered = FilterScan(scan, options_.processing, crane_points_W, nullptr);
   if (old->octree) {
     auto tree = std::make_shared<octomap::OcTree>(*old->octree);
-    const Aabb limit = options_.processing.working_area.Inflated(1.0);
+    const Aabb limit = options_.processing.working_area;
     InsertScan(filtered.without_crane, tree.get(), options_.processing.octomap_max_range, &limit);
     next->octree = tree;
   }

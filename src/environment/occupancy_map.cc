@@ -130,8 +130,14 @@ PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, b
     if (!area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z()))) return;
     xyz.insert(xyz.end(), {c.x(), c.y(), c.z()});
   };
-  const octomap::point3d lo(static_cast<float>(area.min.x()), static_cast<float>(area.min.y()), static_cast<float>(area.min.z()));
-  const octomap::point3d hi(static_cast<float>(area.max.x()), static_cast<float>(area.max.y()), static_cast<float>(area.max.z()));
+  // The map's keys cover a bounded range: clamp the query box to what the map holds.
+  double x0, y0, z0, x1, y1, z1;
+  tree.getMetricMin(x0, y0, z0);
+  tree.getMetricMax(x1, y1, z1);
+  const Aabb clamped = area.Intersection({Eigen::Vector3d(x0, y0, z0).array() - res, Eigen::Vector3d(x1, y1, z1).array() + res});
+  if (clamped.empty() || tree.size() == 0) return {};
+  const octomap::point3d lo(static_cast<float>(clamped.min.x()), static_cast<float>(clamped.min.y()), static_cast<float>(clamped.min.z()));
+  const octomap::point3d hi(static_cast<float>(clamped.max.x()), static_cast<float>(clamped.max.y()), static_cast<float>(clamped.max.z()));
   std::set<octomap::OcTreeKey, bool (*)(const octomap::OcTreeKey&, const octomap::OcTreeKey&)> unknown(
       [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
         return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
@@ -166,7 +172,6 @@ PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, b
     }
   }
   for (const auto& k : unknown) add(tree.keyToCoord(k));
-  (void)res;
   PointCloud cloud;
   cloud.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
   return cloud;

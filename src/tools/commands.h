@@ -8,5 +8,8 @@ namespace craneguard::tools {
 void AddModelInfoCommand(CLI::App* app);
 void AddSampleCommand(CLI::App* app);
 void AddScanCommand(CLI::App* app);
+void AddQueryCommand(CLI::App* app);
+void AddValidateCommand(CLI::App* app);
+void AddBenchCommand(CLI::App* app);
 
 }  // namespace craneguard::tools

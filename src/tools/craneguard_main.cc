@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   craneguard::tools::AddModelInfoCommand(&app);
   craneguard::tools::AddSampleCommand(&app);
   craneguard::tools::AddScanCommand(&app);
+  craneguard::tools::AddQueryCommand(&app);
+  craneguard::tools::AddValidateCommand(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

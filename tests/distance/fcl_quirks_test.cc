@@ -1,14 +1,19 @@
 // What FCL 0.7 (Debian 12) does that craneguard works around. Each test pins one behaviour, so a
 // future FCL that changes it fails here and the workaround (plugins/fcl/fcl_backend.cc) can go.
 
+#include <cstdio>
 #include <memory>
+#include <random>
 
 #include <fcl/fcl.h>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/environment/environment.h"
+#include "craneguard/environment/scanner_simulation.h"
 #include "craneguard/geometry/triangle_mesh.h"
+#include "craneguard/io/mesh_io.h"
 
 namespace craneguard {
 namespace {
@@ -107,6 +112,67 @@ TEST(FclQuirks, DegenerateTrianglesGiveExactPointDistances) {
   fcl::DistanceResultd result;
   fcl::distance(&a, &b, request, result);
   EXPECT_NEAR(result.min_distance, std::hypot(0.9, 0.1), 1e-12);
+}
+
+}  // namespace
+}  // namespace craneguard
+
+namespace craneguard {
+namespace {
+
+// The occupied leaves of a map as one mesh of boxes: the exact geometry fcl::OcTree stands for.
+TriangleMesh VoxelBoxes(const octomap::OcTree& tree) {
+  TriangleMesh boxes;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() << it.getX(), it.getY(), it.getZ();
+    boxes.Append(MakeBoxMesh(Eigen::Vector3d::Constant(it.getSize())), X);
+  }
+  return boxes;
+}
+
+// Reported as "FCL's mesh-vs-OcTree distance is off by a few centimetres". Measured here, FCL
+// is exact for the voxels it is given; the centimetres are the voxelisation: against the true
+// scene surface the map's distance is short by up to a voxel's half-diagonal (plus scan noise).
+TEST(FclQuirks, MeshVsOcTreeDistanceIsExactForTheVoxelsButNotTheSurface) {
+  const Scene scene = LoadScene(std::string(CRANEGUARD_SOURCE_DIR) + "/models/scenes/paper.yaml");
+  EnvironmentOptions options;
+  options.processing = scene.processing;
+  const EnvironmentModel env = BuildEnvironment(SimulateScan(scene.CombinedMesh(), scene.scanner), options, nullptr);
+  const TriangleMesh grabber = LoadMesh(std::string(CRANEGUARD_SOURCE_DIR) + "/models/hiab_xs033/meshes/grabber.stl");
+  auto grabber_model = Model(grabber);
+  fcl::CollisionObjectd a(grabber_model, fcl::Transform3d::Identity());
+  fcl::CollisionObjectd octree(std::make_shared<fcl::OcTreed>(env.octree), fcl::Transform3d::Identity());
+  fcl::CollisionObjectd boxes(Model(VoxelBoxes(*env.octree)), fcl::Transform3d::Identity());
+  fcl::CollisionObjectd truth(Model(scene.CombinedMesh()), fcl::Transform3d::Identity());
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double worst_vs_voxels = 0.0, worst_vs_surface = 0.0;
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    fcl::Transform3d X = fcl::Transform3d::Identity();
+    X.linear() = Eigen::AngleAxisd(2 * M_PI * u(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    X.translation() << 2.2 + 2.2 * u(rng), -1.0 + 2.4 * u(rng), 1.2 + 1.2 * u(rng);
+    a.setTransform(X);
+    a.computeAABB();
+    fcl::DistanceRequestd request(true);
+    fcl::DistanceResultd r_octree, r_boxes, r_truth;
+    fcl::distance(&a, &octree, request, r_octree);
+    fcl::distance(&a, &boxes, request, r_boxes);
+    fcl::distance(&a, &truth, request, r_truth);
+    if (r_boxes.min_distance <= 0 || r_boxes.min_distance > 0.5) continue;
+    ++compared;
+    worst_vs_voxels = std::max(worst_vs_voxels, std::abs(r_octree.min_distance - r_boxes.min_distance));
+    worst_vs_surface = std::max(worst_vs_surface, r_truth.min_distance - r_octree.min_distance);
+  }
+  ASSERT_GT(compared, 10);
+  std::printf("fcl::OcTree vs exact voxel boxes: worst %.2e m; vs the true surface: worst %.4f m (%d poses)\n",
+              worst_vs_voxels, worst_vs_surface, compared);
+  EXPECT_LT(worst_vs_voxels, 1e-6);
+  const double half_diagonal = 0.5 * std::sqrt(3.0) * env.octree->getResolution();
+  EXPECT_GT(worst_vs_surface, 0.01) << "the map's distance is short of the surface by up to a voxel";
+  EXPECT_LT(worst_vs_surface, 2 * half_diagonal + 0.02);
 }
 
 }  // namespace

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include "craneguard/distance/backend_registry.h"
+#include "craneguard/io/mesh_io.h"
 #include "craneguard/kinematics/kinematics.h"
+#include "craneguard/model/surface_sampler.h"
 #include "craneguard/model/urdf_loader.h"
 #include "rt/allocation_counter.h"
 #include "test_paths.h"
@@ -41,6 +44,37 @@ TEST(NoAllocation, KinematicsCycle) {
   }
   EXPECT_EQ(test::AllocationCount(), before);
 }
+
+// The paper's workload in miniature: the grabber cloud near a floor-and-box cloud, posed along a
+// sweep that crosses the margin both ways, for each real-time point backend.
+class NoAllocationBackend : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(NoAllocationBackend, DistanceQueries) {
+  auto backend = CreateBackend(ParseBackendConfig("distance: {backend: " + GetParam() + ", margin: 0.3}", "test"));
+  SamplerOptions o;
+  o.check_points = 1000;
+  const PointCloud grabber = SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
+  o.num_points = 3000;
+  PointCloud box = SampleSurface(MakeBoxMesh({1.0, 1.0, 1.5}), o).cloud;
+  backend->AddObject({"grabber", grabber, nullptr, nullptr});
+  backend->AddObject({"box", box, nullptr, nullptr});
+  backend->AddPair(0, 1);
+  PairResult result;
+  int within = 0;
+  const std::size_t before = test::AllocationCount();
+  for (int cycle = 0; cycle < 500; ++cycle) {
+    Eigen::Isometry3d X_WA = Eigen::Isometry3d::Identity();
+    X_WA.translation() << -1.5 + 0.006 * cycle, 0.2, 1.5;
+    backend->ComputeDistance(0, X_WA, Eigen::Isometry3d::Identity(), 0.3, &result);
+    within += result.within_margin();
+  }
+  EXPECT_EQ(test::AllocationCount(), before);
+  EXPECT_GT(within, 10);  // the sweep did reach the expensive, within-margin path
+  EXPECT_LT(within, 490);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, NoAllocationBackend, ::testing::Values("eobb", "brute"),
+                         [](const auto& info) { return info.param; });
 
 }  // namespace
 }  // namespace craneguard

@@ -1,0 +1,57 @@
+#include "object_loading.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "craneguard/common/error.h"
+#include "craneguard/environment/occupancy_map.h"
+#include "craneguard/io/cloud_io.h"
+#include "craneguard/io/mesh_io.h"
+#include "craneguard/model/surface_sampler.h"
+
+namespace craneguard::tools {
+
+ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_t seed) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  ObjectGeometry object;
+  object.name = std::filesystem::path(path).filename().string();
+  if (ext == ".ply" || ext == ".pcd" || ext == ".xyz" || ext == ".txt" || ext == ".csv") {
+    object.points = ReadPointCloud(path);
+    if (object.points.empty()) throw LoadError(path, "the cloud has no points");
+  } else if (ext == ".bt" || ext == ".ot") {
+    auto tree = LoadOctoMap(path);
+    const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
+    object.points = OccupiedVoxelCentres(*tree, everywhere, false);
+    if (object.points.empty()) throw LoadError(path, "the map has no occupied cells");
+    object.octree = tree;
+  } else {
+    auto mesh = std::make_shared<TriangleMesh>(LoadMesh(path));
+    SamplerOptions options;
+    options.num_points = mesh_samples;
+    options.seed = seed;
+    options.check_points = 1000;
+    try {
+      object.points = SampleSurface(*mesh, options).cloud;
+    } catch (const ArgumentError& e) {
+      throw LoadError(path, e.what());
+    }
+    object.mesh = mesh;
+  }
+  return object;
+}
+
+TimeStats Summarize(std::vector<double> v) {
+  TimeStats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.median = v[v.size() / 2];
+  s.p99 = v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))];
+  s.max = v.back();
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  return s;
+}
+
+}  // namespace craneguard::tools

@@ -1,0 +1,121 @@
+// craneguard query --backend NAME A B --pose-a x y z r p y --pose-b ...: one distance query.
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+
+#include "commands.h"
+#include "json_util.h"
+#include "object_loading.h"
+#include "common/yaml_reader.h"
+#include "craneguard/common/error.h"
+#include "craneguard/distance/backend_registry.h"
+
+namespace craneguard::tools {
+namespace {
+
+struct QueryArgs {
+  std::string a, b;
+  std::string backend;
+  std::string config;
+  std::vector<double> pose_a = {0, 0, 0, 0, 0, 0};
+  std::vector<double> pose_b = {0, 0, 0, 0, 0, 0};
+  double margin = 0;
+  int samples = 1000;
+  int repeat = 100;
+  bool json = false;
+};
+
+Eigen::Isometry3d ParsePose(const std::vector<double>& v, const char* flag) {
+  if (v.size() != 6) throw ArgumentError(std::string(flag) + ": expected 6 numbers: x y z roll pitch yaw (m, rad)");
+  for (double x : v)
+    if (!std::isfinite(x)) throw ArgumentError(std::string(flag) + ": every number must be finite");
+  return internal::PoseFromXyzRpy({v[0], v[1], v[2]}, {v[3], v[4], v[5]});
+}
+
+void Run(const QueryArgs& args) {
+  BackendConfig config;
+  if (!args.config.empty()) config = LoadBackendConfig(args.config);
+  if (!args.backend.empty()) config.backend = args.backend;
+  if (args.margin != 0) {
+    if (!(args.margin > 0) || !std::isfinite(args.margin))
+      throw ArgumentError("--margin " + std::to_string(args.margin) + ": must be a finite number > 0 m");
+    config.margin = args.margin;
+  }
+  if (args.repeat < 1) throw ArgumentError("--repeat must be ≥ 1");
+  const Eigen::Isometry3d X_WA = ParsePose(args.pose_a, "--pose-a");
+  const Eigen::Isometry3d X_WB = ParsePose(args.pose_b, "--pose-b");
+  auto backend = CreateBackend(config);
+  const ObjectGeometry a = LoadObjectFile(args.a, args.samples);
+  const ObjectGeometry b = LoadObjectFile(args.b, args.samples);
+  try {
+    backend->AddObject(a);
+  } catch (const ArgumentError& e) {
+    throw LoadError(args.a, e.what());
+  }
+  try {
+    backend->AddObject(b);
+  } catch (const ArgumentError& e) {
+    throw LoadError(args.b, e.what());
+  }
+  const PairId pair = backend->AddPair(0, 1);
+  PairResult r;
+  std::vector<double> us;
+  for (int i = 0; i < args.repeat; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    backend->ComputeDistance(pair, X_WA, X_WB, config.margin, &r);
+    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  const TimeStats t = Summarize(us);
+  if (args.json) {
+    nlohmann::json j;
+    j["backend"] = backend->name();
+    j["status"] = ToString(r.status);
+    j["distance_m"] = Number(r.distance);
+    j["margin_m"] = config.margin;
+    j["p_A_W"] = r.p_WCa.allFinite() ? Vec3(r.p_WCa) : nlohmann::json(nullptr);
+    j["p_B_W"] = r.p_WCb.allFinite() ? Vec3(r.p_WCb) : nlohmann::json(nullptr);
+    j["p_A_A"] = r.p_ACa.allFinite() ? Vec3(r.p_ACa) : nlohmann::json(nullptr);
+    j["p_B_B"] = r.p_BCb.allFinite() ? Vec3(r.p_BCb) : nlohmann::json(nullptr);
+    j["nhat_BA_W"] = r.nhat_BA_W.allFinite() ? Vec3(r.nhat_BA_W) : nlohmann::json(nullptr);
+    j["index_a"] = r.index_a;
+    j["index_b"] = r.index_b;
+    j["points_a"] = a.points.size();
+    j["points_b"] = b.points.size();
+    j["examined_a"] = r.examined_a;
+    j["examined_b"] = r.examined_b;
+    j["query_us"] = t.median;
+    j["query_us_stats"] = {{"median", t.median}, {"p99", t.p99}, {"max", t.max}, {"repeats", args.repeat}};
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << std::fixed << std::setprecision(6) << "backend " << backend->name() << ", status " << ToString(r.status)
+            << ", margin " << config.margin << " m\n";
+  if (r.within_margin() || std::isfinite(r.distance)) {
+    std::cout << "distance " << r.distance << " m\n"
+              << "closest point on A (" << args.a << "): " << r.p_WCa.transpose() << " m in W\n"
+              << "closest point on B (" << args.b << "): " << r.p_WCb.transpose() << " m in W\n";
+  }
+  std::cout << std::setprecision(1) << "query " << t.median << " us median over " << args.repeat << " runs (p99 " << t.p99
+            << ", max " << t.max << ")\n";
+}
+
+}  // namespace
+
+void AddQueryCommand(CLI::App* app) {
+  auto args = std::make_shared<QueryArgs>();
+  CLI::App* cmd = app->add_subcommand("query", "Distance between two objects (clouds, meshes, OctoMaps) at given poses");
+  cmd->add_option("a", args->a, "Object A: cloud (.ply .pcd .xyz), mesh (.stl .obj .dae) or OctoMap (.bt .ot)")->required();
+  cmd->add_option("b", args->b, "Object B")->required();
+  cmd->add_option("--backend", args->backend, "Backend name (eobb, brute, fcl, ...)");
+  cmd->add_option("--config", args->config, "YAML file with a distance: section");
+  cmd->add_option("--pose-a", args->pose_a, "Pose of A: x y z roll pitch yaw (m, rad)")->expected(6);
+  cmd->add_option("--pose-b", args->pose_b, "Pose of B: x y z roll pitch yaw (m, rad)")->expected(6);
+  cmd->add_option("--margin", args->margin, "Margin, m (default: the config's, else 0.3)");
+  cmd->add_option("--samples", args->samples, "Points sampled on a mesh object")->capture_default_str();
+  cmd->add_option("--repeat", args->repeat, "Repeat the query to time it")->capture_default_str();
+  cmd->add_flag("--json", args->json, "Print one JSON object");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace craneguard::tools
