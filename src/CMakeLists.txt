@@ -21,6 +21,7 @@ add_library(craneguard SHARED
   environment/cloud_filters.cc
   environment/occupancy_map.cc
   environment/environment.cc
+  world/collision_world.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

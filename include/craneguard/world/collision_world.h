@@ -1,0 +1,87 @@
+#pragma once
+/// @file
+/// The collision world: the crane's link clouds and the static environment, the pair rules, and
+/// one real-time call per control cycle that poses every link from the joint vector and answers
+/// every pair with the configured backend.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "craneguard/distance/distance_backend.h"
+#include "craneguard/kinematics/kinematics.h"
+#include "craneguard/model/surface_sampler.h"
+
+namespace craneguard {
+
+/// Which pairs are watched, and with what margin. Read from a `collision:` YAML section.
+struct CollisionRules {
+  /// Crane links checked against the environment; empty means every link with geometry except
+  /// the root (which stands on the ground).
+  std::vector<std::string> environment_links;
+  /// Self-collision: every pair of links with geometry that are not adjacent, unless disabled.
+  bool self_collision = true;
+  /// Pairs never checked (besides adjacent links), as link names.
+  std::vector<std::pair<std::string, std::string>> allowed;
+  double environment_margin = 0.3;  ///< m
+  double self_margin = 0.2;         ///< m
+  /// Per-pair margins, "a/b" → m ("grabber/environment" for a link against the environment).
+  std::vector<std::pair<std::string, double>> pair_margins;
+  int points_per_link = 1000;
+  uint64_t seed = 1;
+};
+
+/// @throws LoadError naming file and key for unknown links, bad margins or unknown keys.
+CollisionRules LoadCollisionRules(const std::string& yaml_file, const std::string& section = "collision");
+
+/// One watched pair; object A is always a crane link.
+struct WatchedPair {
+  std::string name;    ///< "grabber/environment", "grabber/boom"
+  int link_a = -1;     ///< model link index of A
+  int link_b = -1;     ///< model link index of B, or -1 for the environment
+  double margin = 0.3;
+};
+
+enum class WorldStatus { kOk, kBadJointVector, kBackendError };
+
+class CollisionWorld {
+ public:
+  /// Samples each link's mesh into its cloud, adds the objects and pairs to `backend`.
+  /// @throws LoadError/ArgumentError for unknown link names or an empty environment.
+  CollisionWorld(const RobotModel& model, const CollisionRules& rules, const ObjectGeometry& environment,
+                 std::unique_ptr<DistanceBackend> backend);
+
+  /// Poses every link for q (actuated and passive joints) and queries every pair. RT-safe: no
+  /// allocation, no exception, no lock. Results stay valid until the next call.
+  WorldStatus Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept;
+
+  /// Replaces the environment (a new scan). Not real-time; not concurrently with Update.
+  void ReplaceEnvironment(const ObjectGeometry& environment);
+
+  const std::vector<WatchedPair>& pairs() const { return pairs_; }
+  const std::vector<PairResult>& results() const { return results_; }
+  const KinematicsData& kinematics() const { return kinematics_; }
+  const RobotModel& model() const { return *model_; }
+  const DistanceBackend& backend() const { return *backend_; }
+  /// The sampled cloud of a link (model link index), or null when it has none.
+  const LinkCloud* link_cloud(int link) const;
+  /// Smallest distance over pairs within their margins (+inf when none is).
+  double MinDistance() const noexcept;
+
+ private:
+  const RobotModel* model_;
+  std::unique_ptr<DistanceBackend> backend_;
+  std::vector<LinkCloud> clouds_;
+  std::vector<ObjectId> object_of_link_;  // model link index → backend object, -1
+  ObjectId environment_object_ = -1;
+  std::vector<WatchedPair> pairs_;
+  std::vector<PairId> backend_pair_;
+  std::vector<PairResult> results_;
+  KinematicsData kinematics_;
+};
+
+/// True when links a and b touch through a joint, directly or across links without geometry
+/// (e.g. extension → tcp → swing_link): such pairs are in contact by construction.
+bool AreAdjacent(const RobotModel& model, int a, int b);
+
+}  // namespace craneguard

@@ -1,0 +1,178 @@
+#include "craneguard/world/collision_world.h"
+
+#include <cmath>
+
+#include "common/yaml_reader.h"
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+namespace {
+const Eigen::Isometry3d kIdentity = Eigen::Isometry3d::Identity();  // the environment's pose
+}  // namespace
+
+CollisionRules LoadCollisionRules(const std::string& yaml_file, const std::string& section) {
+  const auto root = internal::YamlReader::LoadFile(yaml_file);
+  CollisionRules rules;
+  if (!root.Has(section)) return rules;
+  const auto r = root.Child(section);
+  r.CheckKeys({"environment_links", "self_collision", "allowed", "environment_margin", "self_margin", "pair_margins",
+               "points_per_link", "seed"});
+  if (r.Has("environment_links")) {
+    const auto list = r.Child("environment_links");
+    if (!list.IsSequence()) throw LoadError(list.Where(), "expected a list of link names");
+    for (std::size_t i = 0; i < list.size(); ++i) rules.environment_links.push_back(list[i].node().as<std::string>());
+  }
+  rules.self_collision = r.Bool("self_collision", rules.self_collision);
+  if (r.Has("allowed")) {
+    const auto list = r.Child("allowed");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const auto p = list[i];
+      if (!p.IsSequence() || p.size() != 2) throw LoadError(p.Where(), "expected a pair of link names [a, b]");
+      rules.allowed.emplace_back(p.node()[0].as<std::string>(), p.node()[1].as<std::string>());
+    }
+  }
+  auto margin = [&](const std::string& key, double fallback) {
+    const double m = r.Double(key, fallback);
+    if (!(m > 0)) throw LoadError(r.Where(key), "must be > 0 m, got " + std::to_string(m));
+    return m;
+  };
+  rules.environment_margin = margin("environment_margin", rules.environment_margin);
+  rules.self_margin = margin("self_margin", rules.self_margin);
+  if (r.Has("pair_margins")) {
+    const auto m = r.Child("pair_margins");
+    for (const auto& key : m.Keys()) {
+      const double v = m.Double(key);
+      if (!(v > 0)) throw LoadError(m.Where(key), "must be > 0 m");
+      rules.pair_margins.emplace_back(key, v);
+    }
+  }
+  rules.points_per_link = r.Int("points_per_link", rules.points_per_link);
+  if (rules.points_per_link < 1) throw LoadError(r.Where("points_per_link"), "must be ≥ 1");
+  rules.seed = static_cast<uint64_t>(r.Int("seed", 1));
+  return rules;
+}
+
+bool AreAdjacent(const RobotModel& model, int a, int b) {
+  // Walk up from each link through geometry-less links to its first ancestor with geometry.
+  auto effective_parent = [&](int l) {
+    int p = l;
+    do {
+      const int j = model.link(p).parent_joint;
+      if (j < 0) return -1;
+      p = model.joint(j).parent_link;
+    } while (model.link(p).collision_mesh.empty());
+    return p;
+  };
+  return effective_parent(a) == b || effective_parent(b) == a;
+}
+
+CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& rules, const ObjectGeometry& environment,
+                               std::unique_ptr<DistanceBackend> backend)
+    : model_(&model), backend_(std::move(backend)), kinematics_(model) {
+  CG_THROW_UNLESS(backend_ != nullptr, "no backend");
+  SamplerOptions sampling;
+  sampling.num_points = rules.points_per_link;
+  sampling.seed = rules.seed;
+  sampling.check_points = 20000;
+  clouds_ = SampleRobot(model, sampling);
+  object_of_link_.assign(static_cast<std::size_t>(model.num_links()), -1);
+  for (const auto& c : clouds_) {
+    ObjectGeometry g{c.link_name, c.surface.cloud, std::make_shared<TriangleMesh>(model.link(c.link).collision_mesh), nullptr};
+    object_of_link_[static_cast<std::size_t>(c.link)] = backend_->AddObject(g);
+  }
+  if (environment.points.empty() && !environment.octree && !environment.mesh)
+    throw ArgumentError("the environment '" + environment.name + "' is empty");
+  environment_object_ = backend_->AddObject(environment);
+
+  auto find = [&](const std::string& name) {
+    const int l = model.FindLink(name);
+    if (l < 0) throw LoadError("collision rules", "no link named '" + name + "' in robot '" + model.name() + "'");
+    if (object_of_link_[static_cast<std::size_t>(l)] < 0) throw LoadError("collision rules", "link '" + name + "' has no geometry");
+    return l;
+  };
+  auto margin_of = [&](const std::string& pair_name, double fallback) {
+    for (const auto& [n, m] : rules.pair_margins)
+      if (n == pair_name) return m;
+    return fallback;
+  };
+  auto add = [&](int a, int b) {
+    WatchedPair p;
+    p.link_a = a;
+    p.link_b = b;
+    p.name = model.link(a).name + "/" + (b < 0 ? std::string("environment") : model.link(b).name);
+    p.margin = margin_of(p.name, b < 0 ? rules.environment_margin : rules.self_margin);
+    const ObjectId ob = b < 0 ? environment_object_ : object_of_link_[static_cast<std::size_t>(b)];
+    backend_pair_.push_back(backend_->AddPair(object_of_link_[static_cast<std::size_t>(a)], ob));
+    pairs_.push_back(p);
+  };
+  for (const auto& [n, m] : rules.pair_margins) {
+    const auto slash = n.find('/');
+    if (slash == std::string::npos) throw LoadError("collision rules", "pair margin '" + n + "' must be 'a/b'");
+    find(n.substr(0, slash));
+    if (n.substr(slash + 1) != "environment") find(n.substr(slash + 1));
+  }
+  if (rules.environment_links.empty()) {
+    for (const auto& c : clouds_)
+      if (c.link != model.root_link()) add(c.link, -1);
+  } else {
+    for (const auto& name : rules.environment_links) add(find(name), -1);
+  }
+  if (rules.self_collision) {
+    std::vector<std::pair<int, int>> allowed;
+    for (const auto& [x, y] : rules.allowed) allowed.emplace_back(find(x), find(y));
+    for (std::size_t i = 0; i < clouds_.size(); ++i) {
+      for (std::size_t k = 0; k < i; ++k) {
+        // A is the link farther from the root, the one the controller moves away.
+        const int a = clouds_[i].link, b = clouds_[k].link;
+        if (AreAdjacent(model, a, b)) continue;
+        bool skip = false;
+        for (const auto& [x, y] : allowed) skip = skip || (x == a && y == b) || (x == b && y == a);
+        // Links on the same rigid body (no movable joint between them) never move apart.
+        const auto& ca = model.movable_chain(a);
+        const auto& cb = model.movable_chain(b);
+        if (ca == cb) skip = true;
+        if (!skip) add(a, b);
+      }
+    }
+  }
+  results_.resize(pairs_.size());
+}
+
+void CollisionWorld::ReplaceEnvironment(const ObjectGeometry& environment) {
+  backend_->UpdateObject(environment_object_, environment);
+}
+
+const LinkCloud* CollisionWorld::link_cloud(int link) const {
+  for (const auto& c : clouds_)
+    if (c.link == link) return &c;
+  return nullptr;
+}
+
+WorldStatus CollisionWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept {
+  if (ComputeForwardKinematics(*model_, q, &kinematics_) != KinematicsStatus::kOk) {
+    for (auto& r : results_) {
+      r = PairResult{};
+      r.status = DistanceStatus::kInvalidInput;
+    }
+    return WorldStatus::kBadJointVector;
+  }
+  WorldStatus status = WorldStatus::kOk;
+  for (std::size_t i = 0; i < pairs_.size(); ++i) {
+    const WatchedPair& p = pairs_[i];
+    const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
+    const Eigen::Isometry3d& X_WB = p.link_b < 0 ? kIdentity : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];
+    backend_->ComputeDistance(backend_pair_[i], X_WA, X_WB, p.margin, &results_[i]);
+    if (results_[i].status == DistanceStatus::kError || results_[i].status == DistanceStatus::kInvalidInput)
+      status = WorldStatus::kBackendError;
+  }
+  return status;
+}
+
+double CollisionWorld::MinDistance() const noexcept {
+  double d = std::numeric_limits<double>::infinity();
+  for (const auto& r : results_)
+    if (r.within_margin()) d = std::min(d, r.distance);
+  return d;
+}
+
+}  // namespace craneguard
