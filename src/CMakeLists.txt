@@ -22,6 +22,9 @@ add_library(craneguard SHARED
   environment/occupancy_map.cc
   environment/environment.cc
   world/collision_world.cc
+  control/apf_controller.cc
+  sim/crane_sim.cc
+  sim/scenario.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

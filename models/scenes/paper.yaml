@@ -13,9 +13,10 @@ scene:
       size: [1.0, 1.0, 1.5]
       pose: {xyz: [3.3, 0.0, 0.75]}
   scanner:
-    # On a 2.2 m mast to the right of the obstacle, looking at it; the tilt sweeps the scan
-    # plane from just above horizontal down to 60 degrees.
-    pose: {xyz: [2.2, -3.2, 2.2], rpy: [0.0, 0.0, 1.2]}
+    # On a 2.4 m mast beyond the obstacle's far left corner, looking at it; the tilt sweeps the
+    # scan plane from just above horizontal down to 60 degrees. The faces towards the crane (-x)
+    # and to the right (-y), and the floor behind them, stay unseen: the paper's shadow.
+    pose: {xyz: [5.6, 2.6, 2.4], rpy: [0.0, 0.0, -2.295]}
     optical_offset: [0.0, 0.0, 0.1]
     angular_resolution_deg: 0.25   # the paper's setting
     field_of_view_deg: 190         # LMS511 aperture
@@ -30,7 +31,7 @@ scene:
     seed: 1
   processing:
     # The part of the workspace the crane moves through, floor surface included.
-    working_area: {min: [2.0, -1.2, -0.04], max: [4.6, 1.6, 2.2]}
+    working_area: {min: [2.0, -1.6, -0.04], max: [4.6, 1.2, 2.2]}
     min_spacing: 0.03              # the paper: no two points within 3 cm
     octomap_resolution: 0.05
     self_filter_radius: 0.08

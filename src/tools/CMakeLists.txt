@@ -5,6 +5,7 @@ add_executable(craneguard_cli
   scan_command.cc
   query_command.cc
   validate_command.cc
+  simulate_command.cc
   object_loading.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
@@ -13,3 +14,4 @@ target_link_libraries(craneguard_cli PRIVATE craneguard CLI11::CLI11 nlohmann_js
 install(TARGETS craneguard_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The tools share the library's private helpers (YAML reading).
 target_include_directories(craneguard_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_definitions(craneguard_cli PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

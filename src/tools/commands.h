@@ -11,5 +11,6 @@ void AddScanCommand(CLI::App* app);
 void AddQueryCommand(CLI::App* app);
 void AddValidateCommand(CLI::App* app);
 void AddBenchCommand(CLI::App* app);
+void AddSimulateCommand(CLI::App* app);
 
 }  // namespace craneguard::tools

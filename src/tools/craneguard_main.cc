@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   craneguard::tools::AddScanCommand(&app);
   craneguard::tools::AddQueryCommand(&app);
   craneguard::tools::AddValidateCommand(&app);
+  craneguard::tools::AddSimulateCommand(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

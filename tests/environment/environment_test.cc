@@ -62,26 +62,26 @@ TEST_F(PaperSceneTest, GivesAboutThePapersPointCountWithMinimumSpacing) {
 }
 
 TEST_F(PaperSceneTest, LeavesAShadowBehindTheObstacle) {
-  // The obstacle spans x 2.8..3.8, y -0.5..0.5; the scanner stands at (2.2, -3.2). Behind the
-  // obstacle as seen from there (its +y side, on the floor), nothing can be seen.
-  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(3.0, 0.6, -0.05), Eigen::Vector3d(3.7, 1.5, 0.05)}), 0u);
-  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(2.9, 0.49, 0.05), Eigen::Vector3d(3.8, 0.6, 1.45)}), 0u)
-      << "the back face must be unseen";
-  // The near face (y = -0.5) is seen densely; the far floor beside it is not.
-  const std::size_t near_face = CountIn(env_->cloud, {Eigen::Vector3d(2.9, -0.55, 0.1), Eigen::Vector3d(3.7, -0.45, 1.4)});
-  const double near_density = near_face / (0.8 * 1.3);
-  const std::size_t far_floor = CountIn(env_->cloud, {Eigen::Vector3d(4.0, 0.8, -0.05), Eigen::Vector3d(4.6, 1.6, 0.05)});
-  const double far_density = far_floor / (0.6 * 0.8);
-  EXPECT_GT(near_density, 2.0 * far_density) << near_density << " vs " << far_density << " points/m²";
+  // The obstacle spans x 2.8..3.8, y -0.5..0.5; the scanner stands at (5.6, 2.6), 2.4 m up.
+  // Behind the obstacle as seen from there (towards -x, -y), nothing can be seen.
+  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(2.0, -1.5, -0.05), Eigen::Vector3d(2.6, -0.8, 0.05)}), 0u);
+  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(2.9, -0.6, 0.05), Eigen::Vector3d(3.7, -0.49, 1.45)}), 0u)
+      << "the far (-y) face must be unseen";
+  EXPECT_EQ(CountIn(env_->cloud, {Eigen::Vector3d(2.7, -0.4, 0.05), Eigen::Vector3d(2.81, 0.4, 1.45)}), 0u)
+      << "the far (-x) face must be unseen";
+  EXPECT_GT(CountIn(env_->cloud, {Eigen::Vector3d(2.9, 0.45, 0.1), Eigen::Vector3d(3.7, 0.55, 1.4)}), 300u) << "near face";
 }
 
 TEST_F(PaperSceneTest, RawScanIsDenserNearTheScanner) {
-  // Two 0.4 m floor patches on one bearing from the scanner (110°, clear of the obstacle), at
-  // 2 m and 5 m: points per m² fall with range.
-  const std::size_t near = CountIn(scan_->points, {Eigen::Vector3d(1.32, -1.52, -0.05), Eigen::Vector3d(1.72, -1.12, 0.05)});
-  const std::size_t far = CountIn(scan_->points, {Eigen::Vector3d(0.29, 1.30, -0.05), Eigen::Vector3d(0.69, 1.70, 0.05)});
+  // Two 0.4 m floor patches on one bearing from the scanner (-105°, clear of the obstacle), at
+  // 2.4 m and 5 m: points per m² fall with range.
+  const std::size_t near = CountIn(scan_->points, {Eigen::Vector3d(4.78, 0.08, -0.05), Eigen::Vector3d(5.18, 0.48, 0.05)});
+  const std::size_t far = CountIn(scan_->points, {Eigen::Vector3d(4.11, -2.43, -0.05), Eigen::Vector3d(4.51, -2.03, 0.05)});
   EXPECT_GT(far, 0u);
-  EXPECT_GT(near, 3 * far);
+  EXPECT_GT(near, 2 * far);
+  // The seen face of the obstacle (≈2.5 m away) is denser than that far floor too.
+  const std::size_t near_face = CountIn(scan_->points, {Eigen::Vector3d(2.9, 0.45, 0.1), Eigen::Vector3d(3.7, 0.55, 1.4)});
+  EXPECT_GT(near_face / (0.8 * 1.3), 2.0 * far / (0.4 * 0.4));
 }
 
 TEST_F(PaperSceneTest, ScannerGeometryMatchesThePaper) {
@@ -103,10 +103,10 @@ TEST_F(PaperSceneTest, ScannerGeometryMatchesThePaper) {
 TEST_F(PaperSceneTest, OctoMapCarvesFreeSpaceAndLeavesTheShadowUnknown) {
   ASSERT_TRUE(env_->octree);
   const octomap::OcTree& tree = *env_->octree;
-  EXPECT_EQ(CellAt(tree, {3.3, -0.52, 0.75}), CellState::kOccupied);  // the seen face
-  EXPECT_EQ(CellAt(tree, {3.0, -1.5, 1.0}), CellState::kFree);        // between scanner and obstacle
+  EXPECT_EQ(CellAt(tree, {3.3, 0.52, 0.75}), CellState::kOccupied);  // the seen face
+  EXPECT_EQ(CellAt(tree, {4.3, 0.9, 1.0}), CellState::kFree);         // between scanner and obstacle
   EXPECT_EQ(CellAt(tree, {3.3, 0.0, 0.75}), CellState::kUnknown);     // inside the obstacle
-  EXPECT_EQ(CellAt(tree, {3.3, 1.0, 0.3}), CellState::kUnknown);      // in its shadow
+  EXPECT_EQ(CellAt(tree, {2.3, -1.15, 0.3}), CellState::kUnknown);    // in its shadow
   // The round trip through .bt keeps every cell's state.
   const std::string dir = test::TempDir("octomap_round_trip");
   for (const char* name : {"/m.bt", "/m.ot"}) {
@@ -114,7 +114,7 @@ TEST_F(PaperSceneTest, OctoMapCarvesFreeSpaceAndLeavesTheShadowUnknown) {
     const auto back = LoadOctoMap(dir + name);
     EXPECT_EQ(back->getResolution(), tree.getResolution());
     EXPECT_EQ(back->getNumLeafNodes(), tree.getNumLeafNodes());
-    for (const Eigen::Vector3d p : {Eigen::Vector3d(3.3, -0.52, 0.75), Eigen::Vector3d(3.0, -1.5, 1.0), Eigen::Vector3d(3.3, 1.0, 0.3)})
+    for (const Eigen::Vector3d p : {Eigen::Vector3d(3.3, 0.52, 0.75), Eigen::Vector3d(4.3, 0.9, 1.0), Eigen::Vector3d(2.3, -1.15, 0.3)})
       EXPECT_EQ(CellAt(*back, p), CellAt(tree, p)) << name;
   }
 }
@@ -126,7 +126,7 @@ TEST_F(PaperSceneTest, ConservativeUnknownFillsTheShadow) {
   const PointCloud cautious = OccupiedVoxelCentres(*env_->octree, options.processing.working_area, true);
   // Unseen space is bounded by the frontier of the carved free space: the surface of the
   // shadow volume behind the obstacle, which the plain map leaves open.
-  const Aabb shadow{Eigen::Vector3d(3.0, 0.6, -0.05), Eigen::Vector3d(3.7, 1.5, 1.6)};
+  const Aabb shadow{Eigen::Vector3d(2.0, -1.5, -0.05), Eigen::Vector3d(2.6, -0.8, 1.6)};
   EXPECT_EQ(CountIn(plain, shadow), 0u);
   EXPECT_GT(CountIn(cautious, shadow), 50u);
   EXPECT_GT(cautious.size(), plain.size());

@@ -1,0 +1,86 @@
+#pragma once
+/// @file
+/// Scenarios (scenarios/*.yaml): the crane, its surroundings, the backend, the controller, the
+/// actuators and a sequence of TCP goals; and the closed-loop run of one.
+
+#include <string>
+#include <vector>
+
+#include "craneguard/control/apf_controller.h"
+#include "craneguard/distance/backend_config.h"
+#include "craneguard/environment/environment.h"
+#include "craneguard/sim/crane_sim.h"
+#include "craneguard/world/collision_world.h"
+
+namespace craneguard {
+
+struct ScenarioGoal {
+  Eigen::Vector3d p_WG = Eigen::Vector3d::Zero();  ///< TCP target in W, m
+  double time_limit = 60.0;                        ///< s to reach it
+};
+
+struct Scenario {
+  std::string name;
+  std::string file;
+  std::string model;        ///< URDF path (resolved)
+  std::string scene;        ///< scene YAML (resolved): the true world, and the scanner
+  std::string environment;  ///< optional cloud/OctoMap file used instead of scanning the scene
+  EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
+  bool conservative_unknown = false;
+  BackendConfig distance;
+  CollisionRules collision;
+  ApfParams controller;
+  ActuatorParams actuators;
+  Eigen::Vector3d start_tcp = Eigen::Vector3d::Zero();
+  std::vector<double> start_seed;  ///< optional actuated joint values to start the IK from
+  std::vector<ScenarioGoal> goals;
+  double control_period = 0.01;  ///< s
+
+  /// Loads and checks every section. @throws LoadError naming the file and key.
+  static Scenario Load(const std::string& path);
+};
+
+struct RunOptions {
+  bool avoidance = true;
+  std::string backend;       ///< overrides the scenario's backend when set
+  bool record = true;        ///< keep the per-cycle log
+};
+
+/// One control cycle of the log.
+struct CycleLog {
+  double t = 0;
+  Eigen::VectorXd q, q_dot;
+  Eigen::Vector3d p_WG = Eigen::Vector3d::Zero();
+  int goal = 0;
+  double judge_clearance = 0;   ///< m, link meshes vs the scene's true geometry
+  double backend_min = 0;       ///< m, the backend's smallest pair distance (+inf: none in margin)
+  double query_us = 0;
+  double controller_us = 0;
+  ApfStepInfo controller;       ///< what the controller decided
+  std::vector<double> pair_distance;  ///< per world pair; +inf when beyond its margin
+};
+
+struct GoalOutcome {
+  bool reached = false;
+  double time_s = 0;  ///< from the start of this goal
+};
+
+struct RunResult {
+  std::string backend;
+  std::vector<GoalOutcome> goals;
+  bool collided = false;               ///< the judge's clearance reached zero
+  double judge_min_clearance = 0;      ///< m
+  double path_length = 0;              ///< m of TCP travel
+  int cycles = 0;
+  std::vector<double> query_us, controller_us;
+  std::vector<std::string> pair_names;
+  std::vector<CycleLog> log;
+  EnvironmentModel environment;        ///< what the backend saw
+  std::string failure;                 ///< why a goal was missed, when one was
+};
+
+/// Builds the environment (scan or file), the world, the controller and the simulator, and runs
+/// the goals in order. Not real-time as a whole; the loop inside calls only RT-safe steps.
+RunResult RunScenario(const Scenario& scenario, const RunOptions& options);
+
+}  // namespace craneguard

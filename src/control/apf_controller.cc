@@ -1,0 +1,232 @@
+#include "craneguard/control/apf_controller.h"
+
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "common/yaml_reader.h"
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+
+void ApfParams::Validate(const std::string& where) const {
+  auto positive = [&](double v, const char* key) {
+    if (!(v > 0) || !std::isfinite(v)) throw LoadError(where + "." + key, "must be a finite number > 0, got " + std::to_string(v));
+  };
+  positive(k_v, "k_v");
+  positive(mu, "mu");
+  positive(rho_o, "rho_o");
+  positive(p_dot_max, "p_dot_max");
+  positive(damping, "damping");
+  positive(goal_tolerance, "goal_tolerance");
+  positive(t_stop, "t_stop");
+  positive(control_period, "control_period");
+  if (!(p_ddot_max >= 0) || !std::isfinite(p_ddot_max)) throw LoadError(where + ".p_ddot_max", "must be ≥ 0 (0 disables it)");
+  if (!(swing_length >= 0) || !std::isfinite(swing_length)) throw LoadError(where + ".swing_length", "must be ≥ 0 m (0 disables it)");
+  if (!(max_recovery_speed >= 0)) throw LoadError(where + ".max_recovery_speed", "must be ≥ 0 m/s");
+  if (!(d_safe >= 0) || d_safe >= rho_o) throw LoadError(where + ".d_safe", "must be in [0, rho_o)");
+}
+
+ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section) {
+  const auto root = internal::YamlReader::LoadFile(yaml_file);
+  ApfParams p;
+  if (!root.Has(section)) return p;
+  const auto r = root.Child(section);
+  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "t_stop", "control_period", "p_ddot_max", "swing_length", "max_recovery_speed"});
+  p.k_v = r.Double("k_v", p.k_v);
+  p.mu = r.Double("mu", p.mu);
+  p.rho_o = r.Double("rho_o", p.rho_o);
+  p.p_dot_max = r.Double("p_dot_max", p.p_dot_max);
+  p.damping = r.Double("damping", p.damping);
+  p.goal_tolerance = r.Double("goal_tolerance", p.goal_tolerance);
+  p.safety_layer = r.Bool("safety_layer", p.safety_layer);
+  p.d_safe = r.Double("d_safe", p.d_safe);
+  p.t_stop = r.Double("t_stop", p.t_stop);
+  p.control_period = r.Double("control_period", p.control_period);
+  p.p_ddot_max = r.Double("p_ddot_max", p.p_ddot_max);
+  p.swing_length = r.Double("swing_length", p.swing_length);
+  p.max_recovery_speed = r.Double("max_recovery_speed", p.max_recovery_speed);
+  p.Validate(r.Where());
+  return p;
+}
+
+Eigen::Vector3d RepulsiveVelocity(double rho, const Eigen::Vector3d& nhat, double mu, double rho_o) {
+  if (!(rho <= rho_o)) return Eigen::Vector3d::Zero();
+  const double r = std::max(rho, 1e-3);  // at contact the field is unbounded; (7) bounds it anyway
+  return mu * (1.0 / r - 1.0 / rho_o) / (r * r) * nhat;  // eq. (5)
+}
+
+Eigen::Vector3d BoundVelocity(const Eigen::Vector3d& p_dot, double p_dot_max) {
+  const double biggest = p_dot.cwiseAbs().maxCoeff();
+  return biggest > p_dot_max ? Eigen::Vector3d(p_dot * (p_dot_max / biggest)) : p_dot;  // eq. (7)
+}
+
+Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxControlledJoints, 3> DampedPseudoInverse(const PointJacobian& J, double lambda) {
+  const Eigen::Matrix3d JJt = J * J.transpose() + lambda * lambda * Eigen::Matrix3d::Identity();
+  return J.transpose() * JJt.inverse();
+}
+
+ApfController::ApfController(const RobotModel& model, ApfParams params) : model_(&model), params_(params) {
+  params_.Validate("controller");
+  CG_THROW_UNLESS(model.num_actuated() <= kMaxControlledJoints, "at most ", kMaxControlledJoints, " actuated joints");
+  // Links whose chain from the root passes the TCP link are end-effector links.
+  end_effector_.assign(static_cast<std::size_t>(model.num_links()), false);
+  for (int l = 0; l < model.num_links(); ++l) {
+    for (int k = l; k >= 0;) {
+      if (k == model.tcp_link()) {
+        end_effector_[static_cast<std::size_t>(l)] = true;
+        break;
+      }
+      const int j = model.link(k).parent_joint;
+      k = j < 0 ? -1 : model.joint(j).parent_link;
+    }
+  }
+  const int n = model.num_actuated();
+  q_dot_max_.resize(n);
+  q_lo_.resize(n);
+  q_hi_.resize(n);
+  for (const Joint& j : model.joints()) {
+    if (j.actuated_index < 0) continue;
+    q_dot_max_[j.actuated_index] = j.max_velocity;
+    q_lo_[j.actuated_index] = j.lower;
+    q_hi_[j.actuated_index] = j.upper;
+  }
+}
+
+void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd,
+                         bool avoidance, Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info) noexcept {
+  // (Step is const in spirit; only the ramp's state changes.)
+  const RobotModel& model = *model_;
+  const KinematicsData& kin = world.kinematics();
+  const int n = model.num_actuated();
+  ApfStepInfo local;
+  ApfStepInfo& out = info ? *info : local;
+  out = ApfStepInfo{};
+
+  PointJacobian J_G(3, n);
+  ComputeTcpJacobian(model, kin, J_G);
+  const Eigen::Vector3d p_WG = TcpPosition(model, kin);
+
+  // Eq. (3): the TCP heads for the goal.
+  out.p_dot_goal = params_.k_v * (p_WGd - p_WG);
+  // Eq. (5)–(6): end-effector avoidance points push the TCP.
+  Eigen::Vector3d p_dot = out.p_dot_goal;
+  const auto& pairs = world.pairs();
+  const auto& results = world.results();
+  if (avoidance) {
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      if (!results[i].within_margin() || !is_end_effector_link(pairs[i].link_a)) continue;
+      const Eigen::Vector3d v = RepulsiveVelocity(results[i].distance, results[i].nhat_BA_W, params_.mu, params_.rho_o);
+      if (v.isZero()) continue;
+      out.p_dot_repulse += v;
+      ++out.end_effector_points;
+    }
+    p_dot += out.p_dot_repulse;
+  }
+  // Eq. (7): bound the TCP speed.
+  p_dot = BoundVelocity(p_dot, params_.p_dot_max);
+  // Ramp (not in the paper): bound the change of ṗ per period.
+  if (params_.p_ddot_max > 0) {
+    const Eigen::Vector3d change = p_dot - p_dot_last_;
+    const double most = params_.p_ddot_max * params_.control_period;
+    if (change.norm() > most) p_dot = p_dot_last_ + change * (most / change.norm());
+  }
+  p_dot_last_ = p_dot;
+  out.p_dot = p_dot;
+
+  // Eq. (8)/(11): primary task through the damped pseudo-inverse, body points in the null space.
+  // The projector uses the exact pseudo-inverse (J_G has full row rank away from singularities),
+  // so the body term lies exactly in the null space of J_G; the damped inverse serves the task.
+  const auto J_G_pinv_damped = DampedPseudoInverse(J_G, params_.damping);
+  JointVector q_dot = J_G_pinv_damped * p_dot;
+  const auto J_G_pinv = DampedPseudoInverse(J_G, 1e-6);
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxControlledJoints, kMaxControlledJoints> N =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxControlledJoints, kMaxControlledJoints>::Identity(n, n) -
+      J_G_pinv * J_G;
+  PointJacobian J_O(3, n);
+  if (avoidance) {
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      if (!results[i].within_margin() || is_end_effector_link(pairs[i].link_a)) continue;
+      const Eigen::Vector3d v = RepulsiveVelocity(results[i].distance, results[i].nhat_BA_W, params_.mu, params_.rho_o);
+      if (v.isZero()) continue;
+      // J_O at the link's closest point (eq. 10).
+      ComputePointJacobian(model, kin, pairs[i].link_a, results[i].p_WCa, JacobianColumns::kActuated, J_O);
+      q_dot += N * (DampedPseudoInverse(J_O, params_.damping) * v);  // eq. (11)
+      ++out.body_points;
+    }
+  }
+
+  // Swing of the free-hanging grabber, from the passive joints' readings: deviation from plumb
+  // and its rate give the amplitude of the pendulum.
+  double swing_amplitude = 0.0;
+  Eigen::Vector3d p_W_hinge = Eigen::Vector3d::Zero();
+  {
+    Eigen::Vector2d swing = Eigen::Vector2d::Zero();
+    int k = 0;
+    for (int j = 0; j < model.num_joints() && k < 2; ++j) {
+      const Joint& joint = model.joint(j);
+      if (!joint.passive || joint.type == JointType::kPrismatic) continue;
+      const Eigen::Matrix3d& R = kin.X_WJ[static_cast<std::size_t>(j)].linear();
+      if (k == 0) p_W_hinge = kin.X_WJ[static_cast<std::size_t>(j)].translation();
+      const Eigen::Vector3d a = R * joint.axis_J, v = R.col(2);
+      const Eigen::Vector3d v_perp = v - a * a.dot(v);
+      const double plumb = std::atan2(a.cross(v_perp).dot(Eigen::Vector3d::UnitZ()), v_perp.dot(Eigen::Vector3d::UnitZ()));
+      swing[k++] = std::remainder(q[joint.q_index] - plumb, 2 * M_PI);
+    }
+    if (k > 0 && params_.swing_length > 0) {
+      const double omega = std::sqrt(9.81 / params_.swing_length);
+      const Eigen::Vector2d rate = has_swing_ ? Eigen::Vector2d((swing - swing_last_) / params_.control_period) : Eigen::Vector2d::Zero();
+      swing_amplitude = std::sqrt(swing.squaredNorm() + (rate / omega).squaredNorm());
+    }
+    swing_last_ = swing;
+    has_swing_ = k > 0;
+    out.swing_amplitude = swing_amplitude;
+  }
+
+  // Safety layer: no avoidance point may approach faster than it can stop short of d_safe (plus
+  // the swing it may still make), and one already inside is pushed back out.
+  if (avoidance && params_.safety_layer) {
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const PairResult& r = results[i];
+        if (!r.within_margin() || !r.nhat_BA_W.allFinite() || r.nhat_BA_W.isZero()) continue;
+        ComputePointJacobian(model, kin, pairs[i].link_a, r.p_WCa, JacobianColumns::kActuated, J_O);
+        Eigen::Vector3d n_hat = r.nhat_BA_W;
+        if (pairs[i].link_b >= 0) {
+          // Both ends move: the relative approach is what matters.
+          PointJacobian J_B(3, n);
+          ComputePointJacobian(model, kin, pairs[i].link_b, r.p_WCb, JacobianColumns::kActuated, J_B);
+          J_O -= J_B;
+        }
+        const JointVector g = J_O.transpose() * n_hat;  // d(separation speed)/d(q̇)
+        const double separation_speed = g.dot(q_dot);
+        const double swing = is_end_effector_link(pairs[i].link_a) ? swing_amplitude * (r.p_WCa - p_W_hinge).norm() : 0.0;
+        const double allowed = std::min(params_.max_recovery_speed, -(r.distance - params_.d_safe - swing) / params_.t_stop);
+        if (separation_speed < allowed && g.squaredNorm() > 1e-12) {
+          q_dot += (allowed - separation_speed) / g.squaredNorm() * g;
+          if (pass == 0) ++out.damped_points;
+        }
+      }
+    }
+  }
+
+  // Joint limits: never drive past a position limit within one period; scale to speed limits.
+  for (const Joint& joint : model.joints()) {
+    const int a = joint.actuated_index;
+    if (a < 0) continue;
+    const double qa = q[joint.q_index];
+    if (std::isfinite(q_hi_[a])) q_dot[a] = std::min(q_dot[a], (q_hi_[a] - qa) / params_.control_period);
+    if (std::isfinite(q_lo_[a])) q_dot[a] = std::max(q_dot[a], (q_lo_[a] - qa) / params_.control_period);
+  }
+  double scale = 1.0;
+  for (int j = 0; j < n; ++j)
+    if (std::isfinite(q_dot_max_[j]) && std::abs(q_dot[j]) > q_dot_max_[j]) scale = std::min(scale, q_dot_max_[j] / std::abs(q_dot[j]));
+  if (scale < 1.0) {
+    q_dot *= scale;
+    out.velocity_scaled = true;
+  }
+  if (!q_dot.allFinite()) q_dot.setZero();
+  q_dot_command = q_dot;
+}
+
+}  // namespace craneguard

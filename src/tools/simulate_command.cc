@@ -1,0 +1,149 @@
+// craneguard simulate SCENARIO.yaml -o RUN_DIR: the closed-loop run of a scenario, its logs, a
+// summary and plots.
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "commands.h"
+#include "json_util.h"
+#include "object_loading.h"
+#include "craneguard/common/error.h"
+#include "craneguard/io/cloud_io.h"
+#include "craneguard/sim/scenario.h"
+
+namespace fs = std::filesystem;
+
+namespace craneguard::tools {
+namespace {
+
+struct SimulateArgs {
+  std::string scenario;
+  std::string output;
+  std::string backend;
+  bool no_avoidance = false;
+  bool no_safety = false;
+  bool no_plots = false;
+  bool json = false;
+  int sweep = 0;
+  uint64_t seed = 1;
+};
+
+nlohmann::json Summary(const Scenario& s, const RunResult& run) {
+  nlohmann::json j;
+  j["scenario"] = s.name;
+  j["backend"] = run.backend;
+  j["goals"] = nlohmann::json::array();
+  for (const auto& g : run.goals) j["goals"].push_back({{"reached", g.reached}, {"time_s", g.time_s}});
+  for (std::size_t g = run.goals.size(); g < s.goals.size(); ++g) j["goals"].push_back({{"reached", false}, {"time_s", nullptr}});
+  bool all = run.goals.size() == s.goals.size();
+  for (const auto& g : run.goals) all = all && g.reached;
+  j["all_goals_reached"] = all;
+  j["collided"] = run.collided;
+  j["judge_min_clearance_m"] = run.judge_min_clearance;
+  j["path_length_m"] = run.path_length;
+  j["cycles"] = run.cycles;
+  j["environment_points"] = run.environment.cloud.size();
+  const TimeStats q = Summarize(run.query_us), c = Summarize(run.controller_us);
+  j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
+  j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};
+  j["failure"] = run.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.failure);
+  return j;
+}
+
+void WriteLogs(const RunResult& run, const std::string& dir) {
+  std::ofstream traj(dir + "/trajectory.csv");
+  if (!traj) throw LoadError(dir, "cannot write trajectory.csv");
+  traj << "t,goal";
+  if (!run.log.empty()) {
+    for (Eigen::Index i = 0; i < run.log[0].q.size(); ++i) traj << ",q" << i;
+    for (Eigen::Index i = 0; i < run.log[0].q_dot.size(); ++i) traj << ",qd" << i;
+  }
+  traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points\n";
+  std::ofstream pairs(dir + "/pairs.csv");
+  pairs << "t";
+  for (const auto& n : run.pair_names) pairs << "," << n;
+  pairs << "\n";
+  std::ofstream timing(dir + "/timing.csv");
+  timing << "t,query_us,controller_us\n";
+  traj << std::setprecision(9);
+  pairs << std::setprecision(6);
+  for (const auto& c : run.log) {
+    traj << c.t << "," << c.goal;
+    for (Eigen::Index i = 0; i < c.q.size(); ++i) traj << "," << c.q[i];
+    for (Eigen::Index i = 0; i < c.q_dot.size(); ++i) traj << "," << c.q_dot[i];
+    traj << "," << c.p_WG.x() << "," << c.p_WG.y() << "," << c.p_WG.z() << "," << c.judge_clearance << ","
+         << (std::isfinite(c.backend_min) ? c.backend_min : -1.0) << "," << c.controller.swing_amplitude << ","
+         << c.controller.damped_points << "," << c.controller.end_effector_points << "," << c.controller.body_points << "\n";
+    pairs << c.t;
+    for (double d : c.pair_distance) pairs << "," << (std::isfinite(d) ? d : -1.0);
+    pairs << "\n";
+    timing << c.t << "," << c.query_us << "," << c.controller_us << "\n";
+  }
+  WritePly(dir + "/environment.ply", run.environment.cloud);
+}
+
+void Run(const SimulateArgs& args) {
+  Scenario scenario = Scenario::Load(args.scenario);
+  if (args.no_safety) scenario.controller.safety_layer = false;
+  RunOptions options;
+  options.avoidance = !args.no_avoidance;
+  options.backend = args.backend;
+  const RunResult run = RunScenario(scenario, options);
+  nlohmann::json summary = Summary(scenario, run);
+  summary["avoidance"] = options.avoidance;
+  summary["safety_layer"] = scenario.controller.safety_layer;
+  if (!args.output.empty()) {
+    std::error_code ec;
+    fs::create_directories(args.output, ec);
+    if (ec) throw LoadError(args.output, "cannot create the run folder: " + ec.message());
+    WriteLogs(run, args.output);
+    std::ofstream(args.output + "/summary.json") << summary.dump(2) << "\n";
+    if (!args.no_plots) {
+      const std::string script = (fs::path(CRANEGUARD_SOURCE_DIR) / "scripts" / "plot_run.py").string();
+      const std::string cmd = "/usr/bin/python3 '" + script + "' '" + args.output + "' > /dev/null";
+      if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
+    }
+  }
+  if (args.json) {
+    std::cout << summary.dump(2) << "\n";
+    return;
+  }
+  std::cout << "scenario " << scenario.name << ", backend " << run.backend << ", avoidance " << (options.avoidance ? "on" : "off")
+            << ", safety layer " << (scenario.controller.safety_layer ? "on" : "off") << "\n";
+  for (std::size_t g = 0; g < summary["goals"].size(); ++g) {
+    const auto& goal = summary["goals"][g];
+    std::cout << "  goal " << g << ": " << (goal["reached"].get<bool>() ? "reached" : "NOT reached");
+    if (goal["time_s"].is_number()) std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s";
+    std::cout << "\n";
+  }
+  std::cout << std::fixed << std::setprecision(3) << "  judge: " << (run.collided ? "COLLISION" : "collision-free")
+            << ", minimum clearance " << run.judge_min_clearance << " m\n"
+            << "  TCP path " << run.path_length << " m in " << run.cycles << " cycles\n"
+            << std::setprecision(1) << "  query us: median " << summary["query_us"]["median"].get<double>() << ", p99 "
+            << summary["query_us"]["p99"].get<double>() << ", max " << summary["query_us"]["max"].get<double>() << "\n"
+            << "  controller us: median " << summary["controller_us"]["median"].get<double>() << ", p99 "
+            << summary["controller_us"]["p99"].get<double>() << ", max " << summary["controller_us"]["max"].get<double>() << "\n";
+  if (!run.failure.empty()) std::cout << "  " << run.failure << "\n";
+  if (!args.output.empty()) std::cout << "  logs, summary.json and plots in " << args.output << "\n";
+}
+
+}  // namespace
+
+void AddSimulateCommand(CLI::App* app) {
+  auto args = std::make_shared<SimulateArgs>();
+  CLI::App* cmd = app->add_subcommand("simulate", "Run a scenario in closed loop: controller, simulated crane, judge");
+  cmd->add_option("scenario", args->scenario, "Scenario YAML (scenarios/*.yaml)")->required();
+  cmd->add_option("-o,--output", args->output, "Run folder for logs, summary.json and plots");
+  cmd->add_option("--backend", args->backend, "Override the scenario's distance backend");
+  cmd->add_flag("--no-avoidance", args->no_avoidance, "Disable collision avoidance (the straight run)");
+  cmd->add_flag("--no-safety-layer", args->no_safety, "Run the paper's controller alone");
+  cmd->add_flag("--no-plots", args->no_plots, "Skip the PNG plots");
+  cmd->add_flag("--json", args->json, "Print the summary as JSON");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace craneguard::tools
