@@ -50,7 +50,7 @@ Scenario Scenario::Load(const std::string& path) {
   }
   s.control_period = r.Double("control_period", s.control_period);
   if (!(s.control_period > 0 && s.control_period <= 0.1)) throw LoadError(r.Where("control_period"), "must be in (0, 0.1] s");
-  s.distance = LoadBackendConfig(path);
+  if (root.Has("distance")) s.distance = LoadBackendConfig(path);
   s.collision = LoadCollisionRules(path);
   s.controller = LoadApfParams(path);
   s.controller.control_period = s.control_period;
@@ -81,7 +81,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
                         : LoadEnvironment(scenario.environment, env_options);
 
   BackendConfig distance = scenario.distance;
-  if (!options.backend.empty()) distance.backend = options.backend;
+  if (!options.backend.empty() && options.backend != distance.backend) {
+    distance.backend = options.backend;
+    distance.options.clear();  // the scenario's options belong to its own backend
+  }
   CollisionWorld world(model, scenario.collision, {"environment", run.environment.cloud, nullptr, run.environment.octree},
                        CreateBackend(distance));
   run.backend = world.backend().name();

@@ -1,0 +1,163 @@
+#include "craneguard/control/apf_controller.h"
+
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/distance/backend_registry.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
+#include "craneguard/model/urdf_loader.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+TEST(ApfEquations, RepulsiveVelocityIsEquationFive) {
+  const Eigen::Vector3d n(0, 0.6, 0.8);
+  // μ(1/ρ − 1/ρ_O)/ρ² = 0.004 · (10 − 3.333…) / 0.01 = 2.6667 m/s along n̂.
+  EXPECT_TRUE(RepulsiveVelocity(0.1, n, 0.004, 0.3).isApprox(n * (0.004 * (10.0 - 1.0 / 0.3) / 0.01), 1e-12));
+  EXPECT_NEAR(RepulsiveVelocity(0.1, n, 0.004, 0.3).norm(), 2.6667, 1e-4);
+  EXPECT_TRUE(RepulsiveVelocity(0.3, n, 0.004, 0.3).isZero());   // at ρ_O the field vanishes
+  EXPECT_TRUE(RepulsiveVelocity(0.31, n, 0.004, 0.3).isZero());  // beyond it, nothing
+}
+
+TEST(ApfEquations, BoundSevenKeepsDirectionAndCapsTheLargestComponent) {
+  EXPECT_TRUE(BoundVelocity({0.3, -0.8, 0.1}, 0.4).isApprox(Eigen::Vector3d(0.15, -0.4, 0.05), 1e-12));
+  EXPECT_EQ(BoundVelocity({0.1, -0.2, 0.3}, 0.4), Eigen::Vector3d(0.1, -0.2, 0.3));
+}
+
+TEST(ApfEquations, DampedPseudoInverseIsTheRightInverseForSmallDamping) {
+  PointJacobian J(3, 4);
+  J << 1, 0.2, -0.3, 0.5, 0, 1.1, 0.4, -0.2, 0.3, 0, 0.9, 0.1;
+  const auto Jp = DampedPseudoInverse(J, 1e-8);
+  EXPECT_TRUE((J * Jp).isApprox(Eigen::Matrix3d::Identity(), 1e-9));
+  const auto Jd = DampedPseudoInverse(J, 0.1);
+  const Eigen::Matrix<double, 4, 3> expected = J.transpose() * (J * J.transpose() + 0.01 * Eigen::Matrix3d::Identity()).inverse();
+  EXPECT_TRUE(Jd.isApprox(expected, 1e-12));
+}
+
+// The crane with one small obstacle cloud placed where the test wants it.
+struct Fixture {
+  RobotModel crane = LoadUrdf(test::CraneUrdf());
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(6);
+  std::unique_ptr<CollisionWorld> world;
+
+  explicit Fixture(const Eigen::Vector3d& obstacle_W) {
+    q << 0.0, 0.5, -1.2, 0.3, 0, 0;
+    SetPlumbPassiveAngles(crane, &q);
+    PointCloud obstacle;
+    obstacle.points.resize(3, 9);
+    for (int i = 0; i < 9; ++i) obstacle.points.col(i) = (obstacle_W + Eigen::Vector3d(0.05 * (i % 3), 0.05 * (i / 3), 0)).cast<float>();
+    CollisionRules rules;
+    rules.self_collision = false;
+    rules.points_per_link = 300;
+    world = std::make_unique<CollisionWorld>(crane, rules, ObjectGeometry{"obstacle", obstacle, nullptr, nullptr},
+                                             CreateBackend(ParseBackendConfig("distance: {backend: brute, margin: 0.3}", "t")));
+    world->Update(q);
+  }
+};
+
+ApfParams PaperOnly() {
+  ApfParams p;
+  p.safety_layer = false;
+  p.p_ddot_max = 0;  // no ramp: the paper's equations alone
+  return p;
+}
+
+TEST(ApfController, FarFromObstaclesItIsTheTcpPController) {
+  Fixture f(Eigen::Vector3d(-5, -5, 0));  // nothing within any margin
+  ApfController controller(f.crane, PaperOnly());
+  const Eigen::Vector3d p = TcpPosition(f.crane, f.world->kinematics());
+  const Eigen::Vector3d goal = p + Eigen::Vector3d(0.1, -0.05, 0.02);
+  Eigen::VectorXd u(4);
+  ApfStepInfo info;
+  controller.Step(*f.world, f.q, goal, true, u, &info);
+  EXPECT_TRUE(info.p_dot_goal.isApprox(0.8 * (goal - p), 1e-12));  // eq. (3), k_v = 0.8
+  EXPECT_EQ(info.end_effector_points + info.body_points, 0);
+  Eigen::Matrix3Xd J_G(3, 4);
+  ComputeTcpJacobian(f.crane, f.world->kinematics(), J_G);
+  EXPECT_LT((J_G * u - info.p_dot).norm(), 0.01 * info.p_dot.norm());  // eq. (9), up to the damping
+}
+
+TEST(ApfController, EndEffectorPointsAddTheirRepulsionToTheTcpVelocity) {
+  Fixture probe(Eigen::Vector3d(-5, -5, 0));
+  // Put the obstacle 0.15 m below the grabber's lowest sampled point.
+  const auto* grabber = probe.world->link_cloud(probe.crane.FindLink("grabber"));
+  const Eigen::Isometry3d& X_WG = probe.world->kinematics().X_WL[static_cast<std::size_t>(probe.crane.FindLink("grabber"))];
+  Eigen::Index lowest = 0;
+  const Eigen::Matrix3Xd p_W = X_WG * grabber->surface.cloud.points.cast<double>();
+  p_W.row(2).minCoeff(&lowest);
+  Fixture f(p_W.col(lowest) - Eigen::Vector3d(0.05, 0.05, 0.15));
+  ApfController controller(f.crane, PaperOnly());
+  const Eigen::Vector3d p = TcpPosition(f.crane, f.world->kinematics());
+  Eigen::VectorXd u(4);
+  ApfStepInfo info;
+  controller.Step(*f.world, f.q, p, true, u, &info);  // goal = here: only the repulsion acts
+  ASSERT_GE(info.end_effector_points, 1);
+  Eigen::Vector3d expected = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < f.world->pairs().size(); ++i) {
+    const auto& r = f.world->results()[i];
+    if (r.within_margin() && controller.is_end_effector_link(f.world->pairs()[i].link_a))
+      expected += RepulsiveVelocity(r.distance, r.nhat_BA_W, 0.004, 0.3);
+  }
+  EXPECT_TRUE(info.p_dot_repulse.isApprox(expected, 1e-12));      // eq. (6)
+  EXPECT_GT(info.p_dot_repulse.z(), 0.0);                          // pushed up, away from below
+  EXPECT_TRUE(info.p_dot.isApprox(BoundVelocity(expected, 0.4), 1e-12));  // eq. (7)
+}
+
+TEST(ApfController, BodyAvoidanceLiesInTheNullSpaceOfTheTcpJacobian) {
+  Fixture probe(Eigen::Vector3d(-5, -5, 0));
+  // An obstacle 0.15 m above the middle of the inner boom: a body point, not the end effector.
+  const Eigen::Isometry3d& X_WB = probe.world->kinematics().X_WL[static_cast<std::size_t>(probe.crane.FindLink("boom"))];
+  Fixture f(X_WB * Eigen::Vector3d(1.0, 0, 0.12 + 0.15));
+  ApfParams params = PaperOnly();
+  params.mu = 2e-4;  // gentle, so that no joint speed limit rescales the command
+  ApfController controller(f.crane, params);
+  const Eigen::Vector3d goal = TcpPosition(f.crane, f.world->kinematics()) + Eigen::Vector3d(0.1, 0.1, 0);
+  Eigen::VectorXd with(4), without(4);
+  ApfStepInfo info;
+  controller.Step(*f.world, f.q, goal, true, with, &info);
+  ASSERT_GE(info.body_points, 1);
+  ASSERT_EQ(info.end_effector_points, 0) << "the TCP task itself must be the same in both runs";
+  ASSERT_FALSE(info.velocity_scaled);
+  controller.Step(*f.world, f.q, goal, false, without);
+  const Eigen::VectorXd body_term = with - without;
+  EXPECT_GT(body_term.norm(), 1e-4);
+  Eigen::Matrix3Xd J_G(3, 4);
+  ComputeTcpJacobian(f.crane, f.world->kinematics(), J_G);
+  EXPECT_LT((J_G * body_term).norm(), 1e-9 * (1 + body_term.norm()));  // eq. (11): in N(J_G)
+}
+
+TEST(ApfController, RespectsJointPositionAndSpeedLimits) {
+  Fixture f(Eigen::Vector3d(-5, -5, 0));
+  ApfController controller(f.crane, PaperOnly());
+  const int lift = f.crane.joint(f.crane.FindJoint("lift")).q_index;
+  Eigen::VectorXd q = f.q;
+  q[lift] = f.crane.upper_limits()[lift];
+  f.world->Update(q);
+  Eigen::VectorXd u(4);
+  controller.Step(*f.world, q, TcpPosition(f.crane, f.world->kinematics()) + Eigen::Vector3d(0, 0, 3.0), true, u);
+  EXPECT_LE(u[f.crane.joint(f.crane.FindJoint("lift")).actuated_index], 1e-12);  // never past the top
+  for (const Joint& j : f.crane.joints())
+    if (j.actuated_index >= 0) EXPECT_LE(std::abs(u[j.actuated_index]), j.max_velocity + 1e-12) << j.name;
+}
+
+TEST(ApfParams, BadValuesNameTheKey) {
+  const std::string dir = test::TempDir("apf_params");
+  for (const auto& [line, key] : std::vector<std::pair<std::string, std::string>>{
+           {"mu: -1", "controller.mu"}, {"k_v: 0", "controller.k_v"}, {"d_safe: 0.5", "controller.d_safe"},
+           {"gain: 3", "controller.gain"}, {"p_dot_max: .nan", "controller.p_dot_max"}}) {
+    std::ofstream(dir + "/c.yaml") << "controller:\n  " << line << "\n";
+    try {
+      LoadApfParams(dir + "/c.yaml");
+      ADD_FAILURE() << line;
+    } catch (const LoadError& e) {
+      EXPECT_THAT(e.what(), ::testing::AllOf(::testing::HasSubstr("c.yaml"), ::testing::HasSubstr(key))) << line;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace craneguard
