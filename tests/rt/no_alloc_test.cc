@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "craneguard/control/apf_controller.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/kinematics/kinematics.h"
@@ -71,6 +72,35 @@ TEST_P(NoAllocationBackend, DistanceQueries) {
   EXPECT_EQ(test::AllocationCount(), before);
   EXPECT_GT(within, 10);  // the sweep did reach the expensive, within-margin path
   EXPECT_LT(within, 490);
+}
+
+// One whole control cycle of the paper's crane: pose update and every pair query (CollisionWorld),
+// then the controller step with its safety layer.
+TEST(NoAllocation, WorldUpdateAndControllerStep) {
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  SamplerOptions o;
+  o.check_points = 1000;
+  o.num_points = 3000;
+  PointCloud box = SampleSurface(MakeBoxMesh({1.0, 1.0, 1.5}), o).cloud;
+  box.points.row(0).array() += 3.3f;
+  box.points.row(2).array() += 0.75f;
+  CollisionRules rules;
+  rules.points_per_link = 500;
+  CollisionWorld world(crane, rules, {"box", box, nullptr, nullptr},
+                       CreateBackend(ParseBackendConfig("distance: {backend: eobb, margin: 0.3}", "test")));
+  ApfController controller(crane, ApfParams{});
+  Eigen::VectorXd q(6), u(4);
+  q << 0.6, 0.675, -1.35, 0.1, -0.676, 0.0;
+  int near = 0;
+  const std::size_t before = test::AllocationCount();
+  for (int cycle = 0; cycle < 300; ++cycle) {
+    q[0] = 0.6 - 0.002 * cycle;  // slews the grabber past the box
+    world.Update(q);
+    controller.Step(world, q, Eigen::Vector3d(4.4, -0.4, 1.6), true, u);
+    near += world.MinDistance() < 0.3;
+  }
+  EXPECT_EQ(test::AllocationCount(), before);
+  EXPECT_GT(near, 10);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, NoAllocationBackend, ::testing::Values("eobb", "brute"),
