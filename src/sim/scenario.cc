@@ -69,7 +69,7 @@ double Micros(std::chrono::steady_clock::time_point a, std::chrono::steady_clock
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   RunResult run;
   const RobotModel model = LoadUrdf(scenario.model);
-  const Scene scene = LoadScene(scenario.scene);
+  const Scene scene = options.scene ? *options.scene : LoadScene(scenario.scene);
 
   // What the crane knows of its surroundings: a scan (or a file), never the scene itself.
   EnvironmentOptions env_options;
@@ -122,6 +122,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     const ScenarioGoal& goal = scenario.goals[g];
     GoalOutcome outcome;
     const double goal_start = sim.time();
+    std::vector<Eigen::Vector3d> each_second;  // TCP once a second, to tell a stall from slow progress
     while (sim.time() - goal_start < goal.time_limit) {
       const Eigen::VectorXd& q = sim.q();
       const auto t0 = std::chrono::steady_clock::now();
@@ -145,6 +146,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (clearance <= 0) run.collided = true;
 
       const Eigen::Vector3d p_WG = TcpPosition(model, judge_kin);
+      if (run.cycles % static_cast<int>(std::lround(1.0 / scenario.control_period)) == 0) each_second.push_back(p_WG);
       if (last_tcp.allFinite()) run.path_length += (p_WG - last_tcp).norm();
       last_tcp = p_WG;
       if (options.record) {
@@ -172,7 +174,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     outcome.time_s = sim.time() - goal_start;
     run.goals.push_back(outcome);
     if (!outcome.reached) {
-      run.failure = "goal " + std::to_string(g) + " not reached in " + std::to_string(goal.time_limit) + " s";
+      run.stalled = each_second.size() > 3 && (each_second.back() - each_second[each_second.size() - 4]).norm() < 0.05;
+      run.failure = "goal " + std::to_string(g) + " not reached in " + std::to_string(goal.time_limit) + " s (" +
+                    (run.stalled ? "stalled: a local minimum" : "still moving: too slow") + ")";
       break;
     }
   }

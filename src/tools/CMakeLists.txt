@@ -6,6 +6,8 @@ add_executable(craneguard_cli
   query_command.cc
   validate_command.cc
   simulate_command.cc
+  sweep.cc
+  bench_command.cc
   object_loading.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   craneguard::tools::AddQueryCommand(&app);
   craneguard::tools::AddValidateCommand(&app);
   craneguard::tools::AddSimulateCommand(&app);
+  craneguard::tools::AddBenchCommand(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

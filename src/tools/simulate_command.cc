@@ -14,6 +14,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/sim/scenario.h"
+#include "sweep.h"
 
 namespace fs = std::filesystem;
 
@@ -30,6 +31,8 @@ struct SimulateArgs {
   bool json = false;
   int sweep = 0;
   uint64_t seed = 1;
+  std::string sweep_backends = "eobb,eobb_refined";
+  std::string csv;
 };
 
 nlohmann::json Summary(const Scenario& s, const RunResult& run) {
@@ -88,6 +91,10 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
 
 void Run(const SimulateArgs& args) {
   Scenario scenario = Scenario::Load(args.scenario);
+  if (args.sweep > 0) {
+    RunSweep(scenario, args.sweep, args.seed, args.backend.empty() ? args.sweep_backends : args.backend, args.csv, args.json);
+    return;
+  }
   if (args.no_safety) scenario.controller.safety_layer = false;
   RunOptions options;
   options.avoidance = !args.no_avoidance;
@@ -143,6 +150,10 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_flag("--no-safety-layer", args->no_safety, "Run the paper's controller alone");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the PNG plots");
   cmd->add_flag("--json", args->json, "Print the summary as JSON");
+  cmd->add_option("--sweep", args->sweep, "Run N seeded variations (safety layer on and off) and print their statistics");
+  cmd->add_option("--seed", args->seed, "Seed of the sweep")->capture_default_str();
+  cmd->add_option("--sweep-backends", args->sweep_backends, "Backends the sweep alternates")->capture_default_str();
+  cmd->add_option("--csv", args->csv, "With --sweep: one row per run");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -44,6 +44,7 @@ struct RunOptions {
   bool avoidance = true;
   std::string backend;       ///< overrides the scenario's backend when set
   bool record = true;        ///< keep the per-cycle log
+  const Scene* scene = nullptr;  ///< use this scene instead of loading the scenario's (sweeps)
 };
 
 /// One control cycle of the log.
@@ -77,6 +78,7 @@ struct RunResult {
   std::vector<CycleLog> log;
   EnvironmentModel environment;        ///< what the backend saw
   std::string failure;                 ///< why a goal was missed, when one was
+  bool stalled = false;                ///< a missed goal with the TCP at rest: a local minimum
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs
