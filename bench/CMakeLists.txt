@@ -1,1 +1,4 @@
-
+add_executable(distance_bench distance_bench.cc)
+target_link_libraries(distance_bench PRIVATE craneguard benchmark::benchmark)
+target_compile_definitions(distance_bench PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(distance_bench craneguard_backend_eobb craneguard_backend_brute)
