@@ -1,5 +1,6 @@
 #include "craneguard/control/apf_controller.h"
 
+#include <array>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -184,46 +185,74 @@ void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eig
   }
 
   // Safety layer: no avoidance point may approach faster than it can stop short of d_safe (plus
-  // the swing it may still make), and one already inside is pushed back out.
+  // the swing it may still make), and one already inside is pushed back out. Each watched point
+  // gives one linear constraint g·q̇ ≥ allowed on the separation speed.
+  constexpr int kMaxConstraints = 64;
+  std::array<JointVector, kMaxConstraints> g_c;
+  std::array<double, kMaxConstraints> allowed_c;
+  int constraints = 0;
   if (avoidance && params_.safety_layer) {
-    for (int pass = 0; pass < 2; ++pass) {
-      for (std::size_t i = 0; i < pairs.size(); ++i) {
-        const PairResult& r = results[i];
-        if (!r.within_margin() || !r.nhat_BA_W.allFinite() || r.nhat_BA_W.isZero()) continue;
-        ComputePointJacobian(model, kin, pairs[i].link_a, r.p_WCa, JacobianColumns::kActuated, J_O);
-        Eigen::Vector3d n_hat = r.nhat_BA_W;
-        if (pairs[i].link_b >= 0) {
-          // Both ends move: the relative approach is what matters.
-          PointJacobian J_B(3, n);
-          ComputePointJacobian(model, kin, pairs[i].link_b, r.p_WCb, JacobianColumns::kActuated, J_B);
-          J_O -= J_B;
-        }
-        const JointVector g = J_O.transpose() * n_hat;  // d(separation speed)/d(q̇)
-        const double separation_speed = g.dot(q_dot);
-        const double swing = is_end_effector_link(pairs[i].link_a) ? swing_amplitude * (r.p_WCa - p_W_hinge).norm() : 0.0;
-        const double allowed = std::min(params_.max_recovery_speed, -(r.distance - params_.d_safe - swing) / params_.t_stop);
-        if (separation_speed < allowed && g.squaredNorm() > 1e-12) {
-          q_dot += (allowed - separation_speed) / g.squaredNorm() * g;
-          if (pass == 0) ++out.damped_points;
+    for (std::size_t i = 0; i < pairs.size() && constraints < kMaxConstraints; ++i) {
+      const PairResult& r = results[i];
+      if (!r.within_margin() || !r.nhat_BA_W.allFinite() || r.nhat_BA_W.isZero()) continue;
+      ComputePointJacobian(model, kin, pairs[i].link_a, r.p_WCa, JacobianColumns::kActuated, J_O);
+      if (pairs[i].link_b >= 0) {
+        // Both ends move: the relative approach is what matters.
+        PointJacobian J_B(3, n);
+        ComputePointJacobian(model, kin, pairs[i].link_b, r.p_WCb, JacobianColumns::kActuated, J_B);
+        J_O -= J_B;
+      }
+      const JointVector g = J_O.transpose() * r.nhat_BA_W;  // d(separation speed)/d(q̇)
+      if (g.squaredNorm() < 1e-12) continue;
+      const double swing = is_end_effector_link(pairs[i].link_a) ? swing_amplitude * (r.p_WCa - p_W_hinge).norm() : 0.0;
+      g_c[static_cast<std::size_t>(constraints)] = g;
+      allowed_c[static_cast<std::size_t>(constraints)] =
+          std::min(params_.max_recovery_speed, -(r.distance - params_.d_safe - swing) / params_.t_stop);
+      ++constraints;
+    }
+  }
+  // Least-norm corrections, a few sweeps over the constraints.
+  auto project = [&](JointVector* v, bool count) {
+    for (int pass = 0; pass < 4; ++pass) {
+      for (int c = 0; c < constraints; ++c) {
+        const JointVector& g = g_c[static_cast<std::size_t>(c)];
+        const double speed = g.dot(*v), allowed = allowed_c[static_cast<std::size_t>(c)];
+        if (speed < allowed) {
+          *v += (allowed - speed) / g.squaredNorm() * g;
+          if (count && pass == 0) ++out.damped_points;
         }
       }
     }
-  }
-
+  };
   // Joint limits: never drive past a position limit within one period; scale to speed limits.
-  for (const Joint& joint : model.joints()) {
-    const int a = joint.actuated_index;
-    if (a < 0) continue;
-    const double qa = q[joint.q_index];
-    if (std::isfinite(q_hi_[a])) q_dot[a] = std::min(q_dot[a], (q_hi_[a] - qa) / params_.control_period);
-    if (std::isfinite(q_lo_[a])) q_dot[a] = std::max(q_dot[a], (q_lo_[a] - qa) / params_.control_period);
-  }
-  double scale = 1.0;
-  for (int j = 0; j < n; ++j)
-    if (std::isfinite(q_dot_max_[j]) && std::abs(q_dot[j]) > q_dot_max_[j]) scale = std::min(scale, q_dot_max_[j] / std::abs(q_dot[j]));
-  if (scale < 1.0) {
-    q_dot *= scale;
-    out.velocity_scaled = true;
+  auto limit = [&](JointVector* v) {
+    for (const Joint& joint : model.joints()) {
+      const int a = joint.actuated_index;
+      if (a < 0) continue;
+      const double qa = q[joint.q_index];
+      if (std::isfinite(q_hi_[a])) (*v)[a] = std::min((*v)[a], (q_hi_[a] - qa) / params_.control_period);
+      if (std::isfinite(q_lo_[a])) (*v)[a] = std::max((*v)[a], (q_lo_[a] - qa) / params_.control_period);
+    }
+    double scale = 1.0;
+    for (int j = 0; j < n; ++j)
+      if (std::isfinite(q_dot_max_[j]) && std::abs((*v)[j]) > q_dot_max_[j]) scale = std::min(scale, q_dot_max_[j] / std::abs((*v)[j]));
+    if (scale < 1.0) {
+      *v *= scale;
+      out.velocity_scaled = true;
+    }
+  };
+  project(&q_dot, true);
+  limit(&q_dot);
+  // If the limits broke a constraint (or the constraints conflict with each other), give up the
+  // task for this cycle: stop, and only back away from what is too close.
+  for (int c = 0; c < constraints; ++c) {
+    if (g_c[static_cast<std::size_t>(c)].dot(q_dot) < allowed_c[static_cast<std::size_t>(c)] - 0.01) {
+      q_dot.setZero();
+      project(&q_dot, false);
+      limit(&q_dot);
+      out.safety_stop = true;
+      break;
+    }
   }
   if (!q_dot.allFinite()) q_dot.setZero();
   q_dot_command = q_dot;

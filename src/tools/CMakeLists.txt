@@ -8,6 +8,7 @@ add_executable(craneguard_cli
   simulate_command.cc
   sweep.cc
   bench_command.cc
+  run_output.cc
   object_loading.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)

@@ -14,6 +14,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/sim/scenario.h"
+#include "run_output.h"
 #include "sweep.h"
 
 namespace fs = std::filesystem;
@@ -33,66 +34,14 @@ struct SimulateArgs {
   uint64_t seed = 1;
   std::string sweep_backends = "eobb,eobb_refined";
   std::string csv;
+  int sweep_only = -1;
 };
-
-nlohmann::json Summary(const Scenario& s, const RunResult& run) {
-  nlohmann::json j;
-  j["scenario"] = s.name;
-  j["backend"] = run.backend;
-  j["goals"] = nlohmann::json::array();
-  for (const auto& g : run.goals) j["goals"].push_back({{"reached", g.reached}, {"time_s", g.time_s}});
-  for (std::size_t g = run.goals.size(); g < s.goals.size(); ++g) j["goals"].push_back({{"reached", false}, {"time_s", nullptr}});
-  bool all = run.goals.size() == s.goals.size();
-  for (const auto& g : run.goals) all = all && g.reached;
-  j["all_goals_reached"] = all;
-  j["collided"] = run.collided;
-  j["judge_min_clearance_m"] = run.judge_min_clearance;
-  j["path_length_m"] = run.path_length;
-  j["cycles"] = run.cycles;
-  j["environment_points"] = run.environment.cloud.size();
-  const TimeStats q = Summarize(run.query_us), c = Summarize(run.controller_us);
-  j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
-  j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};
-  j["failure"] = run.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.failure);
-  return j;
-}
-
-void WriteLogs(const RunResult& run, const std::string& dir) {
-  std::ofstream traj(dir + "/trajectory.csv");
-  if (!traj) throw LoadError(dir, "cannot write trajectory.csv");
-  traj << "t,goal";
-  if (!run.log.empty()) {
-    for (Eigen::Index i = 0; i < run.log[0].q.size(); ++i) traj << ",q" << i;
-    for (Eigen::Index i = 0; i < run.log[0].q_dot.size(); ++i) traj << ",qd" << i;
-  }
-  traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points\n";
-  std::ofstream pairs(dir + "/pairs.csv");
-  pairs << "t";
-  for (const auto& n : run.pair_names) pairs << "," << n;
-  pairs << "\n";
-  std::ofstream timing(dir + "/timing.csv");
-  timing << "t,query_us,controller_us\n";
-  traj << std::setprecision(9);
-  pairs << std::setprecision(6);
-  for (const auto& c : run.log) {
-    traj << c.t << "," << c.goal;
-    for (Eigen::Index i = 0; i < c.q.size(); ++i) traj << "," << c.q[i];
-    for (Eigen::Index i = 0; i < c.q_dot.size(); ++i) traj << "," << c.q_dot[i];
-    traj << "," << c.p_WG.x() << "," << c.p_WG.y() << "," << c.p_WG.z() << "," << c.judge_clearance << ","
-         << (std::isfinite(c.backend_min) ? c.backend_min : -1.0) << "," << c.controller.swing_amplitude << ","
-         << c.controller.damped_points << "," << c.controller.end_effector_points << "," << c.controller.body_points << "\n";
-    pairs << c.t;
-    for (double d : c.pair_distance) pairs << "," << (std::isfinite(d) ? d : -1.0);
-    pairs << "\n";
-    timing << c.t << "," << c.query_us << "," << c.controller_us << "\n";
-  }
-  WritePly(dir + "/environment.ply", run.environment.cloud);
-}
 
 void Run(const SimulateArgs& args) {
   Scenario scenario = Scenario::Load(args.scenario);
   if (args.sweep > 0) {
-    RunSweep(scenario, args.sweep, args.seed, args.backend.empty() ? args.sweep_backends : args.backend, args.csv, args.json);
+    RunSweep(scenario, args.sweep, args.seed, args.backend.empty() ? args.sweep_backends : args.backend, args.csv, args.json,
+             args.sweep_only, args.output);
     return;
   }
   if (args.no_safety) scenario.controller.safety_layer = false;
@@ -109,11 +58,7 @@ void Run(const SimulateArgs& args) {
     if (ec) throw LoadError(args.output, "cannot create the run folder: " + ec.message());
     WriteLogs(run, args.output);
     std::ofstream(args.output + "/summary.json") << summary.dump(2) << "\n";
-    if (!args.no_plots) {
-      const std::string script = (fs::path(CRANEGUARD_SOURCE_DIR) / "scripts" / "plot_run.py").string();
-      const std::string cmd = "/usr/bin/python3 '" + script + "' '" + args.output + "' > /dev/null";
-      if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
-    }
+    if (!args.no_plots) PlotRun(args.output);
   }
   if (args.json) {
     std::cout << summary.dump(2) << "\n";
@@ -154,6 +99,7 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_option("--seed", args->seed, "Seed of the sweep")->capture_default_str();
   cmd->add_option("--sweep-backends", args->sweep_backends, "Backends the sweep alternates")->capture_default_str();
   cmd->add_option("--csv", args->csv, "With --sweep: one row per run");
+  cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -1,5 +1,6 @@
 #include "sweep.h"
 
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "object_loading.h"
+#include "run_output.h"
 #include "craneguard/common/error.h"
 
 namespace craneguard::tools {
@@ -27,7 +29,7 @@ struct Tally {
 }  // namespace
 
 void RunSweep(const Scenario& base, int count, uint64_t seed, const std::string& backend_list, const std::string& csv_path,
-              bool json) {
+              bool json, int only, const std::string& output) {
   if (count < 1) throw ArgumentError("--sweep must be ≥ 1");
   std::vector<std::string> backends;
   std::stringstream ss(backend_list);
@@ -44,11 +46,34 @@ void RunSweep(const Scenario& base, int count, uint64_t seed, const std::string&
   std::vector<Tally> tallies(variants.size());
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int redrawn = 0;
   for (int i = 0; i < count; ++i) {
     // One variation of the world, the goals and the scanner, run by both controller variants.
     Scene scene = scene0;
-    const double scale = 1.0 + 0.2 * u(rng);
-    const Eigen::Vector3d offset(0.3 * u(rng), 0.3 * u(rng), 0.0);
+    Scenario scenario = base;
+    double scale = 1.0;
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    // Draw until every goal leaves room for the hanging grabber beside the obstacle: a goal
+    // inside the obstacle is no test of avoidance.
+    for (int attempt = 0;; ++attempt) {
+      scale = 1.0 + 0.2 * u(rng);
+      offset = Eigen::Vector3d(0.3 * u(rng), 0.3 * u(rng), 0.0);
+      scenario = base;
+      for (auto& g : scenario.goals) g.p_WG += Eigen::Vector3d(0.3 * u(rng), 0.3 * u(rng), 0.1 * u(rng));
+      scenario.goals.back().p_WG = scenario.start_tcp;  // and back to the start, as in the paper
+      bool feasible = true;
+      for (const auto& o : scene0.objects) {
+        if (o.name != "obstacle") continue;
+        const Eigen::Vector3d c = o.mesh_W.vertices.rowwise().mean() + offset;
+        const Eigen::Vector3d half = 0.5 * scale * (o.mesh_W.BoundsMax() - o.mesh_W.BoundsMin());
+        for (const auto& g : scenario.goals) {
+          const Eigen::Vector2d outside = ((g.p_WG - c).head<2>().cwiseAbs() - half.head<2>()).cwiseMax(0.0);
+          feasible = feasible && outside.norm() > 0.7;
+        }
+      }
+      if (feasible || attempt > 50) break;
+      ++redrawn;
+    }
     for (auto& o : scene.objects) {
       if (o.name != "obstacle") continue;
       const Eigen::Vector3d c = o.mesh_W.vertices.rowwise().mean();
@@ -62,15 +87,13 @@ void RunSweep(const Scenario& base, int count, uint64_t seed, const std::string&
     }
     scene.scanner.X_WS.translation() += Eigen::Vector3d(0.5 * u(rng), 0.5 * u(rng), 0.2 * u(rng));
     scene.scanner.seed = seed + static_cast<uint64_t>(i);
-    Scenario scenario = base;
-    for (auto& g : scenario.goals) g.p_WG += Eigen::Vector3d(0.3 * u(rng), 0.3 * u(rng), 0.1 * u(rng));
-    scenario.goals.back().p_WG = scenario.start_tcp;  // and back to the start, as in the paper
     const std::string backend = backends[static_cast<std::size_t>(i) % backends.size()];
+    if (only >= 0 && i != only) continue;
     for (std::size_t v = 0; v < variants.size(); ++v) {
       Scenario s = scenario;
       s.controller.safety_layer = variants[v].safety_layer;
       RunOptions options;
-      options.record = false;
+      options.record = only >= 0 && !output.empty();
       options.backend = backend;
       options.scene = &scene;
       RunResult run;
@@ -78,6 +101,13 @@ void RunSweep(const Scenario& base, int count, uint64_t seed, const std::string&
         run = RunScenario(s, options);
       } catch (const LoadError& e) {
         run.failure = e.what();  // e.g. an unreachable start in this variation
+      }
+      if (options.record) {
+        const std::string dir = output + "/" + (variants[v].safety_layer ? "safety" : "paper_only");
+        std::filesystem::create_directories(dir);
+        WriteLogs(run, dir);
+        std::ofstream(dir + "/summary.json") << Summary(s, run).dump(2) << "\n";
+        PlotRun(dir);
       }
       bool reached = run.goals.size() == s.goals.size();
       for (const auto& g : run.goals) reached = reached && g.reached;
@@ -99,9 +129,11 @@ void RunSweep(const Scenario& base, int count, uint64_t seed, const std::string&
   }
   nlohmann::json j;
   j["runs"] = count;
+  j["redrawn_infeasible_goals"] = redrawn;
   j["variants"] = nlohmann::json::array();
   for (std::size_t v = 0; v < variants.size(); ++v) {
     const Tally& t = tallies[v];
+    if (t.runs == 0) continue;
     const TimeStats c = Summarize(t.clearance), qm = Summarize(t.query_median), qp = Summarize(t.query_p99);
     std::vector<double> sorted = t.clearance;
     std::sort(sorted.begin(), sorted.end());

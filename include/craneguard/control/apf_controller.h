@@ -57,6 +57,7 @@ struct ApfStepInfo {
   int damped_points = 0;  ///< avoidance points whose approach the safety layer slowed
   double swing_amplitude = 0;  ///< rad, the grabber's estimated swing
   bool velocity_scaled = false;
+  bool safety_stop = false;  ///< the constraints could not all be met: the task was dropped this cycle
 };
 
 /// Repulsive velocity of eq. (5): μ(1/ρ − 1/ρ_O)(1/ρ²)·n̂ for ρ ≤ ρ_O, else 0. n̂ points from

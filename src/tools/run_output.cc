@@ -1,0 +1,76 @@
+#include "run_output.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "object_loading.h"
+#include "craneguard/common/error.h"
+#include "craneguard/io/cloud_io.h"
+
+namespace craneguard::tools {
+
+nlohmann::json Summary(const Scenario& s, const RunResult& run) {
+  nlohmann::json j;
+  j["scenario"] = s.name;
+  j["backend"] = run.backend;
+  j["goals"] = nlohmann::json::array();
+  for (const auto& g : run.goals) j["goals"].push_back({{"reached", g.reached}, {"time_s", g.time_s}});
+  for (std::size_t g = run.goals.size(); g < s.goals.size(); ++g) j["goals"].push_back({{"reached", false}, {"time_s", nullptr}});
+  bool all = run.goals.size() == s.goals.size();
+  for (const auto& g : run.goals) all = all && g.reached;
+  j["all_goals_reached"] = all;
+  j["collided"] = run.collided;
+  j["judge_min_clearance_m"] = run.judge_min_clearance;
+  j["path_length_m"] = run.path_length;
+  j["cycles"] = run.cycles;
+  j["environment_points"] = run.environment.cloud.size();
+  const TimeStats q = Summarize(run.query_us), c = Summarize(run.controller_us);
+  j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
+  j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};
+  j["failure"] = run.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.failure);
+  return j;
+}
+
+void WriteLogs(const RunResult& run, const std::string& dir) {
+  std::ofstream traj(dir + "/trajectory.csv");
+  if (!traj) throw LoadError(dir, "cannot write trajectory.csv");
+  traj << "t,goal";
+  if (!run.log.empty()) {
+    for (Eigen::Index i = 0; i < run.log[0].q.size(); ++i) traj << ",q" << i;
+    for (Eigen::Index i = 0; i < run.log[0].q_dot.size(); ++i) traj << ",qd" << i;
+  }
+  traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points\n";
+  std::ofstream pairs(dir + "/pairs.csv");
+  pairs << "t";
+  for (const auto& n : run.pair_names) pairs << "," << n;
+  pairs << "\n";
+  std::ofstream timing(dir + "/timing.csv");
+  timing << "t,query_us,controller_us\n";
+  traj << std::setprecision(9);
+  pairs << std::setprecision(6);
+  for (const auto& c : run.log) {
+    traj << c.t << "," << c.goal;
+    for (Eigen::Index i = 0; i < c.q.size(); ++i) traj << "," << c.q[i];
+    for (Eigen::Index i = 0; i < c.q_dot.size(); ++i) traj << "," << c.q_dot[i];
+    traj << "," << c.p_WG.x() << "," << c.p_WG.y() << "," << c.p_WG.z() << "," << c.judge_clearance << ","
+         << (std::isfinite(c.backend_min) ? c.backend_min : -1.0) << "," << c.controller.swing_amplitude << ","
+         << c.controller.damped_points << "," << c.controller.end_effector_points << "," << c.controller.body_points << "\n";
+    pairs << c.t;
+    for (double d : c.pair_distance) pairs << "," << (std::isfinite(d) ? d : -1.0);
+    pairs << "\n";
+    timing << c.t << "," << c.query_us << "," << c.controller_us << "\n";
+  }
+  WritePly(dir + "/environment.ply", run.environment.cloud);
+}
+
+void PlotRun(const std::string& dir) {
+  const std::string script = (std::filesystem::path(CRANEGUARD_SOURCE_DIR) / "scripts" / "plot_run.py").string();
+  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' > /dev/null";
+  if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
+}
+
+}  // namespace craneguard::tools
