@@ -10,6 +10,9 @@
 #include "craneguard/environment/environment.h"
 #include "craneguard/environment/scanner_simulation.h"
 #include "craneguard/io/cloud_io.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
+#include "craneguard/model/surface_sampler.h"
+#include "craneguard/model/urdf_loader.h"
 
 namespace craneguard::tools {
 namespace {
@@ -24,7 +27,31 @@ struct ScanArgs {
   bool voxels = false;
   bool conservative = false;
   bool json = false;
+  std::string crane;
+  std::vector<double> q;
 };
+
+// The crane standing in the scene at q (actuated joints; the grabber hangs plumb): its posed
+// meshes join what the scanner sees, and its posed link clouds drive the self-filter.
+void AddCrane(const ScanArgs& args, TriangleMesh* world_W, PointCloud* crane_points_W) {
+  const RobotModel model = LoadUrdf(args.crane);
+  if (static_cast<int>(args.q.size()) != model.num_actuated())
+    throw ArgumentError("--q: " + std::to_string(model.num_actuated()) + " actuated joint values expected, got " +
+                        std::to_string(args.q.size()));
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(model.num_positions());
+  for (const Joint& j : model.joints())
+    if (j.actuated_index >= 0) q[j.q_index] = args.q[static_cast<std::size_t>(j.actuated_index)];
+  SetPlumbPassiveAngles(model, &q);
+  KinematicsData kin(model);
+  if (ComputeForwardKinematics(model, q, &kin) != KinematicsStatus::kOk) throw ArgumentError("--q: not a finite joint vector");
+  std::vector<float> xyz;
+  for (const auto& c : SampleRobot(model, {})) {
+    world_W->Append(model.link(c.link).collision_mesh, kin.X_WL[static_cast<std::size_t>(c.link)]);
+    const Eigen::Matrix3Xf p = (kin.X_WL[static_cast<std::size_t>(c.link)] * c.surface.cloud.points.cast<double>()).cast<float>();
+    xyz.insert(xyz.end(), p.data(), p.data() + p.size());
+  }
+  crane_points_W->points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+}
 
 void Run(const ScanArgs& args) {
   const double start = SteadySeconds();
@@ -50,10 +77,13 @@ void Run(const ScanArgs& args) {
     env = LoadEnvironment(args.input, options, &report);
   } else {
     if (args.scene.empty()) throw ArgumentError("give a SCENE.yaml to simulate, or --input FILE for a real scan");
-    const Scan scan = SimulateScan(scene.CombinedMesh(), scene.scanner);
+    TriangleMesh world_W = scene.CombinedMesh();
+    PointCloud crane_points_W;
+    if (!args.crane.empty()) AddCrane(args, &world_W, &crane_points_W);
+    const Scan scan = SimulateScan(world_W, scene.scanner);
     rays = scan.rays;
     lines = scan.origins_W.size();
-    env = BuildEnvironment(scan, options, nullptr, &report);
+    env = BuildEnvironment(scan, options, args.crane.empty() ? nullptr : &crane_points_W, &report);
   }
   if (!args.output.empty()) WritePly(args.output, env.cloud);
   if (!args.octomap.empty()) {
@@ -104,6 +134,8 @@ void AddScanCommand(CLI::App* app) {
   cmd->add_flag("--voxels", args->voxels, "Use occupied voxel centres as the environment cloud");
   cmd->add_flag("--conservative", args->conservative, "Treat unknown voxels bordering free space as occupied");
   cmd->add_flag("--json", args->json, "Print one JSON object");
+  cmd->add_option("--crane", args->crane, "Put this crane (URDF) in the scene and filter its own points out");
+  cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -112,6 +112,15 @@ TEST(ScanCommand, SimulatesThePaperSceneAndWritesCloudAndMap) {
   EXPECT_GT(from_bt["points"].get<int>(), 1000);
 }
 
+TEST(ScanCommand, SelfFilterRemovesTheCranesOwnPoints) {
+  // The crane slewed so that its booms and grabber stand in the working area, in view.
+  const std::string scan = "scan " + test::SourcePath("models/scenes/paper.yaml") + " --json --crane " + test::CraneUrdf() + " --q 0.3 0.9 -1.9 0.6";
+  const auto j = RunJson(scan);
+  EXPECT_LT(j["after_self_filter"].get<int>(), j["in_working_area"].get<int>()) << "the crane was not in view";
+  const auto without = RunJson("scan " + test::SourcePath("models/scenes/paper.yaml") + " --json");
+  EXPECT_LE(j["points"].get<int>(), without["points"].get<int>() + 50);
+}
+
 TEST(ScanCommand, FiltersARealScan) {
   CG_SKIP_WITHOUT_TESTDATA();
   const auto j = RunJson("scan --input " + test::TestData("scans/pcl/table_scene_mug_stereo_textured.pcd") + " --spacing 0.02 --json");
