@@ -29,8 +29,7 @@ class BruteBackend final : public DistanceBackend {
   }
 
   PairId AddPair(ObjectId a, ObjectId b) override {
-    CG_THROW_UNLESS(a >= 0 && b >= 0 && a < static_cast<ObjectId>(objects_.size()) && b < static_cast<ObjectId>(objects_.size()),
-                    "unknown object id in pair (", a, ", ", b, ")");
+    CheckPairIds(a, b, objects_.size());
     pairs_.push_back(Pair{a, b, {}});
     pairs_.back().b_in_a.resize(objects_[static_cast<std::size_t>(b)].points.cols());
     return static_cast<PairId>(pairs_.size() - 1);
@@ -64,8 +63,7 @@ class BruteBackend final : public DistanceBackend {
     PointsSoA b_in_a;  // scratch: B's points in A's frame
   };
   static Object MakeObject(const ObjectGeometry& object) {
-    CG_THROW_UNLESS(!object.points.empty(), "object '", object.name, "' has an empty point cloud");
-    CG_THROW_UNLESS(object.points.points.allFinite(), "object '", object.name, "' has non-finite points");
+    CheckPoints(object);
     Object o{object.points.points, {}};
     o.soa.resize(object.points.size());
     TransformPoints(Eigen::Isometry3d::Identity(), o.points, nullptr, static_cast<int32_t>(o.points.cols()), &o.soa);
@@ -79,7 +77,7 @@ class BruteBackend final : public DistanceBackend {
 }  // namespace
 }  // namespace craneguard
 
-extern "C" int craneguard_plugin_abi_version() { return craneguard::kPluginAbiVersion; }
+CRANEGUARD_PLUGIN_ABI()
 
 extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
   registry->Register("brute", "exact: every point against every point (ground truth)",

@@ -67,8 +67,7 @@ class EobbBackend final : public DistanceBackend {
   }
 
   PairId AddPair(ObjectId a, ObjectId b) override {
-    CG_THROW_UNLESS(a >= 0 && b >= 0 && a < static_cast<ObjectId>(objects_.size()) && b < static_cast<ObjectId>(objects_.size()),
-                    "unknown object id in pair (", a, ", ", b, ")");
+    CheckPairIds(a, b, objects_.size());
     pairs_.push_back(Pair{a, b, {}, {}, {}, {}});
     SizeWorkspace(&pairs_.back());
     return static_cast<PairId>(pairs_.size() - 1);
@@ -133,8 +132,7 @@ class EobbBackend final : public DistanceBackend {
   };
 
   Object MakeObject(const ObjectGeometry& object) const {
-    CG_THROW_UNLESS(!object.points.empty(), "object '", object.name, "' has an empty point cloud");
-    CG_THROW_UNLESS(object.points.points.allFinite(), "object '", object.name, "' has non-finite points");
+    CheckPoints(object);
     Object o{PointOctree(object.points, leaf_size_), Aabb::Of(object.points.points)};
     return o;
   }
@@ -159,7 +157,7 @@ class EobbBackend final : public DistanceBackend {
 }  // namespace
 }  // namespace craneguard
 
-extern "C" int craneguard_plugin_abi_version() { return craneguard::kPluginAbiVersion; }
+CRANEGUARD_PLUGIN_ABI()
 
 extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
   registry->Register("eobb", "the paper's Table I: extended OBBs, SAT, octree range queries, exact within δx",

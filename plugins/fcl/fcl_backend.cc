@@ -80,8 +80,7 @@ class FclBackend final : public DistanceBackend {
   }
 
   PairId AddPair(ObjectId a, ObjectId b) override {
-    CG_THROW_UNLESS(a >= 0 && b >= 0 && a < static_cast<ObjectId>(objects_.size()) && b < static_cast<ObjectId>(objects_.size()),
-                    "unknown object id in pair (", a, ", ", b, ")");
+    CheckPairIds(a, b, objects_.size());
     Pair p;
     p.a = a;
     p.b = b;
@@ -146,8 +145,7 @@ class FclBackend final : public DistanceBackend {
       o.kind = Kind::kMesh;
       o.geometry = MeshModel(*object.mesh);
     } else {
-      CG_THROW_UNLESS(!object.points.empty(), "object '", object.name, "' has no mesh, octree or points");
-      CG_THROW_UNLESS(object.points.points.allFinite(), "object '", object.name, "' has non-finite points");
+      CheckPoints(object);
       o.kind = Kind::kPoints;
       o.geometry = PointModel(object.points);
     }
@@ -162,7 +160,7 @@ class FclBackend final : public DistanceBackend {
 }  // namespace
 }  // namespace craneguard
 
-extern "C" int craneguard_plugin_abi_version() { return craneguard::kPluginAbiVersion; }
+CRANEGUARD_PLUGIN_ABI()
 
 extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
   registry->Register("fcl", "FCL 0.7 reference: meshes as OBBRSS BVHs, OctoMaps as fcl::OcTree, points as degenerate triangles",

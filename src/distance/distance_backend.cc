@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "craneguard/common/error.h"
+
 namespace craneguard {
 
 const char* ToString(DistanceStatus status) {
@@ -32,6 +34,16 @@ void DistanceBackend::ComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA
     return;
   }
   DoComputeDistance(pair, X_WA, X_WB, margin, result);
+}
+
+void DistanceBackend::CheckPairIds(ObjectId a, ObjectId b, std::size_t num_objects) {
+  const auto n = static_cast<ObjectId>(num_objects);
+  CG_THROW_UNLESS(a >= 0 && b >= 0 && a < n && b < n, "unknown object id in pair (", a, ", ", b, "); ", n, " objects");
+}
+
+void DistanceBackend::CheckPoints(const ObjectGeometry& object) {
+  CG_THROW_UNLESS(!object.points.empty(), "object '", object.name, "' has an empty point cloud");
+  CG_THROW_UNLESS(object.points.points.allFinite(), "object '", object.name, "' has non-finite points");
 }
 
 void FillPointResult(const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, const Eigen::Vector3d& p_ACa,

@@ -3,21 +3,15 @@
 #include <cmath>
 #include <unordered_map>
 
-#include <nanoflann.hpp>
+#include "geometry/cloud_kd_tree.h"
 
 #include "craneguard/common/error.h"
 
 namespace craneguard {
 namespace {
 
-struct CloudAdaptor {
-  const Eigen::Matrix3Xf* points;
-  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, unsigned>;
+using internal::CloudAdaptor;
+using KdTree = internal::CloudKdTree;
 
 struct CellHash {
   std::size_t operator()(const Eigen::Vector3i& c) const {

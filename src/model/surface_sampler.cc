@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include <nanoflann.hpp>
+#include "geometry/cloud_kd_tree.h"
 
 #include "craneguard/common/error.h"
 
@@ -56,14 +56,8 @@ class SurfaceDrawer {
   double area_ = 0.0;
 };
 
-struct CloudAdaptor {
-  const Eigen::Matrix3Xf* points;
-  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, unsigned>;
+using internal::CloudAdaptor;
+using KdTree = internal::CloudKdTree;
 
 uint64_t Fnv1a(const std::string& s) {
   uint64_t h = 1469598103934665603ull;

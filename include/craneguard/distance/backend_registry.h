@@ -20,6 +20,11 @@ namespace craneguard {
 
 inline constexpr int kPluginAbiVersion = 1;
 
+/// Defines the ABI-version entry point; a plugin writes it once, then defines
+/// craneguard_register_backends.
+#define CRANEGUARD_PLUGIN_ABI() \
+  extern "C" int craneguard_plugin_abi_version() { return ::craneguard::kPluginAbiVersion; }
+
 class BackendRegistry {
  public:
   using Factory = std::function<std::unique_ptr<DistanceBackend>()>;

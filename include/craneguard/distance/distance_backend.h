@@ -69,6 +69,11 @@ class DistanceBackend {
   virtual void DoComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB,
                                  double margin, PairResult* result) noexcept = 0;
   virtual int32_t num_pairs() const = 0;
+
+  /// For AddPair: both ids name one of `num_objects` objects. @throws ArgumentError.
+  static void CheckPairIds(ObjectId a, ObjectId b, std::size_t num_objects);
+  /// For point backends: the object has points, all finite. @throws ArgumentError naming it.
+  static void CheckPoints(const ObjectGeometry& object);
 };
 
 /// Fills the result fields shared by every point backend from A's point p_ACa and B's point
