@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 
 #include <gmock/gmock.h>
@@ -126,6 +127,31 @@ TEST(ScanCommand, FiltersARealScan) {
   const auto j = RunJson("scan --input " + test::TestData("scans/pcl/table_scene_mug_stereo_textured.pcd") + " --spacing 0.02 --json");
   EXPECT_LT(j["points"].get<int>(), j["raw_points"].get<int>());
   EXPECT_GT(j["points"].get<int>(), 100);
+}
+
+TEST(SimulateCommand, RunsThePaperScenarioAndWritesLogsSummaryAndPlots) {
+  const std::string dir = test::TempDir("cli_simulate");
+  const auto j = RunJson("simulate " + test::SourcePath("scenarios/paper.yaml") + " -o " + dir + " --json");
+  ASSERT_EQ(j["goals"].size(), 2u);
+  EXPECT_TRUE(j["goals"][0]["reached"].get<bool>());
+  EXPECT_TRUE(j["goals"][1]["reached"].get<bool>());
+  EXPECT_FALSE(j["collided"].get<bool>());
+  EXPECT_GT(j["judge_min_clearance_m"].get<double>(), 0.0);
+  EXPECT_EQ(j["backend"], "eobb");
+  for (const char* key : {"path_length_m", "cycles"}) EXPECT_GT(j[key].get<double>(), 0.0) << key;
+  for (const char* key : {"query_us", "controller_us"})
+    for (const char* stat : {"median", "p99", "max"}) EXPECT_TRUE(j[key][stat].is_number()) << key << " " << stat;
+  for (const char* file : {"trajectory.csv", "pairs.csv", "timing.csv", "summary.json", "environment.ply", "path.png",
+                           "clearance.png", "timing.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + file)) << file;
+}
+
+TEST(SimulateCommand, SmallSweepHasNoCollisionWithTheSafetyLayer) {
+  const auto j = RunJson("simulate " + test::SourcePath("scenarios/paper.yaml") + " --sweep 3 --json");
+  ASSERT_EQ(j["variants"].size(), 2u);
+  EXPECT_EQ(j["variants"][0]["name"], "paper + safety layer");
+  EXPECT_EQ(j["variants"][0]["runs"], 3);
+  EXPECT_EQ(j["variants"][0]["collisions"], 0);
 }
 
 TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
