@@ -61,6 +61,8 @@ Scan SelectPoints(const Scan& scan, const std::vector<bool>& keep) {
     if (keep[i]) out.line.push_back(scan.line[i]);
   out.origins_W = scan.origins_W;
   out.encoder_angle = scan.encoder_angle;
+  out.no_return_dir_W = scan.no_return_dir_W;
+  out.no_return_line = scan.no_return_line;
   out.rays = scan.rays;
   return out;
 }

@@ -54,7 +54,8 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
     // The map covers the working area: the region whose contents the crane must avoid.
     const Aabb limit = options.processing.working_area;
     m.octree = BuildOctoMap(filtered.without_crane, options.processing.octomap_resolution,
-                            options.processing.octomap_max_range, &limit);
+                            options.processing.octomap_max_range, &limit,
+                            options.processing.no_return_as_free ? options.processing.octomap_max_range : 0.0);
   }
   m.cloud = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels
                 ? CloudFromMap(m, options)
@@ -108,7 +109,8 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   if (old->octree) {
     auto tree = std::make_shared<octomap::OcTree>(*old->octree);
     const Aabb limit = options_.processing.working_area;
-    InsertScan(filtered.without_crane, tree.get(), options_.processing.octomap_max_range, &limit);
+    InsertScan(filtered.without_crane, tree.get(), options_.processing.octomap_max_range, &limit,
+               options_.processing.no_return_as_free ? options_.processing.octomap_max_range : 0.0);
     next->octree = tree;
   }
   if (options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree) {

@@ -39,11 +39,14 @@ octomap::point3d ToOcto(const Eigen::Vector3d& p) {
 
 }  // namespace
 
-void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb* limit) {
+void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb* limit, double no_return_range) {
   const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
   const Aabb& box = limit && !limit->empty() ? *limit : everywhere;
   std::vector<std::vector<Eigen::Index>> lines(scan.origins_W.size());
   for (std::size_t i = 0; i < scan.line.size(); ++i) lines[static_cast<std::size_t>(scan.line[i])].push_back(static_cast<Eigen::Index>(i));
+  std::vector<std::vector<std::size_t>> open_beams(scan.origins_W.size());
+  if (no_return_range > 0)
+    for (std::size_t i = 0; i < scan.no_return_line.size(); ++i) open_beams[static_cast<std::size_t>(scan.no_return_line[i])].push_back(i);
   octomap::KeyRay ray;
   for (std::size_t l = 0; l < lines.size(); ++l) {
     const Eigen::Vector3d& o = scan.origins_W[l];
@@ -61,6 +64,12 @@ void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const
         free_cells.insert(ray.begin(), ray.end());
       if (hit) occupied_cells.insert(tree->coordToKey(ToOcto(p)));
     }
+    for (std::size_t k : open_beams[l]) {
+      const Eigen::Vector3d end = o + no_return_range * scan.no_return_dir_W[k].cast<double>();
+      Eigen::Vector3d a, b;
+      if (ClipSegment(o, end, box, &a, &b) && tree->computeRayKeys(ToOcto(a), ToOcto(b), ray))
+        free_cells.insert(ray.begin(), ray.end());
+    }
     for (const auto& k : free_cells)
       if (!occupied_cells.count(k)) tree->updateNode(k, false, true);
     for (const auto& k : occupied_cells) tree->updateNode(k, true, true);
@@ -68,10 +77,11 @@ void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const
   tree->updateInnerOccupancy();
 }
 
-std::shared_ptr<octomap::OcTree> BuildOctoMap(const Scan& scan, double resolution, double max_range, const Aabb* limit) {
+std::shared_ptr<octomap::OcTree> BuildOctoMap(const Scan& scan, double resolution, double max_range, const Aabb* limit,
+                                              double no_return_range) {
   CG_THROW_UNLESS(resolution > 0, "the OctoMap resolution must be > 0 m, got ", resolution);
   auto tree = std::make_shared<octomap::OcTree>(resolution);
-  InsertScan(scan, tree.get(), max_range, limit);
+  InsertScan(scan, tree.get(), max_range, limit, no_return_range);
   return tree;
 }
 

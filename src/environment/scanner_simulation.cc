@@ -76,6 +76,8 @@ void Scan::Append(const Scan& other) {
   for (int32_t l : other.line) line.push_back(l + line0);
   origins_W.insert(origins_W.end(), other.origins_W.begin(), other.origins_W.end());
   encoder_angle.insert(encoder_angle.end(), other.encoder_angle.begin(), other.encoder_angle.end());
+  no_return_dir_W.insert(no_return_dir_W.end(), other.no_return_dir_W.begin(), other.no_return_dir_W.end());
+  for (int32_t l : other.no_return_line) no_return_line.push_back(l + line0);
   rays += other.rays;
 }
 
@@ -103,7 +105,11 @@ Scan SimulateScan(const TriangleMesh& world_W, const ScannerConfig& s) {
       const Eigen::Vector3d dir_W = R_WT * Eigen::Vector3d(std::cos(theta), std::sin(theta), 0.0);
       ++scan.rays;
       const double hit = caster.Cast(p_WO, dir_W, s.max_range + 5 * s.range_noise_sigma);
-      if (!std::isfinite(hit)) continue;
+      if (!std::isfinite(hit)) {
+        scan.no_return_dir_W.push_back(dir_W.cast<float>());
+        scan.no_return_line.push_back(line_index);
+        continue;
+      }
       double range = hit + (s.range_noise_sigma > 0 ? noise(rng) : 0.0);
       if (s.range_resolution > 0) range = std::round(range / s.range_resolution) * s.range_resolution;
       if (range < s.min_range || range > s.max_range) continue;

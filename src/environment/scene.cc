@@ -114,7 +114,7 @@ ScannerConfig ReadScanner(const YamlReader& r) {
 }
 
 EnvironmentProcessing ReadProcessing(const YamlReader& r) {
-  r.CheckKeys({"working_area", "min_spacing", "octomap_resolution", "octomap_max_range", "self_filter_radius", "conservative_unknown"});
+  r.CheckKeys({"working_area", "min_spacing", "octomap_resolution", "octomap_max_range", "no_return_as_free", "self_filter_radius", "conservative_unknown"});
   EnvironmentProcessing p;
   if (r.Has("working_area")) {
     const YamlReader w = r.Child("working_area");
@@ -126,6 +126,7 @@ EnvironmentProcessing ReadProcessing(const YamlReader& r) {
   if (!(p.min_spacing >= 0)) throw LoadError(r.Where("min_spacing"), "must be ≥ 0 m (0 keeps every point)");
   p.octomap_resolution = Positive(r, "octomap_resolution", p.octomap_resolution);
   p.octomap_max_range = Positive(r, "octomap_max_range", p.octomap_max_range);
+  p.no_return_as_free = r.Bool("no_return_as_free", p.no_return_as_free);
   p.self_filter_radius = r.Double("self_filter_radius", p.self_filter_radius);
   if (!(p.self_filter_radius >= 0)) throw LoadError(r.Where("self_filter_radius"), "must be ≥ 0 m");
   p.conservative_unknown = r.Bool("conservative_unknown", p.conservative_unknown);

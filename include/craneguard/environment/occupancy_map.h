@@ -23,10 +23,13 @@ namespace craneguard {
 /// the box entirely, which would leave the space above a shadow unknown.)
 /// @throws ArgumentError for resolution ≤ 0.
 std::shared_ptr<octomap::OcTree> BuildOctoMap(const Scan& scan, double resolution, double max_range = -1,
-                                              const Aabb* limit = nullptr);
+                                              const Aabb* limit = nullptr, double no_return_range = 0);
 
 /// Adds a scan to an existing map.
-void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range = -1, const Aabb* limit = nullptr);
+/// With `no_return_range` > 0, beams without an echo carve free space up to that range (a clear
+/// sky is free space; without this the space above the scanner's returns stays unknown).
+void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range = -1, const Aabb* limit = nullptr,
+                double no_return_range = 0);
 
 /// Marks every point occupied without carving (for clouds that carry no sensor origin).
 std::shared_ptr<octomap::OcTree> OctoMapFromPoints(const PointCloud& cloud, double resolution);

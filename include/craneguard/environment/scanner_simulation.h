@@ -17,6 +17,10 @@ struct Scan {
   std::vector<Eigen::Vector3d> origins_W; ///< per scan line: the optical centre in W
   std::vector<double> encoder_angle;      ///< per scan line: the tilt encoder reading, rad
   std::size_t rays = 0;                   ///< beams cast, hit or not
+  /// Beams with no echo within the maximum range (open sky): their unit directions in W and
+  /// their scan line. The map may take them as free space up to a chosen range.
+  std::vector<Eigen::Vector3f> no_return_dir_W;
+  std::vector<int32_t> no_return_line;
 
   /// Appends another scan (its lines after this one's).
   void Append(const Scan& other);

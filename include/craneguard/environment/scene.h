@@ -40,6 +40,7 @@ struct EnvironmentProcessing {
   double min_spacing = 0.03;      ///< m; downsample so no two points are closer
   double octomap_resolution = 0.05;  ///< m, leaf size of the OctoMap
   double octomap_max_range = 12.0;   ///< m; farther returns only carve free space up to this range
+  bool no_return_as_free = true;     ///< beams with no echo carve free space up to octomap_max_range
   double self_filter_radius = 0.08;  ///< m; scan points this close to the crane's own cloud are removed
   bool conservative_unknown = false;  ///< unknown cells in the working area next to free space count as occupied
 };
