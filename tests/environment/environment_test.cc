@@ -54,9 +54,9 @@ TEST_F(PaperSceneTest, GivesAboutThePapersPointCountWithMinimumSpacing) {
   EXPECT_GE(env_->cloud.size(), 5000u);
   EXPECT_LE(env_->cloud.size(), 6000u);
   EXPECT_GT(report_.raw_points, env_->cloud.size());
-  // No two points closer than 3 cm (checked on a sample of pairs would miss some: check all).
+  // No two points closer than 3 cm: every pair.
   const auto& p = env_->cloud.points;
-  for (Eigen::Index i = 0; i < p.cols(); ++i)
+  for (Eigen::Index i = 0; i + 1 < p.cols(); ++i)
     ASSERT_GE((p.colwise() - p.col(i)).colwise().squaredNorm().array().segment(i + 1, p.cols() - i - 1).minCoeff(), 0.03f * 0.03f - 1e-7f)
         << i;
 }
