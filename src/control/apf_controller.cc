@@ -7,6 +7,7 @@
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
 
 namespace craneguard {
 
@@ -96,7 +97,6 @@ ApfController::ApfController(const RobotModel& model, ApfParams params) : model_
 
 void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd,
                          bool avoidance, Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info) noexcept {
-  // (Step is const in spirit; only the ramp's state changes.)
   const RobotModel& model = *model_;
   const KinematicsData& kin = world.kinematics();
   const int n = model.num_actuated();
@@ -167,11 +167,8 @@ void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eig
     for (int j = 0; j < model.num_joints() && k < 2; ++j) {
       const Joint& joint = model.joint(j);
       if (!joint.passive || joint.type == JointType::kPrismatic) continue;
-      const Eigen::Matrix3d& R = kin.X_WJ[static_cast<std::size_t>(j)].linear();
       if (k == 0) p_W_hinge = kin.X_WJ[static_cast<std::size_t>(j)].translation();
-      const Eigen::Vector3d a = R * joint.axis_J, v = R.col(2);
-      const Eigen::Vector3d v_perp = v - a * a.dot(v);
-      const double plumb = std::atan2(a.cross(v_perp).dot(Eigen::Vector3d::UnitZ()), v_perp.dot(Eigen::Vector3d::UnitZ()));
+      const double plumb = PlumbAngle(joint, kin.X_WJ[static_cast<std::size_t>(j)]);
       swing[k++] = std::remainder(q[joint.q_index] - plumb, 2 * M_PI);
     }
     if (k > 0 && params_.swing_length > 0) {

@@ -30,18 +30,22 @@ double SolveTcpPosition(const RobotModel& model, const Eigen::Vector3d& p_WG, Ei
   return error;
 }
 
+double PlumbAngle(const Joint& hinge, const Eigen::Isometry3d& X_WJ) noexcept {
+  const Eigen::Matrix3d& R_WJ = X_WJ.linear();
+  const Eigen::Vector3d a = R_WJ * hinge.axis_J;    // hinge axis in W
+  const Eigen::Vector3d v = R_WJ.col(2);            // child's z axis at angle 0 (child = J at 0)
+  const Eigen::Vector3d v_perp = v - a * a.dot(v);  // the part the hinge can turn
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  return std::atan2(a.cross(v_perp).dot(up), v_perp.dot(up));
+}
+
 void SetPlumbPassiveAngles(const RobotModel& model, Eigen::VectorXd* q) {
   KinematicsData data(model);
   for (const Joint& j : model.joints()) {
     if (!j.passive || j.type == JointType::kPrismatic) continue;
     (*q)[j.q_index] = 0.0;
     ComputeForwardKinematics(model, *q, &data);
-    const Eigen::Matrix3d& R_WJ = data.X_WJ[static_cast<std::size_t>(&j - model.joints().data())].linear();
-    const Eigen::Vector3d a = R_WJ * j.axis_J;        // hinge axis in W
-    const Eigen::Vector3d v = R_WJ.col(2);            // child's z axis at angle 0 (child = J at 0)
-    const Eigen::Vector3d v_perp = v - a * a.dot(v);  // the part the hinge can turn
-    const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-    double angle = std::atan2(a.cross(v_perp).dot(up), v_perp.dot(up));
+    double angle = PlumbAngle(j, data.X_WJ[static_cast<std::size_t>(&j - model.joints().data())]);
     if (std::isfinite(j.lower) && std::isfinite(j.upper)) angle = std::clamp(angle, j.lower, j.upper);
     (*q)[j.q_index] = angle;
   }

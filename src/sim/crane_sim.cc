@@ -74,13 +74,9 @@ void CraneSim::UpdatePassiveJoints() noexcept {
   q_[pitch_q_] = 0.0;
   if (roll_q_ >= 0) q_[roll_q_] = 0.0;
   Eigen::VectorXd& q = q_;
-  // As SetPlumbPassiveAngles, but without its allocations.
   ComputeForwardKinematics(*model_, q, &kin_);
   const Joint& jp = model_->joint(model_->joint_of_position(pitch_q_));
-  const Eigen::Matrix3d& R = kin_.X_WJ[static_cast<std::size_t>(&jp - model_->joints().data())].linear();
-  const Eigen::Vector3d a = R * jp.axis_J, v = R.col(2);
-  const Eigen::Vector3d v_perp = v - a * a.dot(v);
-  const double plumb = std::atan2(a.cross(v_perp).dot(Eigen::Vector3d::UnitZ()), v_perp.dot(Eigen::Vector3d::UnitZ()));
+  const double plumb = PlumbAngle(jp, kin_.X_WJ[static_cast<std::size_t>(&jp - model_->joints().data())]);
   q[pitch_q_] = std::clamp(plumb + beta_p_, jp.lower, jp.upper);
   if (roll_q_ >= 0) {
     const Joint& jr = model_->joint(model_->joint_of_position(roll_q_));

@@ -9,6 +9,7 @@ add_executable(craneguard_cli
   sweep.cc
   bench_command.cc
   run_output.cc
+  time_stats.cc
   object_loading.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "craneguard/distance/distance_backend.h"
+#include "time_stats.h"
 
 namespace craneguard::tools {
 
@@ -12,11 +13,5 @@ namespace craneguard::tools {
 /// sampled on it (seeded). .bt/.ot: the map, and its occupied voxel centres as points.
 /// @throws LoadError naming the file.
 ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples = 1000, uint64_t seed = 1);
-
-/// Time statistics of a list of durations.
-struct TimeStats {
-  double median = 0, p99 = 0, max = 0, mean = 0;
-};
-TimeStats Summarize(std::vector<double> values);
 
 }  // namespace craneguard::tools

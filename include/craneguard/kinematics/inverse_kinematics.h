@@ -26,4 +26,8 @@ double SolveTcpPosition(const RobotModel& model, const Eigen::Vector3d& p_WG, Ei
 /// of a load whose centre of mass lies on the −z axis of the last passive link).
 void SetPlumbPassiveAngles(const RobotModel& model, Eigen::VectorXd* q);
 
+/// The angle of a revolute hinge with joint frame X_WJ at which its child's z axis points as close
+/// to world "up" as the hinge allows (unclamped). RT-safe.
+double PlumbAngle(const Joint& hinge, const Eigen::Isometry3d& X_WJ) noexcept;
+
 }  // namespace craneguard
