@@ -11,6 +11,9 @@
 #include "craneguard/common/error.h"
 #include "craneguard/environment/cloud_filters.h"
 #include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
+#include "craneguard/model/surface_sampler.h"
+#include "craneguard/model/urdf_loader.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -130,6 +133,38 @@ TEST_F(PaperSceneTest, ConservativeUnknownFillsTheShadow) {
   EXPECT_EQ(CountIn(plain, shadow), 0u);
   EXPECT_GT(CountIn(cautious, shadow), 50u);
   EXPECT_GT(cautious.size(), plain.size());
+}
+
+TEST(SelfFilter, RemovesEveryReturnFromTheCraneInView) {
+  const Scene scene = LoadScene(PaperScene());
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  Eigen::VectorXd q(6);
+  q << 0.3, 0.9, -1.9, 0.6, 0, 0;  // booms and grabber over the working area
+  SetPlumbPassiveAngles(crane, &q);
+  KinematicsData kin(crane);
+  ComputeForwardKinematics(crane, q, &kin);
+  TriangleMesh world = scene.CombinedMesh();
+  std::vector<float> xyz;
+  for (const auto& c : SampleRobot(crane, {})) {
+    world.Append(crane.link(c.link).collision_mesh, kin.X_WL[static_cast<std::size_t>(c.link)]);
+    const Eigen::Matrix3Xf p = (kin.X_WL[static_cast<std::size_t>(c.link)] * c.surface.cloud.points.cast<double>()).cast<float>();
+    xyz.insert(xyz.end(), p.data(), p.data() + p.size());
+  }
+  PointCloud crane_W;
+  crane_W.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+  const Scan scan = SimulateScan(world, scene.scanner);
+  EnvironmentOptions options;
+  options.processing = scene.processing;
+  options.processing.min_spacing = 0;  // keep every return: check each one
+  const EnvironmentModel unfiltered = BuildEnvironment(scan, options, nullptr);
+  const EnvironmentModel filtered = BuildEnvironment(scan, options, &crane_W);
+  auto near_crane = [&](const PointCloud& cloud) {
+    const auto far = FartherThan(cloud, crane_W, options.processing.self_filter_radius);
+    return static_cast<std::size_t>(std::count(far.begin(), far.end(), false));
+  };
+  EXPECT_GT(near_crane(unfiltered.cloud), 500u) << "the crane must be in view for this test";
+  EXPECT_EQ(near_crane(filtered.cloud), 0u);
+  EXPECT_EQ(CellAt(*filtered.octree, kin.X_WL[static_cast<std::size_t>(crane.FindLink("jib"))].translation()) == CellState::kOccupied, false);
 }
 
 TEST(SimpleScene, FreeOccupiedAndUnknownWhereExpected) {
