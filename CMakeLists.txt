@@ -32,6 +32,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(octomap REQUIRED)
 find_package(embree 3 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
 
 # Plugins are found next to the library at run time; this is where they go.
 set(CRANEGUARD_PLUGIN_BUILD_DIR "${CMAKE_BINARY_DIR}/plugins")

@@ -25,6 +25,13 @@ add_library(craneguard SHARED
   control/apf_controller.cc
   sim/crane_sim.cc
   sim/scenario.cc
+  server/protocol.cc
+  server/server_config.cc
+  server/collision_service.cc
+  server/udp_server.cc
+  client/server_client.cc
+  client/remote_world.cc
+  client/load_probe.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -35,7 +42,7 @@ target_include_directories(craneguard PUBLIC
 target_compile_options(craneguard PRIVATE -Wall -Wextra)
 target_link_libraries(craneguard
   PUBLIC Eigen3::Eigen ${OCTOMAP_LIBRARIES}
-  PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
+  PRIVATE ZLIB::ZLIB Threads::Threads urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
 set_source_files_properties(distance/backend_registry.cc PROPERTIES COMPILE_DEFINITIONS
   "CRANEGUARD_PLUGIN_BUILD_DIR=\"${CRANEGUARD_PLUGIN_BUILD_DIR}\";CRANEGUARD_PLUGIN_INSTALL_DIR=\"${CRANEGUARD_PLUGIN_INSTALL_DIR}\"")
 set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -26,6 +26,7 @@ void ApfParams::Validate(const std::string& where) const {
   if (!(p_ddot_max >= 0) || !std::isfinite(p_ddot_max)) throw LoadError(where + ".p_ddot_max", "must be ≥ 0 (0 disables it)");
   if (!(swing_length >= 0) || !std::isfinite(swing_length)) throw LoadError(where + ".swing_length", "must be ≥ 0 m (0 disables it)");
   if (!(max_recovery_speed >= 0)) throw LoadError(where + ".max_recovery_speed", "must be ≥ 0 m/s");
+  if (!(stop_ramp_time >= 0 && stop_ramp_time < 10)) throw LoadError(where + ".stop_ramp_time", "must be in [0, 10) s");
   if (!(d_safe >= 0) || d_safe >= rho_o) throw LoadError(where + ".d_safe", "must be in [0, rho_o)");
 }
 
@@ -34,7 +35,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   ApfParams p;
   if (!root.Has(section)) return p;
   const auto r = root.Child(section);
-  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "t_stop", "control_period", "p_ddot_max", "swing_length", "max_recovery_speed"});
+  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "t_stop", "control_period", "p_ddot_max", "swing_length", "max_recovery_speed", "stop_ramp_time"});
   p.k_v = r.Double("k_v", p.k_v);
   p.mu = r.Double("mu", p.mu);
   p.rho_o = r.Double("rho_o", p.rho_o);
@@ -48,6 +49,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   p.p_ddot_max = r.Double("p_ddot_max", p.p_ddot_max);
   p.swing_length = r.Double("swing_length", p.swing_length);
   p.max_recovery_speed = r.Double("max_recovery_speed", p.max_recovery_speed);
+  p.stop_ramp_time = r.Double("stop_ramp_time", p.stop_ramp_time);
   p.Validate(r.Where());
   return p;
 }
@@ -87,6 +89,8 @@ ApfController::ApfController(const RobotModel& model, ApfParams params) : model_
   q_dot_max_.resize(n);
   q_lo_.resize(n);
   q_hi_.resize(n);
+  q_dot_last_ = JointVector::Zero(n);
+  q_dot_stop_start_ = JointVector::Zero(n);
   for (const Joint& j : model.joints()) {
     if (j.actuated_index < 0) continue;
     q_dot_max_[j.actuated_index] = j.max_velocity;
@@ -97,8 +101,31 @@ ApfController::ApfController(const RobotModel& model, ApfParams params) : model_
 
 void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd,
                          bool avoidance, Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info) noexcept {
+  Step(world.kinematics(), world.pairs(), world.results(), q, p_WGd, avoidance, q_dot_command, info);
+}
+
+bool ApfController::StopStep(Eigen::Ref<Eigen::VectorXd> q_dot_command) noexcept {
+  if (!stopping_) {
+    stopping_ = true;
+    stop_fraction_ = 1.0;
+    q_dot_stop_start_ = q_dot_last_;
+    p_dot_stop_start_ = p_dot_last_;
+  }
+  const double ramp = params_.stop_ramp_time > 0 ? params_.stop_ramp_time : params_.control_period;
+  stop_fraction_ = std::max(0.0, stop_fraction_ - params_.control_period / ramp);
+  q_dot_last_ = stop_fraction_ * q_dot_stop_start_;
+  // The TCP ramp resumes from what is still commanded when the data comes back.
+  p_dot_last_ = stop_fraction_ * p_dot_stop_start_;
+  if (q_dot_command.size() == q_dot_last_.size()) q_dot_command = q_dot_last_;
+  else q_dot_command.setZero();
+  return stop_fraction_ == 0.0;
+}
+
+void ApfController::Step(const KinematicsData& kin, const std::vector<WatchedPair>& pairs, const std::vector<PairResult>& results,
+                         const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd, bool avoidance,
+                         Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info) noexcept {
   const RobotModel& model = *model_;
-  const KinematicsData& kin = world.kinematics();
+  stopping_ = false;
   const int n = model.num_actuated();
   ApfStepInfo local;
   ApfStepInfo& out = info ? *info : local;
@@ -112,8 +139,6 @@ void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eig
   out.p_dot_goal = params_.k_v * (p_WGd - p_WG);
   // Eq. (5)–(6): end-effector avoidance points push the TCP.
   Eigen::Vector3d p_dot = out.p_dot_goal;
-  const auto& pairs = world.pairs();
-  const auto& results = world.results();
   if (avoidance) {
     for (std::size_t i = 0; i < pairs.size(); ++i) {
       if (!results[i].within_margin() || !is_end_effector_link(pairs[i].link_a)) continue;
@@ -252,6 +277,7 @@ void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eig
     }
   }
   if (!q_dot.allFinite()) q_dot.setZero();
+  q_dot_last_ = q_dot;
   q_dot_command = q_dot;
 }
 

@@ -2,6 +2,9 @@
 
 #include <chrono>
 #include <filesystem>
+#include <thread>
+
+#include "craneguard/client/remote_world.h"
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
@@ -66,29 +69,51 @@ double Micros(std::chrono::steady_clock::time_point a, std::chrono::steady_clock
 
 }  // namespace
 
+EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Scene& scene) {
+  EnvironmentOptions options;
+  options.processing = scene.processing;
+  options.processing.conservative_unknown = scenario.conservative_unknown;
+  options.cloud_source = scenario.cloud_source;
+  return options;
+}
+
+EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene& scene) {
+  const EnvironmentOptions options = ScenarioEnvironmentOptions(scenario, scene);
+  return scenario.environment.empty() ? BuildEnvironment(SimulateScan(scene.CombinedMesh(), scene.scanner), options, nullptr)
+                                      : LoadEnvironment(scenario.environment, options);
+}
+
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   RunResult run;
   const RobotModel model = LoadUrdf(scenario.model);
   const Scene scene = options.scene ? *options.scene : LoadScene(scenario.scene);
 
-  // What the crane knows of its surroundings: a scan (or a file), never the scene itself.
-  EnvironmentOptions env_options;
-  env_options.processing = scene.processing;
-  env_options.processing.conservative_unknown = scenario.conservative_unknown;
-  env_options.cloud_source = scenario.cloud_source;
-  run.environment = scenario.environment.empty()
-                        ? BuildEnvironment(SimulateScan(scene.CombinedMesh(), scene.scanner), env_options, nullptr)
-                        : LoadEnvironment(scenario.environment, env_options);
-
-  BackendConfig distance = scenario.distance;
-  if (!options.backend.empty() && options.backend != distance.backend) {
-    distance.backend = options.backend;
-    distance.options.clear();  // the scenario's options belong to its own backend
+  // The distances: an in-process world, or a collision server serving the same scenario.
+  std::unique_ptr<CollisionWorld> world;
+  std::unique_ptr<ServerClient> client;
+  std::unique_ptr<RemoteWorld> remote;
+  if (options.server.empty()) {
+    run.environment = BuildScenarioEnvironment(scenario, scene);
+    BackendConfig distance = scenario.distance;
+    if (!options.backend.empty() && options.backend != distance.backend) {
+      distance.backend = options.backend;
+      distance.options.clear();  // the scenario's options belong to its own backend
+    }
+    world = std::make_unique<CollisionWorld>(model, scenario.collision,
+                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree},
+                                             CreateBackend(distance));
+    run.backend = world->backend().name();
+  } else {
+    ClientOptions client_options = ParseServerAddress(options.server);
+    client_options.timeout = options.server_timeout;
+    client = std::make_unique<ServerClient>(client_options);
+    remote = std::make_unique<RemoteWorld>(model, client.get());
+    run.backend = remote->backend_name();
   }
-  CollisionWorld world(model, scenario.collision, {"environment", run.environment.cloud, nullptr, run.environment.octree},
-                       CreateBackend(distance));
-  run.backend = world.backend().name();
-  for (const auto& p : world.pairs()) run.pair_names.push_back(p.name);
+  const std::vector<WatchedPair>& pairs = world ? world->pairs() : remote->pairs();
+  const std::vector<PairResult>& results = world ? world->results() : remote->results();
+  const KinematicsData& kinematics = world ? world->kinematics() : remote->kinematics();
+  for (const auto& p : pairs) run.pair_names.push_back(p.name);
 
   // The judge: FCL between the true link meshes and the true scene surfaces.
   BackendConfig judge_config;
@@ -118,6 +143,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   run.judge_min_clearance = std::numeric_limits<double>::infinity();
   KinematicsData judge_kin(model);
   Eigen::Vector3d last_tcp = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  const auto wall_start = std::chrono::steady_clock::now();
   for (std::size_t g = 0; g < scenario.goals.size(); ++g) {
     const ScenarioGoal& goal = scenario.goals[g];
     GoalOutcome outcome;
@@ -125,11 +151,19 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     std::vector<Eigen::Vector3d> each_second;  // TCP once a second, to tell a stall from slow progress
     while (sim.time() - goal_start < goal.time_limit) {
       const Eigen::VectorXd& q = sim.q();
+      if (options.realtime) std::this_thread::sleep_until(wall_start + std::chrono::duration<double>(run.cycles * scenario.control_period));
       const auto t0 = std::chrono::steady_clock::now();
-      world.Update(q);
+      const uint32_t flags = world ? (world->Update(q) == WorldStatus::kOk ? 0u : uint32_t{protocol::kBackendError}) : remote->Update(q);
       const auto t1 = std::chrono::steady_clock::now();
       ApfStepInfo info;
-      controller.Step(world, q, goal.p_WG, options.avoidance, u, &info);
+      if (flags != 0) {
+        // Untrusted distances: ramp the command down, never jump it to zero.
+        controller.StopStep(u);
+        ++run.stop_cycles;
+        run.stop_flags |= flags;
+      } else {
+        controller.Step(kinematics, pairs, results, q, goal.p_WG, options.avoidance, u, &info);
+      }
       const auto t2 = std::chrono::steady_clock::now();
       run.query_us.push_back(Micros(t0, t1));
       run.controller_us.push_back(Micros(t1, t2));
@@ -157,11 +191,13 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         c.p_WG = p_WG;
         c.goal = static_cast<int>(g);
         c.judge_clearance = clearance;
-        c.backend_min = world.MinDistance();
+        c.backend_min = std::numeric_limits<double>::infinity();
+        for (const auto& r : results)
+          if (r.within_margin()) c.backend_min = std::min(c.backend_min, r.distance);
         c.query_us = run.query_us.back();
         c.controller_us = run.controller_us.back();
         c.controller = info;
-        for (const auto& r : world.results()) c.pair_distance.push_back(r.within_margin() ? r.distance : std::numeric_limits<double>::infinity());
+        for (const auto& r : results) c.pair_distance.push_back(r.within_margin() ? r.distance : std::numeric_limits<double>::infinity());
         run.log.push_back(std::move(c));
       }
       ++run.cycles;

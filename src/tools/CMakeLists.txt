@@ -8,6 +8,8 @@ add_executable(craneguard_cli
   simulate_command.cc
   sweep.cc
   bench_command.cc
+  serve_command.cc
+  client_commands.cc
   run_output.cc
   time_stats.cc
   object_loading.cc

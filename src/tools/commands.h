@@ -12,5 +12,7 @@ void AddQueryCommand(CLI::App* app);
 void AddValidateCommand(CLI::App* app);
 void AddBenchCommand(CLI::App* app);
 void AddSimulateCommand(CLI::App* app);
+void AddServeCommand(CLI::App* app);
+void AddClientCommands(CLI::App* app);  // status, load, send-scan
 
 }  // namespace craneguard::tools

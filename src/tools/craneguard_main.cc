@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   craneguard::tools::AddValidateCommand(&app);
   craneguard::tools::AddSimulateCommand(&app);
   craneguard::tools::AddBenchCommand(&app);
+  craneguard::tools::AddServeCommand(&app);
+  craneguard::tools::AddClientCommands(&app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

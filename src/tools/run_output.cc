@@ -1,5 +1,7 @@
 #include "run_output.h"
 
+#include "craneguard/server/protocol.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -32,6 +34,12 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
   j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};
   j["failure"] = run.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.failure);
+  j["stop_cycles"] = run.stop_cycles;
+  {
+    char flags[160];
+    protocol::FlagsToString(run.stop_flags, flags, sizeof flags);
+    j["stop_flags"] = flags;
+  }
   return j;
 }
 

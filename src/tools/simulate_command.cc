@@ -13,6 +13,7 @@
 #include "object_loading.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
+#include "craneguard/server/protocol.h"
 #include "craneguard/sim/scenario.h"
 #include "run_output.h"
 #include "sweep.h"
@@ -35,6 +36,8 @@ struct SimulateArgs {
   std::string sweep_backends = "eobb,eobb_refined";
   std::string csv;
   int sweep_only = -1;
+  std::string server;
+  bool realtime = false;
 };
 
 void Run(const SimulateArgs& args) {
@@ -48,6 +51,8 @@ void Run(const SimulateArgs& args) {
   RunOptions options;
   options.avoidance = !args.no_avoidance;
   options.backend = args.backend;
+  options.server = args.server;
+  options.realtime = args.realtime;
   const RunResult run = RunScenario(scenario, options);
   nlohmann::json summary = Summary(scenario, run);
   summary["avoidance"] = options.avoidance;
@@ -79,6 +84,11 @@ void Run(const SimulateArgs& args) {
             << summary["query_us"]["p99"].get<double>() << ", max " << summary["query_us"]["max"].get<double>() << "\n"
             << "  controller us: median " << summary["controller_us"]["median"].get<double>() << ", p99 "
             << summary["controller_us"]["p99"].get<double>() << ", max " << summary["controller_us"]["max"].get<double>() << "\n";
+  if (run.stop_cycles > 0) {
+    char flags[160];
+    protocol::FlagsToString(run.stop_flags, flags, sizeof flags);
+    std::cout << "  stopped (ramped down) in " << run.stop_cycles << " cycles: " << flags << "\n";
+  }
   if (!run.failure.empty()) std::cout << "  " << run.failure << "\n";
   if (!args.output.empty()) std::cout << "  logs, summary.json and plots in " << args.output << "\n";
 }
@@ -99,6 +109,8 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_option("--seed", args->seed, "Seed of the sweep")->capture_default_str();
   cmd->add_option("--sweep-backends", args->sweep_backends, "Backends the sweep alternates")->capture_default_str();
   cmd->add_option("--csv", args->csv, "With --sweep: one row per run");
+  cmd->add_option("--server", args->server, "host:port of a collision server serving this scenario (craneguard serve)");
+  cmd->add_flag("--realtime", args->realtime, "Pace the loop to the control period on the wall clock");
   cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)");
   cmd->callback([args] { Run(*args); });
 }

@@ -148,7 +148,10 @@ const LinkCloud* CollisionWorld::link_cloud(int link) const {
   return nullptr;
 }
 
-WorldStatus CollisionWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept {
+WorldStatus CollisionWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept { return UpdateSubset(q, 0, 1); }
+
+WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>& q, int offset, int stride) noexcept {
+  if (stride < 1) stride = 1;
   if (ComputeForwardKinematics(*model_, q, &kinematics_) != KinematicsStatus::kOk) {
     for (auto& r : results_) {
       r = PairResult{};
@@ -157,7 +160,7 @@ WorldStatus CollisionWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q) n
     return WorldStatus::kBadJointVector;
   }
   WorldStatus status = WorldStatus::kOk;
-  for (std::size_t i = 0; i < pairs_.size(); ++i) {
+  for (std::size_t i = static_cast<std::size_t>(std::max(offset, 0)); i < pairs_.size(); i += static_cast<std::size_t>(stride)) {
     const WatchedPair& p = pairs_[i];
     const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
     const Eigen::Isometry3d& X_WB = p.link_b < 0 ? kIdentity : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];

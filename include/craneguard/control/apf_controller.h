@@ -39,6 +39,9 @@ struct ApfParams {
   /// at distance r from the hinge may swing A·r nearer. L in m; 0 disables the allowance.
   double swing_length = 0.6;
   double max_recovery_speed = 0.2;  ///< m/s the safety layer may push a point back out
+  /// When the distance data cannot be trusted (stale, late, lost, disagreeing) the command ramps
+  /// linearly from its last value to zero over this time rather than jumping, s.
+  double stop_ramp_time = 0.3;
 
   /// @throws LoadError naming `where` and the key for non-positive or inconsistent values.
   void Validate(const std::string& where) const;
@@ -81,11 +84,24 @@ class ApfController {
   /// Forgets the ramp's state (call when the crane was stopped by other means).
   void Reset() {
     p_dot_last_.setZero();
+    q_dot_last_.setZero();
     has_swing_ = false;
+    stopping_ = false;
   }
 
   void Step(const CollisionWorld& world, const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd,
             bool avoidance, Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info = nullptr) noexcept;
+
+  /// The same step from distance results obtained elsewhere (a collision server): `kin` is the
+  /// forward kinematics at q, `results[i]` answers `pairs[i]`.
+  void Step(const KinematicsData& kin, const std::vector<WatchedPair>& pairs, const std::vector<PairResult>& results,
+            const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd, bool avoidance,
+            Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info = nullptr) noexcept;
+
+  /// A cycle without trustworthy distance data: the command ramps from where it was towards zero
+  /// (reaching it after stop_ramp_time), so the hydraulics decelerate instead of jerking. Returns
+  /// true once the command is zero. RT-safe.
+  bool StopStep(Eigen::Ref<Eigen::VectorXd> q_dot_command) noexcept;
 
   const ApfParams& params() const { return params_; }
   /// True for links at or below the TCP (their avoidance points are end-effector points, eq. 6).
@@ -99,6 +115,11 @@ class ApfController {
   Eigen::Vector3d p_dot_last_ = Eigen::Vector3d::Zero();  // the ramp's state (the last commanded ṗ)
   Eigen::Vector2d swing_last_ = Eigen::Vector2d::Zero();  // passive joints' deviation from plumb
   bool has_swing_ = false;
+  JointVector q_dot_last_;               // the last command, where a stop ramp starts
+  JointVector q_dot_stop_start_;
+  Eigen::Vector3d p_dot_stop_start_ = Eigen::Vector3d::Zero();
+  double stop_fraction_ = 1.0;  // of the command at the start of the stop still commanded
+  bool stopping_ = false;
 };
 
 }  // namespace craneguard

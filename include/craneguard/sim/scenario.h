@@ -40,11 +40,23 @@ struct Scenario {
   static Scenario Load(const std::string& path);
 };
 
+/// How the scenario processes scans (the scene's processing with the scenario's choices).
+EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Scene& scene);
+
+/// What the crane knows of its surroundings: the scenario's file, or a simulated scan of the
+/// scene — never the scene itself. @throws LoadError.
+EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene& scene);
+
 struct RunOptions {
   bool avoidance = true;
   std::string backend;       ///< overrides the scenario's backend when set
   bool record = true;        ///< keep the per-cycle log
   const Scene* scene = nullptr;  ///< use this scene instead of loading the scenario's (sweeps)
+  /// "host:port" of a collision server serving this scenario: the distances come from it instead
+  /// of an in-process world (the controller, simulator and judge stay here).
+  std::string server;
+  double server_timeout = 0.02;  ///< s per request before the cycle counts as lost_server
+  bool realtime = false;  ///< pace the loop to the control period on the wall clock
 };
 
 /// One control cycle of the log.
@@ -79,6 +91,8 @@ struct RunResult {
   EnvironmentModel environment;        ///< what the backend saw
   std::string failure;                 ///< why a goal was missed, when one was
   bool stalled = false;                ///< a missed goal with the TCP at rest: a local minimum
+  int stop_cycles = 0;                 ///< cycles the controller ramped down for untrusted data
+  uint32_t stop_flags = 0;             ///< protocol::SafetyFlag bits seen in those cycles
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs

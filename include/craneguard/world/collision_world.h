@@ -55,6 +55,10 @@ class CollisionWorld {
   /// allocation, no exception, no lock. Results stay valid until the next call.
   WorldStatus Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept;
 
+  /// As Update, but queries only the pairs whose index i has i % stride == offset (the others
+  /// keep their last results): a monitor spreads its work over `stride` cycles this way.
+  WorldStatus UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>& q, int offset, int stride) noexcept;
+
   /// Replaces the environment (a new scan). Not real-time; not concurrently with Update.
   void ReplaceEnvironment(const ObjectGeometry& environment);
 

@@ -1,0 +1,150 @@
+#pragma once
+/// @file
+/// The collision server without its socket: it holds the collision world (and the monitor's),
+/// answers each datagram with its reply, and merges environment updates on a builder thread
+/// while queries continue. The UDP server (udp_server.h) feeds it; tests and the fuzzer can feed
+/// it bytes directly.
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "craneguard/environment/environment.h"
+#include "craneguard/server/protocol.h"
+#include "craneguard/server/server_config.h"
+#include "craneguard/world/collision_world.h"
+
+namespace craneguard {
+
+/// Where log lines go (one line, no newline). The default writes to stderr.
+using LogSink = void (*)(void* context, const char* line);
+
+class CollisionService {
+ public:
+  /// Loads the model, builds the environment (the scenario's scan or file; `scene` replaces the
+  /// scenario's scene when given) and the worlds. @throws LoadError/ArgumentError.
+  explicit CollisionService(const ServerConfig& config, const Scene* scene = nullptr);
+  ~CollisionService();
+  CollisionService(const CollisionService&) = delete;
+  CollisionService& operator=(const CollisionService&) = delete;
+
+  /// Handles one datagram from `sender` (an opaque id, e.g. address and port) received at
+  /// steady-clock time `now` (s). Writes the reply, if any, into `reply` and returns its size
+  /// (0: no reply). Never throws; a joint state is answered without heap allocation or locks.
+  std::size_t Handle(const uint8_t* data, std::size_t size, uint64_t sender, double now, uint8_t* reply,
+                     std::size_t capacity) noexcept;
+
+  /// The status as a status request would return it now.
+  void GetStatus(double now, protocol::StatusReply* out) noexcept;
+
+  /// The front end could not send a reply.
+  void CountSendError() noexcept { ++counters_[static_cast<std::size_t>(protocol::Counter::kSendErrors)]; }
+
+  void set_log(LogSink sink, void* context) {
+    log_ = sink;
+    log_context_ = context;
+  }
+
+  const ServerConfig& config() const { return config_; }
+  const RobotModel& model() const { return *model_; }
+  /// The world the queries use now (replaced when an environment update is applied).
+  const CollisionWorld& world() const;
+  uint64_t counter(protocol::Counter c) const { return counters_[static_cast<std::size_t>(c)]; }
+  uint64_t rejected(protocol::Reject r) const { return rejected_[static_cast<std::size_t>(r)]; }
+  uint32_t environment_version() const;
+  /// True while an environment update is being built.
+  bool building() const { return builder_state_.load() != kIdle; }
+
+ private:
+  struct WorldSet;  // one environment version: the world, the monitor's world, the model
+  struct Sender {
+    uint64_t id = 0;
+    uint32_t session = 0;
+    uint64_t last_sequence = 0;
+    double last_seen = -1;
+  };
+  enum BuilderState : int { kIdle = 0, kPending = 1, kBuilding = 2, kStop = 3 };
+
+  std::size_t HandleJointState(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+                               std::size_t capacity) noexcept;
+  std::size_t HandleReportRequest(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+                                  std::size_t capacity) noexcept;
+  std::size_t HandleChunk(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+                          std::size_t capacity) noexcept;
+  std::size_t HandleStatus(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+                           std::size_t capacity) noexcept;
+  /// Runs the queries for q_ and fills report_; `request` identifies what it answers.
+  void Query(double now, uint64_t request_sequence, uint64_t request_time_ns) noexcept;
+  void Reject(protocol::Reject reason, uint64_t sender, const char* detail) noexcept;
+  bool AcceptSequence(uint64_t sender, const protocol::Header& h, double now) noexcept;
+  void AdoptBuiltWorld(double now) noexcept;
+  uint32_t CurrentFlags(double now) const noexcept;
+  void Log(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));
+  void BuilderLoop();
+  std::unique_ptr<WorldSet> BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const;
+
+  ServerConfig config_;
+  std::shared_ptr<const RobotModel> model_;
+  EnvironmentOptions environment_options_;
+  std::unique_ptr<LiveEnvironment> live_environment_;  // builder thread only, after construction
+  std::vector<LinkCloud> crane_clouds_;                // for the self-filter of new scans
+  uint32_t next_version_ = 1;
+  std::atomic<uint64_t> environment_updates_{0};
+  std::unique_ptr<WorldSet> current_;
+  std::atomic<WorldSet*> built_{nullptr};    // builder → service: a new world to adopt
+  std::atomic<WorldSet*> retired_{nullptr};  // service → builder: the old one to delete
+  double start_time_ = 0;
+
+  // Joint state and the report, preallocated.
+  Eigen::VectorXd q_;
+  bool have_joints_ = false;
+  uint64_t joint_sequence_ = 0;
+  double joint_received_at_ = 0, joint_sample_age_ = 0;
+  protocol::JointState joint_msg_;
+  protocol::DistanceReport report_;
+  uint64_t cycle_ = 0;
+  uint64_t current_sender_ = 0;  // of the datagram being handled
+  uint64_t reply_sequence_ = 0;
+  uint32_t session_ = 0;
+  std::vector<uint8_t> disagreeing_;  // per pair: the monitor's last check disagreed
+  int disagreeing_pairs_ = 0;
+  bool last_deadline_missed_ = false;
+  double last_query_time_ = 0, max_query_time_ = 0;
+
+  std::vector<Sender> senders_;
+  std::array<uint64_t, static_cast<std::size_t>(protocol::Counter::kCount)> counters_{};
+  std::array<uint64_t, protocol::kNumRejectReasons> rejected_{};
+
+  // Environment update being received (service thread) and being built (builder thread).
+  struct UpdateBuffer {
+    uint32_t update_id = 0;
+    bool active = false;
+    protocol::ChunkMode mode = protocol::ChunkMode::kMerge;
+    uint16_t chunk_count = 0, chunks_received = 0;
+    std::vector<uint8_t> received;  // per chunk index
+    std::vector<float> points;      // xyz
+    std::vector<int32_t> line;      // per point: the chunk (scan line) it came in
+    std::vector<Eigen::Vector3d> origins_W;  // per line
+    Eigen::VectorXd q;              // the crane's pose when the update completed (self-filter)
+    double completed_at = 0;
+  };
+  UpdateBuffer receiving_, building_;
+  std::atomic<int> builder_state_{kIdle};
+  std::mutex builder_mutex_;  // the builder's sleep only; the service thread never takes it
+  std::condition_variable builder_wake_;
+  std::thread builder_;
+  std::array<char, 16384> names_{};  // the status reply's names block
+  uint32_t names_size_ = 0;
+  protocol::StatusReply status_;
+
+  LogSink log_ = nullptr;
+  void* log_context_ = nullptr;
+};
+
+}  // namespace craneguard

@@ -1,0 +1,219 @@
+#include "craneguard/client/server_client.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+
+using protocol::MessageType;
+
+uint64_t SteadyNanoseconds() noexcept {
+  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+}
+
+ClientOptions ParseServerAddress(const std::string& text) {
+  ClientOptions o;
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos) throw LoadError(text, "expected host:port, e.g. 127.0.0.1:47800");
+  o.address = text.substr(0, colon);
+  char* end = nullptr;
+  const long port = std::strtol(text.c_str() + colon + 1, &end, 10);
+  if (*end != '\0' || port < 1 || port > 65535) throw LoadError(text, "the port must be a number in [1, 65535]");
+  o.port = static_cast<int>(port);
+  return o;
+}
+
+ServerClient::ServerClient(const ClientOptions& options) : options_(options) {
+  const std::string where = options.address + ":" + std::to_string(options.port);
+  if (!(options.timeout > 0)) throw LoadError(where, "the timeout must be > 0 s");
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(options.port));
+  if (inet_pton(AF_INET, options.address.c_str(), &a.sin_addr) != 1) throw LoadError(where, "not an IPv4 address");
+  socket_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (socket_ < 0) throw LoadError(where, std::string("cannot create a UDP socket: ") + std::strerror(errno));
+  const int buffer = 4 << 20;
+  ::setsockopt(socket_, SOL_SOCKET, SO_RCVBUF, &buffer, sizeof buffer);
+  // connect() fixes the peer: the kernel drops datagrams from anyone else.
+  if (::connect(socket_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    const int e = errno;
+    ::close(socket_);
+    throw LoadError(where, std::string("cannot address the server: ") + std::strerror(e));
+  }
+  std::random_device rd;
+  session_ = static_cast<uint32_t>(rd()) | 1u;
+}
+
+ServerClient::~ServerClient() {
+  if (socket_ >= 0) ::close(socket_);
+}
+
+protocol::Header ServerClient::NextHeader(MessageType type) noexcept {
+  protocol::Header h;
+  h.type = type;
+  h.session = session_;
+  h.sequence = ++sequence_;
+  return h;
+}
+
+bool ServerClient::SendRaw(const uint8_t* data, std::size_t size) noexcept {
+  return ::send(socket_, data, size, 0) == static_cast<ssize_t>(size);
+}
+
+bool ServerClient::Await(MessageType type, uint64_t sequence, double timeout, const uint8_t** payload, std::size_t* size) noexcept {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  for (;;) {
+    const double left = std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) return false;
+    pollfd p{socket_, POLLIN, 0};
+    const int ready = ::poll(&p, 1, std::max(1, static_cast<int>(std::ceil(left * 1e3))));
+    if (ready <= 0) {
+      if (ready < 0 && errno == EINTR) continue;
+      if (std::chrono::steady_clock::now() >= deadline) return false;
+      continue;
+    }
+    const ssize_t n = ::recv(socket_, in_, sizeof in_, MSG_DONTWAIT);
+    if (n < 0) {
+      // ECONNREFUSED: nobody listens (the server is down). Keep waiting out the timeout so a
+      // caller's cycle timing does not change with the kind of failure.
+      continue;
+    }
+    protocol::Header h;
+    if (protocol::DecodeHeader(in_, static_cast<std::size_t>(n), &h) != protocol::Reject::kNone || h.type != type ||
+        h.payload_size < 8) {
+      ++discarded_;
+      continue;
+    }
+    // Every reply starts with the sequence number of the request it answers.
+    uint64_t answers = 0;
+    for (int i = 0; i < 8; ++i) answers |= static_cast<uint64_t>(in_[protocol::kHeaderSize + i]) << (8 * i);
+    if (type != MessageType::kEnvironmentAck && answers != sequence) {
+      ++discarded_;  // a late answer to an earlier request
+      continue;
+    }
+    *payload = in_ + protocol::kHeaderSize;
+    *size = h.payload_size;
+    return true;
+  }
+}
+
+bool ServerClient::AwaitReport(uint64_t sequence, protocol::DistanceReport* report) noexcept {
+  const uint8_t* payload = nullptr;
+  std::size_t size = 0;
+  while (Await(MessageType::kDistanceReport, sequence, options_.timeout, &payload, &size)) {
+    if (protocol::DecodeDistanceReport(payload, size, report) == protocol::Reject::kNone) {
+      last_round_trip_ = static_cast<double>(SteadyNanoseconds() - report->request_send_time_ns) * 1e-9;
+      return true;
+    }
+    ++discarded_;
+  }
+  ++timeouts_;
+  return false;
+}
+
+uint32_t ServerClient::Query(const Eigen::Ref<const Eigen::VectorXd>& q, double sample_age, protocol::DistanceReport* report) noexcept {
+  report->num_pairs = 0;
+  report->flags = protocol::kLostServer;
+  if (q.size() > protocol::kMaxPositions) return protocol::kInvalidJoints;
+  const protocol::Header h = NextHeader(MessageType::kJointState);
+  joint_.send_time_ns = SteadyNanoseconds();
+  joint_.sample_age = sample_age;
+  joint_.num_positions = static_cast<uint16_t>(q.size());
+  for (Eigen::Index i = 0; i < q.size(); ++i) joint_.q[static_cast<std::size_t>(i)] = q[i];
+  const std::size_t n = protocol::EncodeJointState(h, joint_, out_, sizeof out_);
+  if (n == 0 || !SendRaw(out_, n) || !AwaitReport(h.sequence, report)) {
+    report->num_pairs = 0;
+    report->flags = protocol::kLostServer;
+    return protocol::kLostServer;
+  }
+  return report->flags;
+}
+
+uint32_t ServerClient::RequestReport(protocol::DistanceReport* report) noexcept {
+  const protocol::Header h = NextHeader(MessageType::kReportRequest);
+  const std::size_t n = protocol::EncodeTimeRequest(h, {SteadyNanoseconds()}, out_, sizeof out_);
+  if (n == 0 || !SendRaw(out_, n) || !AwaitReport(h.sequence, report)) {
+    report->num_pairs = 0;
+    report->flags = protocol::kLostServer;
+    return protocol::kLostServer;
+  }
+  return report->flags;
+}
+
+bool ServerClient::GetStatus(protocol::StatusReply* status) noexcept {
+  const protocol::Header h = NextHeader(MessageType::kStatusRequest);
+  const std::size_t n = protocol::EncodeTimeRequest(h, {SteadyNanoseconds()}, out_, sizeof out_);
+  if (n == 0 || !SendRaw(out_, n)) return false;
+  const uint8_t* payload = nullptr;
+  std::size_t size = 0;
+  // A status reply is larger than a report and not time critical: allow a longer wait.
+  const double timeout = std::max(options_.timeout, 0.2);
+  while (Await(MessageType::kStatusReply, h.sequence, timeout, &payload, &size))
+    if (protocol::DecodeStatusReply(payload, size, status) == protocol::Reject::kNone) return true;
+  ++timeouts_;
+  return false;
+}
+
+protocol::AckState ServerClient::SendEnvironment(const PointCloud& points_W, const Eigen::Vector3d& origin_W, protocol::ChunkMode mode,
+                                                 int points_per_chunk, double timeout) {
+  CG_THROW_UNLESS(points_per_chunk >= 1 && points_per_chunk <= protocol::kMaxChunkPoints,
+                  "points_per_chunk must be in [1, " + std::to_string(protocol::kMaxChunkPoints) + "]");
+  const std::size_t total = points_W.size();
+  CG_THROW_UNLESS(total > 0, "the scan to send has no points");
+  const std::size_t chunks = (total + static_cast<std::size_t>(points_per_chunk) - 1) / static_cast<std::size_t>(points_per_chunk);
+  CG_THROW_UNLESS(chunks <= 65535, "the scan needs more than 65535 chunks: use larger chunks");
+  protocol::EnvironmentChunk c;
+  c.update_id = next_update_++;
+  c.chunk_count = static_cast<uint16_t>(chunks);
+  c.mode = mode;
+  for (int k = 0; k < 3; ++k) c.origin_W[static_cast<std::size_t>(k)] = origin_W[k];
+  std::vector<uint8_t> acknowledged(chunks, 0);
+  protocol::AckState state = protocol::AckState::kReceiving;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  // Send every chunk not yet acknowledged, collect the acks, repeat: lost datagrams are resent.
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (std::size_t i = 0; i < chunks; ++i) {
+      if (acknowledged[i]) continue;
+      const std::size_t first = i * static_cast<std::size_t>(points_per_chunk);
+      c.chunk_index = static_cast<uint16_t>(i);
+      c.num_points = static_cast<uint32_t>(std::min<std::size_t>(static_cast<std::size_t>(points_per_chunk), total - first));
+      const std::size_t n = protocol::EncodeEnvironmentChunk(NextHeader(MessageType::kEnvironmentChunk), c,
+                                                             points_W.points.data() + 3 * first, out_, sizeof out_);
+      SendRaw(out_, n);
+      // Wait for this chunk's ack: the stop-and-wait keeps the server's receive buffer small.
+      const uint8_t* payload = nullptr;
+      std::size_t size = 0;
+      protocol::EnvironmentAck ack;
+      while (Await(MessageType::kEnvironmentAck, 0, 0.2, &payload, &size)) {
+        if (protocol::DecodeEnvironmentAck(payload, size, &ack) != protocol::Reject::kNone || ack.update_id != c.update_id) continue;
+        state = ack.state;
+        if (state == protocol::AckState::kQueued) return state;
+        if (state == protocol::AckState::kRejected) return state;
+        if (state == protocol::AckState::kBusy) {
+          // The builder is still on the previous update: wait and repeat this chunk.
+          ::usleep(20000);
+          break;
+        }
+        acknowledged[i] = 1;
+        break;
+      }
+    }
+    if (std::all_of(acknowledged.begin(), acknowledged.end(), [](uint8_t a) { return a != 0; })) acknowledged.back() = 0;
+  }
+  return state;
+}
+
+}  // namespace craneguard

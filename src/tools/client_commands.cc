@@ -1,0 +1,151 @@
+// Client-side tools for a running collision server: status, load (round-trip statistics) and
+// send-scan (an environment update from a cloud file).
+
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include "commands.h"
+#include "json_util.h"
+#include "time_stats.h"
+#include "craneguard/client/load_probe.h"
+#include "craneguard/client/remote_world.h"
+#include "craneguard/common/error.h"
+#include "craneguard/io/cloud_io.h"
+
+namespace craneguard::tools {
+namespace {
+
+
+std::unique_ptr<ServerClient> Open(const std::string& address, double timeout) {
+  ClientOptions o = ParseServerAddress(address);
+  o.timeout = timeout;
+  return std::make_unique<ServerClient>(o);
+}
+
+protocol::StatusReply FetchStatus(ServerClient* client, const std::string& address) {
+  auto status = std::make_unique<protocol::StatusReply>();
+  for (int attempt = 0; attempt < 5; ++attempt)
+    if (client->GetStatus(status.get())) return *status;
+  throw LoadError(address, "no collision server answers there");
+}
+
+nlohmann::json StatusJson(const protocol::StatusReply& s) {
+  using protocol::Counter;
+  char flags[160];
+  protocol::FlagsToString(s.flags, flags, sizeof flags);
+  const auto names = StatusNames(s);
+  nlohmann::json j;
+  j["flags"] = flags;
+  j["uptime_s"] = s.uptime;
+  j["environment_version"] = s.environment_version;
+  j["joint_age_s"] = Number(s.joint_age);
+  j["environment_age_s"] = s.environment_age;
+  j["last_query_s"] = s.last_query_time;
+  j["max_query_s"] = s.max_query_time;
+  j["backend"] = names.size() > 0 ? names[0] : "";
+  j["monitor"] = names.size() > 1 ? names[1] : "";
+  j["num_positions"] = s.num_positions;
+  j["pairs"] = nlohmann::json::array();
+  for (std::size_t i = 2; i < names.size(); ++i) j["pairs"].push_back(names[i]);
+  static const char* kCounters[] = {"datagrams", "replies", "joint_states", "report_requests", "environment_chunks", "environment_updates",
+                                    "rejected", "invalid_joints", "deadline_misses", "monitor_checks", "disagreements", "send_errors"};
+  for (int i = 0; i < static_cast<int>(Counter::kCount); ++i) j["counters"][kCounters[i]] = s.counters[static_cast<std::size_t>(i)];
+  for (int i = 1; i < protocol::kNumRejectReasons; ++i)
+    j["rejected"][protocol::ToString(static_cast<protocol::Reject>(i))] = s.rejected[static_cast<std::size_t>(i)];
+  return j;
+}
+
+void AddStatus(CLI::App* app) {
+  auto address = std::make_shared<std::string>();
+  CLI::App* cmd = app->add_subcommand("status", "Print a collision server's status, counters and pairs (JSON)");
+  cmd->add_option("address", *address, "host:port of the server")->required();
+  cmd->callback([address] {
+    auto client = Open(*address, 0.2);
+    std::cout << StatusJson(FetchStatus(client.get(), *address)).dump(2) << "\n";
+  });
+}
+
+struct LoadArgs {
+  std::string address;
+  uint64_t requests = 100000;
+  double max_seconds = 120;
+  double timeout = 0.1;
+  std::vector<double> q;
+  bool json = false;
+};
+
+void AddLoad(CLI::App* app) {
+  auto args = std::make_shared<LoadArgs>();
+  CLI::App* cmd = app->add_subcommand("load", "Send joint states back to back and report round-trip times and lost replies");
+  cmd->add_option("address", args->address, "host:port of the server")->required();
+  cmd->add_option("--requests", args->requests, "How many requests")->capture_default_str();
+  cmd->add_option("--max-seconds", args->max_seconds, "Stop after this long even if not all were sent")->capture_default_str();
+  cmd->add_option("--timeout", args->timeout, "s to wait for each reply before counting it lost")->capture_default_str();
+  cmd->add_option("--q", args->q, "Joint positions (all of the server's model; default zeros)");
+  cmd->add_flag("--json", args->json, "Print JSON");
+  cmd->callback([args] {
+    auto client = Open(args->address, args->timeout);
+    const protocol::StatusReply status = FetchStatus(client.get(), args->address);
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(status.num_positions);
+    if (!args->q.empty()) {
+      if (args->q.size() != status.num_positions)
+        throw LoadError("--q", "the server's model has " + std::to_string(status.num_positions) + " joint positions, got " +
+                                   std::to_string(args->q.size()));
+      for (std::size_t i = 0; i < args->q.size(); ++i) q[static_cast<Eigen::Index>(i)] = args->q[i];
+    }
+    const LoadResult r = RunLoad(client.get(), q, args->requests, args->max_seconds);
+    std::vector<double> us;
+    for (double t : r.round_trip) us.push_back(t * 1e6);
+    const TimeStats t = Summarize(us);
+    nlohmann::json j{{"sent", r.sent},          {"answered", r.answered}, {"lost", r.lost},       {"flagged", r.flagged},
+                     {"seconds", r.seconds},    {"rate_hz", r.rate()},    {"rtt_us_median", t.median}, {"rtt_us_p99", t.p99},
+                     {"rtt_us_max", t.max},     {"rtt_us_mean", t.mean}};
+    if (args->json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::cout << std::fixed << std::setprecision(1) << r.sent << " requests in " << r.seconds << " s: " << r.answered << " answered, "
+                << r.lost << " lost, " << r.flagged << " flagged; " << std::setprecision(0) << r.rate() << " requests/s; round trip us: median "
+                << std::setprecision(1) << t.median << ", p99 " << t.p99 << ", max " << t.max << "\n";
+    }
+    if (r.lost > 0) throw LoadError(args->address, std::to_string(r.lost) + " requests got no reply");
+  });
+}
+
+struct SendScanArgs {
+  std::string address;
+  std::string file;
+  std::vector<double> origin;
+  bool replace = false;
+  int chunk = 1000;
+};
+
+void AddSendScan(CLI::App* app) {
+  auto args = std::make_shared<SendScanArgs>();
+  CLI::App* cmd = app->add_subcommand("send-scan", "Send a cloud file (W) to a server as an environment update");
+  cmd->add_option("address", args->address, "host:port of the server")->required();
+  cmd->add_option("cloud", args->file, "PLY/PCD/XYZ cloud in W")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--origin", args->origin, "Scanner position x y z in W (m)")->expected(3)->required();
+  cmd->add_flag("--replace", args->replace, "Replace the environment instead of merging into it");
+  cmd->add_option("--chunk", args->chunk, "Points per datagram")->capture_default_str();
+  cmd->callback([args] {
+    const PointCloud cloud = ReadPointCloud(args->file);
+    auto client = Open(args->address, 0.2);
+    const protocol::AckState state = client->SendEnvironment(cloud, Eigen::Vector3d(args->origin[0], args->origin[1], args->origin[2]),
+                                                             args->replace ? protocol::ChunkMode::kReplace : protocol::ChunkMode::kMerge,
+                                                             args->chunk);
+    if (state != protocol::AckState::kQueued)
+      throw LoadError(args->address, "the server did not accept the update (state " + std::to_string(static_cast<int>(state)) + ")");
+    std::cout << "sent " << cloud.size() << " points; the server is merging them (see: craneguard status " << args->address << ")\n";
+  });
+}
+
+}  // namespace
+
+void AddClientCommands(CLI::App* app) {
+  AddStatus(app);
+  AddLoad(app);
+  AddSendScan(app);
+}
+
+}  // namespace craneguard::tools
