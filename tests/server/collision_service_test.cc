@@ -1,0 +1,436 @@
+// The collision server's core, fed datagrams directly: its reports equal the in-process world,
+// each safety condition raises its flag, bad input is counted and logged and does not disturb
+// the answers, the monitor catches a corrupted backend within one period, and a scan sent in
+// chunks is merged while queries go on.
+
+#include "craneguard/server/collision_service.h"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "craneguard/distance/backend_registry.h"
+#include "craneguard/environment/scene.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using protocol::Counter;
+using protocol::MessageType;
+
+// A backend that is brute force plus a fixed error on every distance within the margin: the
+// "corrupted channel" the monitor must catch.
+class OffsetBackend : public DistanceBackend {
+ public:
+  std::string name() const override { return "offset_test"; }
+  void Configure(const BackendConfig& config) override {
+    offset_ = config.GetDouble("offset", 0.01);
+    BackendConfig inner = config;
+    inner.backend = "brute";
+    inner.options.clear();
+    inner_ = CreateBackend(inner);
+  }
+  ObjectId AddObject(const ObjectGeometry& o) override { return inner_->AddObject(o); }
+  void UpdateObject(ObjectId id, const ObjectGeometry& o) override { inner_->UpdateObject(id, o); }
+  PairId AddPair(ObjectId a, ObjectId b) override {
+    ++pairs_;
+    return inner_->AddPair(a, b);
+  }
+
+ protected:
+  void DoComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
+                         PairResult* result) noexcept override {
+    inner_->ComputeDistance(pair, X_WA, X_WB, margin, result);
+    if (result->within_margin()) result->distance += offset_;
+  }
+  int32_t num_pairs() const override { return pairs_; }
+
+ private:
+  std::unique_ptr<DistanceBackend> inner_;
+  double offset_ = 0.01;
+  int32_t pairs_ = 0;
+};
+
+ServerConfig PaperConfig() { return ServerConfig::Load(test::SourcePath("configs/paper_server.yaml")); }
+
+// q = 0: the grabber hangs over the obstacle's corner, many pairs within their margins.
+Eigen::VectorXd NearObstacle() { return Eigen::VectorXd::Zero(6); }
+// The paper scenario's start: nothing within the margins.
+Eigen::VectorXd AtStart() {
+  Eigen::VectorXd q(6);
+  q << 0.631079388, 0.675092454, -1.35091948, 0.098166979, -0.675827029, 0;
+  return q;
+}
+
+struct Lines {
+  std::vector<std::string> lines;
+  static void Sink(void* self, const char* line) { static_cast<Lines*>(self)->lines.emplace_back(line); }
+  bool Contains(const std::string& s) const {
+    for (const auto& l : lines)
+      if (l.find(s) != std::string::npos) return true;
+    return false;
+  }
+};
+
+// A sender of datagrams to a service, with its own session and numbering.
+class Sender {
+ public:
+  explicit Sender(CollisionService* s, uint64_t id = 0x7f000001ull << 16 | 5000, uint32_t session = 0x1234) : service_(s), id_(id), session_(session) {}
+
+  std::size_t Joints(const Eigen::VectorXd& q, double now, double sample_age = 0) {
+    protocol::JointState m;
+    m.send_time_ns = 42;
+    m.sample_age = sample_age;
+    m.num_positions = static_cast<uint16_t>(q.size());
+    for (Eigen::Index i = 0; i < q.size(); ++i) m.q[static_cast<std::size_t>(i)] = q[i];
+    const std::size_t n = protocol::EncodeJointState(Next(MessageType::kJointState), m, out_.data(), out_.size());
+    return Deliver(n, now);
+  }
+  std::size_t Request(MessageType type, double now) {
+    const std::size_t n = protocol::EncodeTimeRequest(Next(type), {7}, out_.data(), out_.size());
+    return Deliver(n, now);
+  }
+  std::size_t Raw(const std::vector<uint8_t>& bytes, double now) {
+    std::copy(bytes.begin(), bytes.end(), out_.begin());
+    return Deliver(bytes.size(), now);
+  }
+  std::size_t Deliver(std::size_t n, double now) {
+    last_sent_.assign(out_.begin(), out_.begin() + static_cast<std::ptrdiff_t>(n));
+    reply_size_ = service_->Handle(out_.data(), n, id_, now, reply_.data(), reply_.size());
+    return reply_size_;
+  }
+  protocol::Header Next(MessageType type) {
+    protocol::Header h;
+    h.type = type;
+    h.session = session_;
+    h.sequence = ++sequence_;
+    return h;
+  }
+  const protocol::DistanceReport& Report() {
+    protocol::Header h;
+    EXPECT_EQ(protocol::DecodeHeader(reply_.data(), reply_size_, &h), protocol::Reject::kNone);
+    EXPECT_EQ(h.type, MessageType::kDistanceReport);
+    EXPECT_EQ(protocol::DecodeDistanceReport(reply_.data() + protocol::kHeaderSize, h.payload_size, report_.get()),
+              protocol::Reject::kNone);
+    return *report_;
+  }
+  const protocol::StatusReply& Status() {
+    protocol::Header h;
+    EXPECT_EQ(protocol::DecodeHeader(reply_.data(), reply_size_, &h), protocol::Reject::kNone);
+    EXPECT_EQ(protocol::DecodeStatusReply(reply_.data() + protocol::kHeaderSize, h.payload_size, status_.get()),
+              protocol::Reject::kNone);
+    return *status_;
+  }
+  protocol::EnvironmentAck Ack() {
+    protocol::Header h;
+    protocol::EnvironmentAck a;
+    EXPECT_EQ(protocol::DecodeHeader(reply_.data(), reply_size_, &h), protocol::Reject::kNone);
+    EXPECT_EQ(protocol::DecodeEnvironmentAck(reply_.data() + protocol::kHeaderSize, h.payload_size, &a), protocol::Reject::kNone);
+    return a;
+  }
+  std::vector<uint8_t> last_sent_;
+  std::vector<uint8_t> out_ = std::vector<uint8_t>(protocol::kMaxDatagram);
+
+ private:
+  CollisionService* service_;
+  uint64_t id_;
+  uint32_t session_;
+  uint64_t sequence_ = 0;
+  std::vector<uint8_t> reply_ = std::vector<uint8_t>(protocol::kMaxDatagram);
+  std::size_t reply_size_ = 0;
+  std::unique_ptr<protocol::DistanceReport> report_ = std::make_unique<protocol::DistanceReport>();
+  std::unique_ptr<protocol::StatusReply> status_ = std::make_unique<protocol::StatusReply>();
+};
+
+TEST(CollisionService, ReportsEqualTheInProcessWorldBitForBit) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  CollisionService service(config);
+  // The same scenario built in process.
+  const Scene scene = LoadScene(config.scenario.scene);
+  const EnvironmentModel env = BuildScenarioEnvironment(config.scenario, scene);
+  CollisionWorld world(service.model(), config.scenario.collision, {"environment", env.cloud, nullptr, env.octree},
+                       CreateBackend(config.scenario.distance));
+  Sender sender(&service);
+  const double now = SteadySeconds();
+  int within = 0;
+  for (const Eigen::VectorXd& q : {NearObstacle(), AtStart()}) {
+    ASSERT_GT(sender.Joints(q, now), 0u);
+    const auto& report = sender.Report();
+    world.Update(q);
+    ASSERT_EQ(report.num_pairs, world.pairs().size());
+    EXPECT_EQ(report.flags, 0u);
+    EXPECT_EQ(report.environment_version, 1u);
+    for (std::size_t i = 0; i < world.pairs().size(); ++i) {
+      const PairResult& r = world.results()[i];
+      const auto& rec = report.pairs[i];
+      EXPECT_EQ(rec.status, static_cast<uint8_t>(r.status)) << world.pairs()[i].name;
+      EXPECT_EQ(rec.distance, r.distance) << world.pairs()[i].name;
+      if (r.within_margin()) {
+        ++within;
+        for (int k = 0; k < 3; ++k) {
+          EXPECT_EQ(rec.p_WCa[static_cast<std::size_t>(k)], r.p_WCa[k]);
+          EXPECT_EQ(rec.p_WCb[static_cast<std::size_t>(k)], r.p_WCb[k]);
+          EXPECT_EQ(rec.nhat_BA_W[static_cast<std::size_t>(k)], r.nhat_BA_W[k]);
+        }
+      }
+    }
+  }
+  EXPECT_GT(within, 2) << "the near pose must put pairs within their margins";
+}
+
+TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  config.limits.joint_max_age = 0.05;
+  config.limits.environment_max_age = 2.0;
+  CollisionService service(config);
+  Sender sensor(&service), controller(&service, 0x7f000001ull << 16 | 6000, 0x999);
+  const double t0 = SteadySeconds();
+
+  ASSERT_GT(controller.Request(MessageType::kReportRequest, t0), 0u);
+  EXPECT_EQ(controller.Report().flags, uint32_t{protocol::kNoJoints});
+  EXPECT_EQ(controller.Report().num_pairs, 0);
+
+  ASSERT_GT(sensor.Joints(AtStart(), t0), 0u);
+  EXPECT_EQ(sensor.Report().flags, 0u);
+  // Readings that were already old when sent.
+  ASSERT_GT(sensor.Joints(AtStart(), t0, 0.08), 0u);
+  EXPECT_EQ(sensor.Report().flags, uint32_t{protocol::kStaleJoints});
+  ASSERT_GT(sensor.Joints(AtStart(), t0 + 0.01, 0.0), 0u);
+  EXPECT_EQ(sensor.Report().flags, 0u);
+
+  // The sensor stops: 30 ms later the data is fresh enough, 100 ms later it is stale.
+  ASSERT_GT(controller.Request(MessageType::kReportRequest, t0 + 0.04), 0u);
+  EXPECT_EQ(controller.Report().flags, 0u);
+  EXPECT_NEAR(controller.Report().joint_age, 0.03, 1e-9);
+  ASSERT_GT(controller.Request(MessageType::kReportRequest, t0 + 0.11), 0u);
+  EXPECT_EQ(controller.Report().flags, uint32_t{protocol::kStaleJoints});
+  EXPECT_EQ(controller.Report().num_pairs, 26) << "a stale report still carries the distances";
+  ASSERT_GT(controller.Request(MessageType::kStatusRequest, t0 + 0.11), 0u);
+  EXPECT_EQ(controller.Status().flags, uint32_t{protocol::kStaleJoints});
+
+  // The environment (built at start) grows older than its 2 s limit.
+  ASSERT_GT(sensor.Joints(AtStart(), t0 + 3.0), 0u);
+  EXPECT_EQ(sensor.Report().flags, uint32_t{protocol::kStaleEnvironment});
+  EXPECT_GT(sensor.Report().environment_age, 2.0);
+}
+
+TEST(CollisionService, InvalidJointVectorsAreAnsweredWithTheReason) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  CollisionService service(config);
+  Lines log;
+  service.set_log(&Lines::Sink, &log);
+  Sender sender(&service);
+  const double now = SteadySeconds();
+  Eigen::VectorXd q = AtStart();
+  q[2] = std::nan("");
+  ASSERT_GT(sender.Joints(q, now), 0u);
+  EXPECT_TRUE(sender.Report().flags & protocol::kInvalidJoints);
+  EXPECT_EQ(sender.Report().num_pairs, 0);
+  ASSERT_GT(sender.Joints(Eigen::VectorXd::Zero(4), now), 0u);  // the model has 6
+  EXPECT_TRUE(sender.Report().flags & protocol::kInvalidJoints);
+  EXPECT_EQ(service.counter(Counter::kInvalidJoints), 2u);
+  EXPECT_TRUE(log.Contains("4 positions (the model has 6)")) << (log.lines.empty() ? "" : log.lines.back());
+  ASSERT_GT(sender.Joints(AtStart(), now), 0u);
+  EXPECT_EQ(sender.Report().flags, 0u);
+}
+
+TEST(CollisionService, AQuerySlowerThanTheDeadlineIsFlagged) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  config.limits.query_deadline = 1e-7;  // no real query is this fast
+  CollisionService service(config);
+  Lines log;
+  service.set_log(&Lines::Sink, &log);
+  Sender sender(&service);
+  ASSERT_GT(sender.Joints(NearObstacle(), SteadySeconds()), 0u);
+  EXPECT_EQ(sender.Report().flags, uint32_t{protocol::kDeadlineMissed});
+  EXPECT_GT(sender.Report().query_time, 1e-7);
+  EXPECT_EQ(service.counter(Counter::kDeadlineMisses), 1u);
+  EXPECT_TRUE(log.Contains("over the 0.000 ms deadline"));
+}
+
+TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  config.log_first = 3;
+  config.log_every = 100;
+  CollisionService service(config);
+  Lines log;
+  service.set_log(&Lines::Sink, &log);
+  Sender good(&service), attacker(&service, 0x0a000002ull << 16 | 666, 0x77);
+  const double now = SteadySeconds();
+  ASSERT_GT(good.Joints(NearObstacle(), now), 0u);
+  const double reference = good.Report().pairs[0].distance;
+
+  ASSERT_GT(attacker.Joints(AtStart(), now), 0u);
+  const std::vector<uint8_t> valid = attacker.last_sent_;
+  std::vector<std::vector<uint8_t>> bad;
+  bad.push_back({});                                          // empty
+  bad.push_back(std::vector<uint8_t>(valid.begin(), valid.begin() + 20));  // truncated header
+  bad.push_back(std::vector<uint8_t>(valid.begin(), valid.end() - 8));     // truncated payload
+  auto trailing = valid;
+  trailing.push_back(1);
+  bad.push_back(trailing);                                    // oversized
+  auto flipped = valid;
+  flipped[40] ^= 0x10;
+  bad.push_back(flipped);                                     // checksum
+  auto magic = valid;
+  magic[1] = 'X';
+  bad.push_back(magic);
+  bad.push_back(valid);                                       // replayed (same sequence again)
+  for (const auto& b : bad) EXPECT_EQ(attacker.Raw(b, now), 0u);
+  // A server-to-client type sent to the server.
+  protocol::EnvironmentAck ack;
+  const std::size_t n = protocol::EncodeEnvironmentAck(attacker.Next(MessageType::kEnvironmentAck), ack, attacker.out_.data(),
+                                                       attacker.out_.size());
+  EXPECT_EQ(attacker.Deliver(n, now), 0u);
+  // A wrong version, correctly checksummed.
+  auto version = valid;
+  version[4] = 9;
+  const uint32_t crc = protocol::DatagramChecksum(version.data(), version.size());
+  for (int i = 0; i < 4; ++i) version[12 + static_cast<std::size_t>(i)] = static_cast<uint8_t>(crc >> (8 * i));
+  EXPECT_EQ(attacker.Raw(version, now), 0u);
+
+  using protocol::Reject;
+  EXPECT_EQ(service.rejected(Reject::kTruncated), 3u);
+  EXPECT_EQ(service.rejected(Reject::kOversized), 1u);
+  EXPECT_EQ(service.rejected(Reject::kBadChecksum), 1u);
+  EXPECT_EQ(service.rejected(Reject::kBadMagic), 1u);
+  EXPECT_EQ(service.rejected(Reject::kReplayed), 1u);
+  EXPECT_EQ(service.rejected(Reject::kUnknownType), 1u);
+  EXPECT_EQ(service.rejected(Reject::kBadVersion), 1u);
+  EXPECT_EQ(service.counter(Counter::kRejected), 9u);
+  EXPECT_TRUE(log.Contains("from 10.0.0.2:666: replayed: sequence 1 after 1"));
+  EXPECT_TRUE(log.Contains("bad_checksum"));
+
+  // A flood: logged only for the first 3 and every 100th of a reason.
+  const std::size_t lines_before = log.lines.size();
+  for (int i = 0; i < 1000; ++i) attacker.Raw(flipped, now);
+  EXPECT_EQ(service.rejected(Reject::kBadChecksum), 1001u);
+  EXPECT_LE(log.lines.size() - lines_before, 12u);
+
+  ASSERT_GT(good.Joints(NearObstacle(), now), 0u);
+  EXPECT_EQ(good.Report().flags, 0u);
+  EXPECT_EQ(good.Report().pairs[0].distance, reference);
+  // The attacker starting a new session is a restart, not a replay.
+  Sender restarted(&service, 0x0a000002ull << 16 | 666, 0x78);
+  EXPECT_GT(restarted.Joints(AtStart(), now), 0u);
+}
+
+TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBackend) {
+  BackendRegistry::Global().Register("offset_test", "brute force plus an offset (test double)",
+                                     [] { return std::make_unique<OffsetBackend>(); });
+  for (const bool corrupted : {false, true}) {
+    ServerConfig config = PaperConfig();
+    config.monitor.enabled = true;
+    config.monitor.every = 13;
+    config.monitor.bound = 1e-6;
+    config.monitor.distance.backend = corrupted ? "offset_test" : "brute";
+    config.monitor.distance.options = corrupted ? std::map<std::string, std::string>{{"offset", "0.01"}} : std::map<std::string, std::string>{};
+    config.limits.query_deadline = 10;  // the corrupted monitor is brute force: slow, not late here
+    CollisionService service(config);
+    Lines log;
+    service.set_log(&Lines::Sink, &log);
+    Sender sender(&service);
+    const double t0 = SteadySeconds();
+    int first_flag = -1;
+    for (int cycle = 0; cycle < 3 * config.monitor.every; ++cycle) {
+      ASSERT_GT(sender.Joints(NearObstacle(), t0 + 0.01 * cycle), 0u);
+      if (first_flag < 0 && (sender.Report().flags & protocol::kDisagreement)) first_flag = cycle;
+    }
+    EXPECT_EQ(service.counter(Counter::kMonitorChecks), 3u * 26u);
+    if (corrupted) {
+      ASSERT_GE(first_flag, 0) << "no disagreement raised";
+      EXPECT_LT(first_flag, config.monitor.every) << "raised later than one monitor period";
+      EXPECT_GT(service.counter(Counter::kDisagreements), 0u);
+      EXPECT_TRUE(log.Contains("disagreement on "));
+      // The pairs it disagrees on are marked in the report.
+      int marked = 0;
+      for (int i = 0; i < sender.Report().num_pairs; ++i) marked += sender.Report().pairs[static_cast<std::size_t>(i)].flags & 1;
+      EXPECT_GT(marked, 0);
+    } else {
+      EXPECT_EQ(first_flag, -1) << "two exact backends must agree";
+      EXPECT_EQ(service.counter(Counter::kDisagreements), 0u);
+    }
+  }
+}
+
+TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  CollisionService service(config);
+  Lines log;
+  service.set_log(&Lines::Sink, &log);
+  Sender sender(&service);
+  double now = SteadySeconds();
+  // At the first goal of the paper scenario the grabber hangs ~0.22 m over the floor.
+  Eigen::VectorXd q(6);
+  q << -0.0790246298, 0.433250646, -0.756387629, 0.745205562, -0.323081536, -0.00249611124;
+  ASSERT_GT(sender.Joints(q, now), 0u);
+  const int grabber_pair = 0;
+  ASSERT_EQ(service.world().pairs()[grabber_pair].name, "grabber/environment");
+  const auto before = sender.Report().pairs[grabber_pair];
+  ASSERT_EQ(before.status, static_cast<uint8_t>(DistanceStatus::kWithinMargin));
+  const Eigen::Vector3d p_WCa(before.p_WCa[0], before.p_WCa[1], before.p_WCa[2]);
+  ASSERT_GT(before.distance, 0.15);
+
+  // A new obstacle appears: a 0.6 × 0.6 m plate 0.08 m under the grabber's nearest point,
+  // scanned from the mast.
+  const Eigen::Vector3d origin(5.6, 2.6, 2.4);
+  const double plate_z = p_WCa.z() - 0.08;
+  std::vector<float> points;
+  for (double x = -0.3; x <= 0.3; x += 0.02)
+    for (double y = -0.3; y <= 0.3; y += 0.02)
+      points.insert(points.end(), {float(p_WCa.x() + x), float(p_WCa.y() + y), float(plate_z)});
+  const uint32_t n_points = static_cast<uint32_t>(points.size() / 3);
+  const uint32_t per_chunk = 200;
+  const uint16_t chunks = static_cast<uint16_t>((n_points + per_chunk - 1) / per_chunk);
+  for (uint16_t c = 0; c < chunks; ++c) {
+    protocol::EnvironmentChunk chunk;
+    chunk.update_id = 5;
+    chunk.chunk_index = c;
+    chunk.chunk_count = chunks;
+    chunk.mode = protocol::ChunkMode::kMerge;
+    chunk.origin_W = {origin.x(), origin.y(), origin.z()};
+    chunk.num_points = std::min(per_chunk, n_points - c * per_chunk);
+    const std::size_t size = protocol::EncodeEnvironmentChunk(sender.Next(MessageType::kEnvironmentChunk), chunk,
+                                                              points.data() + 3 * c * per_chunk, sender.out_.data(), sender.out_.size());
+    ASSERT_GT(sender.Deliver(size, now), 0u);
+    EXPECT_EQ(sender.Ack().state, c + 1 < chunks ? protocol::AckState::kReceiving : protocol::AckState::kQueued);
+    EXPECT_EQ(sender.Ack().chunks_received, c + 1);
+  }
+  // Queries go on while the builder merges; they use version 1 until the new world is adopted.
+  int answered_while_building = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  uint32_t version = 1;
+  while (version == 1 && std::chrono::steady_clock::now() < deadline) {
+    now = SteadySeconds();
+    ASSERT_GT(sender.Joints(q, now), 0u);
+    version = sender.Report().environment_version;
+    if (version == 1) ++answered_while_building;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_EQ(version, 2u) << "the update was not applied";
+  EXPECT_GT(answered_while_building, 0);
+  const auto& r = sender.Report().pairs[grabber_pair];
+  ASSERT_EQ(r.status, static_cast<uint8_t>(DistanceStatus::kWithinMargin));
+  EXPECT_NEAR(r.distance, 0.08, 0.03) << "the grabber must see the new plate";
+  EXPECT_NEAR(r.p_WCb[2], plate_z, 1e-4);
+  EXPECT_LT(sender.Report().environment_age, 60.0);
+  EXPECT_TRUE(log.Contains("environment update 5 (merge"));
+  ASSERT_GT(sender.Request(MessageType::kStatusRequest, now), 0u);
+  EXPECT_EQ(sender.Status().counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)], 1u);
+  EXPECT_EQ(sender.Status().environment_version, 2u);
+}
+
+}  // namespace
+}  // namespace craneguard
