@@ -107,12 +107,15 @@ void ApfController::Step(const CollisionWorld& world, const Eigen::Ref<const Eig
 bool ApfController::StopStep(Eigen::Ref<Eigen::VectorXd> q_dot_command) noexcept {
   if (!stopping_) {
     stopping_ = true;
-    stop_fraction_ = 1.0;
+    stop_cycles_ = 0;
     q_dot_stop_start_ = q_dot_last_;
     p_dot_stop_start_ = p_dot_last_;
   }
   const double ramp = params_.stop_ramp_time > 0 ? params_.stop_ramp_time : params_.control_period;
-  stop_fraction_ = std::max(0.0, stop_fraction_ - params_.control_period / ramp);
+  // From the cycle count, not by repeated subtraction, so it reaches exactly zero on time.
+  ++stop_cycles_;
+  stop_fraction_ = 1.0 - stop_cycles_ * params_.control_period / ramp;
+  if (stop_fraction_ < 1e-9) stop_fraction_ = 0.0;
   q_dot_last_ = stop_fraction_ * q_dot_stop_start_;
   // The TCP ramp resumes from what is still commanded when the data comes back.
   p_dot_last_ = stop_fraction_ * p_dot_stop_start_;

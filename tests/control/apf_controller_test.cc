@@ -144,6 +144,48 @@ TEST(ApfController, RespectsJointPositionAndSpeedLimits) {
     if (j.actuated_index >= 0) EXPECT_LE(std::abs(u[j.actuated_index]), j.max_velocity + 1e-12) << j.name;
 }
 
+// Untrusted distance data: the command ramps linearly to zero over stop_ramp_time, never a jump,
+// and when the data returns the TCP ramp resumes from what is still commanded.
+TEST(ApfController, StopStepRampsTheCommandDownWithoutAJump) {
+  Fixture f(Eigen::Vector3d(-5, -5, 0));
+  ApfParams params;
+  params.stop_ramp_time = 0.3;
+  params.control_period = 0.01;
+  params.p_ddot_max = 0;  // reach full speed at once, so the ramp starts from a large command
+  ApfController controller(f.crane, params);
+  const Eigen::Vector3d goal = TcpPosition(f.crane, f.world->kinematics()) + Eigen::Vector3d(1.0, 0.5, 0);
+  Eigen::VectorXd u(4);
+  controller.Step(*f.world, f.q, goal, true, u);
+  const Eigen::VectorXd u0 = u;
+  ASSERT_GT(u0.norm(), 0.05);
+  Eigen::VectorXd last = u0;
+  int cycles = 0;
+  bool stopped = false;
+  while (!stopped && cycles < 1000) {
+    stopped = controller.StopStep(u);
+    ++cycles;
+    // Each cycle removes 1/30 of the starting command: linear, monotone, no jump.
+    EXPECT_NEAR((last - u).norm(), u0.norm() / 30.0, 1e-9) << "cycle " << cycles;
+    EXPECT_LE(u.norm(), last.norm() + 1e-12);
+    EXPECT_TRUE(u.normalized().isApprox(u0.normalized(), 1e-9) || u.isZero());
+    last = u;
+  }
+  EXPECT_EQ(cycles, 30);
+  EXPECT_TRUE(u.isZero());
+  EXPECT_TRUE(controller.StopStep(u));  // stays at zero
+  EXPECT_TRUE(u.isZero());
+
+  // Data back, with the TCP acceleration limit on: the command restarts from zero gradually.
+  ApfParams ramped = params;
+  ramped.p_ddot_max = 0.5;
+  ApfController c2(f.crane, ramped);
+  c2.Step(*f.world, f.q, goal, true, u);
+  for (int i = 0; i < 40; ++i) c2.StopStep(u);
+  ApfStepInfo info;
+  c2.Step(*f.world, f.q, goal, true, u, &info);
+  EXPECT_NEAR(info.p_dot.norm(), 0.5 * 0.01, 1e-9) << "resumes from rest, not from the old speed";
+}
+
 TEST(ApfParams, BadValuesNameTheKey) {
   const std::string dir = test::TempDir("apf_params");
   for (const auto& [line, key] : std::vector<std::pair<std::string, std::string>>{

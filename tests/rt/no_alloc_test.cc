@@ -3,7 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+
+#include "craneguard/client/remote_world.h"
 #include "craneguard/control/apf_controller.h"
+#include "craneguard/server/udp_server.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/kinematics/kinematics.h"
@@ -101,6 +105,50 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
   }
   EXPECT_EQ(test::AllocationCount(), before);
   EXPECT_GT(near, 10);
+}
+
+// The server's cycle: a joint-state datagram in, the primary world's queries and the monitor's
+// share, the report out — and the client's side of it: send, wait, decode, results for the
+// controller, the controller step (or its stop ramp).
+TEST(NoAllocation, ServerCycleAndRemoteControllerCycle) {
+  ServerConfig config = ServerConfig::Load(test::SourcePath("configs/paper_server.yaml"));
+  ASSERT_TRUE(config.monitor.enabled);
+  config.limits.query_deadline = 10;
+  CollisionService service(config);
+  service.set_log([](void*, const char*) {}, nullptr);
+  UdpServer server(&service, "127.0.0.1", 0);
+  std::thread serving([&] { server.Run(); });
+  ClientOptions o;
+  o.port = server.port();
+  o.timeout = 1.0;
+  ServerClient client(o);
+  RemoteWorld remote(service.model(), &client);
+  ApfController controller(service.model(), config.scenario.controller);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(6), u = Eigen::VectorXd::Zero(4);
+  q << 0.0, 0.433, -0.756, 0.745, -0.323, 0.0;
+  uint64_t flagged = 0;
+  int within = 0;
+  remote.Update(q);  // first contact outside the count (the kernel's socket buffers)
+  const std::size_t before = test::AllocationCount();
+  for (int cycle = 0; cycle < 200; ++cycle) {
+    q[0] = -0.2 + 0.002 * cycle;
+    const uint32_t flags = remote.Update(q);
+    if (flags == 0) controller.Step(remote.kinematics(), remote.pairs(), remote.results(), q, Eigen::Vector3d(4.4, -0.4, 1.6), true, u);
+    else controller.StopStep(u);
+    flagged += flags != 0;
+    for (const auto& r : remote.results()) within += r.within_margin();
+  }
+  // A bad datagram is rejected (and logged) without allocating either.
+  const uint8_t garbage[40] = {1, 2, 3};
+  uint8_t reply[64];
+  service.Handle(garbage, sizeof garbage, 1, SteadySeconds(), reply, sizeof reply);
+  const std::size_t after = test::AllocationCount();
+  server.Stop();
+  serving.join();
+  EXPECT_EQ(after, before);
+  EXPECT_EQ(flagged, 0u);
+  EXPECT_EQ(service.counter(protocol::Counter::kMonitorChecks), 201u * 2u);
+  EXPECT_GT(within, 100) << "the sweep must exercise the within-margin path";
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, NoAllocationBackend, ::testing::Values("eobb", "brute"),

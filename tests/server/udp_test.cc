@@ -22,6 +22,7 @@
 #include "craneguard/client/load_probe.h"
 #include "craneguard/client/remote_world.h"
 #include "craneguard/common/error.h"
+#include "craneguard/control/apf_controller.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/server/udp_server.h"
 #include "test_paths.h"
@@ -214,6 +215,43 @@ TEST(UdpServer, AClientThatStopsSendingMakesTheServerReportStaleJoints) {
   EXPECT_EQ(status->flags, uint32_t{protocol::kStaleJoints});
   ASSERT_EQ(sensor.Query(AtStart(), 0.0, report.get()), 0u);  // it speaks again
   EXPECT_EQ(controller.RequestReport(report.get()), 0u);
+}
+
+TEST(UdpServer, WhenTheServerIsLostTheBundledControllerRampsDownAndSaysWhy) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  config.limits.query_deadline = 1.0;
+  const RobotModel model = LoadUrdf(config.scenario.model);
+  ApfParams params = config.scenario.controller;
+  ApfController controller(model, params);
+  Eigen::VectorXd q = AtStart(), u = Eigen::VectorXd::Zero(4);
+  const Eigen::Vector3d goal(4.4, -0.4, 1.6);
+  auto server = std::make_unique<LocalServer>(config);
+  ServerClient client(server->client_options(0.01));
+  RemoteWorld remote(model, &client);
+  for (int cycle = 0; cycle < 100; ++cycle) {  // accelerate towards the goal
+    ASSERT_EQ(remote.Update(q), 0u);
+    controller.Step(remote.kinematics(), remote.pairs(), remote.results(), q, goal, true, u);
+  }
+  const Eigen::VectorXd moving = u;
+  ASSERT_GT(moving.norm(), 0.05);
+  server.reset();  // the server goes away
+  Eigen::VectorXd last = u;
+  int ramp_cycles = 0;
+  for (int cycle = 0; cycle < 60; ++cycle) {
+    const uint32_t flags = remote.Update(q);
+    ASSERT_EQ(flags, uint32_t{protocol::kLostServer});
+    char why[64];
+    protocol::FlagsToString(flags, why, sizeof why);
+    EXPECT_STREQ(why, "lost_server");
+    const bool stopped = controller.StopStep(u);
+    EXPECT_LE((u - last).norm(), moving.norm() * params.control_period / params.stop_ramp_time + 1e-9) << "a jump";
+    last = u;
+    if (stopped) break;
+    ++ramp_cycles;
+  }
+  EXPECT_TRUE(u.isZero());
+  EXPECT_EQ(ramp_cycles + 1, static_cast<int>(std::lround(params.stop_ramp_time / params.control_period)));
 }
 
 // The CLI server as a separate process, so it can be killed for real.

@@ -119,6 +119,7 @@ class ApfController {
   JointVector q_dot_stop_start_;
   Eigen::Vector3d p_dot_stop_start_ = Eigen::Vector3d::Zero();
   double stop_fraction_ = 1.0;  // of the command at the start of the stop still commanded
+  int stop_cycles_ = 0;
   bool stopping_ = false;
 };
 
