@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(craneguard VERSION 0.1.0 LANGUAGES CXX)
+project(craneguard VERSION 0.1.0 LANGUAGES CXX C)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -41,6 +41,7 @@ set(CRANEGUARD_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/craneguard/plugi
 
 add_subdirectory(src)
 add_subdirectory(plugins)
+add_subdirectory(examples)
 
 if(CRANEGUARD_BUILD_TESTS)
   enable_testing()

@@ -32,6 +32,7 @@ add_library(craneguard SHARED
   client/server_client.cc
   client/remote_world.cc
   client/load_probe.cc
+  c_api/c_api.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -83,6 +83,18 @@ EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene&
                                       : LoadEnvironment(scenario.environment, options);
 }
 
+Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const RobotModel& model) {
+  // The TCP at its start point with the grabber hanging still.
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model.num_positions());
+  for (const Joint& j : model.joints())
+    if (j.actuated_index >= 0 && j.actuated_index < static_cast<int>(scenario.start_seed.size()))
+      q0[j.q_index] = scenario.start_seed[static_cast<std::size_t>(j.actuated_index)];
+  if (SolveTcpPosition(model, scenario.start_tcp, &q0) > 0.01)
+    throw LoadError(scenario.file + ": scenario.start.tcp", "the crane cannot reach the start point");
+  SetPlumbPassiveAngles(model, &q0);
+  return q0;
+}
+
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   RunResult run;
   const RobotModel model = LoadUrdf(scenario.model);
@@ -128,14 +140,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     judged.emplace_back(l, judge->AddPair(o, scene_object));
   }
 
-  // Start: the TCP at its start point with the grabber hanging still.
-  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model.num_positions());
-  for (const Joint& j : model.joints())
-    if (j.actuated_index >= 0 && j.actuated_index < static_cast<int>(scenario.start_seed.size()))
-      q0[j.q_index] = scenario.start_seed[static_cast<std::size_t>(j.actuated_index)];
-  if (SolveTcpPosition(model, scenario.start_tcp, &q0) > 0.01)
-    throw LoadError(scenario.file + ": scenario.start.tcp", "the crane cannot reach the start point");
-  SetPlumbPassiveAngles(model, &q0);
+  const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller);
 

@@ -47,6 +47,10 @@ EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Sc
 /// scene — never the scene itself. @throws LoadError.
 EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene& scene);
 
+/// All joints at the scenario's start: the IK solution for its start TCP from its seed, the
+/// grabber hanging plumb. @throws LoadError when the start is out of reach.
+Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const RobotModel& model);
+
 struct RunOptions {
   bool avoidance = true;
   std::string backend;       ///< overrides the scenario's backend when set

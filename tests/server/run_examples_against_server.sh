@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Starts `craneguard serve` on a free port, runs the C and the C++ example against it, stops it.
+set -euo pipefail
+cli=$1 c_example=$2 cpp_example=$3 source=$4
+log=$(mktemp)
+"$cli" serve "$source/configs/paper_server.yaml" --port 0 >"$log" 2>&1 &
+server=$!
+trap 'kill $server 2>/dev/null || true; rm -f "$log"' EXIT
+for _ in $(seq 1 600); do
+  port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$log")
+  [ -n "$port" ] && break
+  kill -0 $server 2>/dev/null || { cat "$log"; exit 1; }
+  sleep 0.1
+done
+[ -n "$port" ] || { echo "the server did not start"; cat "$log"; exit 1; }
+out=$("$c_example" "$source/scenarios/paper.yaml" 127.0.0.1 "$port")
+echo "$out"
+grep -q "over UDP: 26 pairs, status ok" <<<"$out"
+out=$("$cpp_example" "127.0.0.1:$port")
+echo "$out"
+grep -q "queued for merging" <<<"$out"
