@@ -42,6 +42,9 @@ set(CRANEGUARD_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/craneguard/plugi
 add_subdirectory(src)
 add_subdirectory(plugins)
 add_subdirectory(examples)
+if(CRANEGUARD_BUILD_TESTS)
+  add_subdirectory(fuzz)
+endif()
 
 if(CRANEGUARD_BUILD_TESTS)
   enable_testing()
