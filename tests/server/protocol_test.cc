@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 namespace craneguard::protocol {
 namespace {
@@ -45,6 +46,29 @@ TEST(Protocol, HeaderLayoutIsLittleEndianAsDocumented) {
   EXPECT_EQ(d[16], 7);       // sequence, LE
   EXPECT_EQ(d[24], 0x01);    // session, LE
   EXPECT_EQ(d[27], 0xab);
+}
+
+// docs/protocol.md's worked example, byte for byte.
+TEST(Protocol, TheDocumentedExampleIsWhatTheEncoderWrites) {
+  JointState m;
+  m.send_time_ns = 5;
+  m.sample_age = 0.001;
+  m.num_positions = 6;
+  Header h;
+  h.type = MessageType::kJointState;
+  h.sequence = 1;
+  h.session = 0x1234;
+  std::vector<uint8_t> d(kMaxDatagram);
+  d.resize(EncodeJointState(h, m, d.data(), d.size()));
+  std::vector<uint8_t> expected = {0x43, 0x47, 0x52, 0x44, 0x01, 0x00, 0x01, 0x00, 0x48, 0x00, 0x00, 0x00, 0x4d, 0xb7, 0x26, 0x28,
+                                   0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x34, 0x12, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+                                   0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x50, 0x3f,
+                                   0x06, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
+  expected.resize(104, 0x00);
+  EXPECT_EQ(d, expected);
+  // The CRC check value of the documented algorithm.
+  const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+  EXPECT_EQ(crc32(0L, check, 9), 0xCBF43926u);
 }
 
 TEST(Protocol, JointStateRoundTrip) {
