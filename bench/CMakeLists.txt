@@ -2,3 +2,8 @@ add_executable(distance_bench distance_bench.cc)
 target_link_libraries(distance_bench PRIVATE craneguard benchmark::benchmark)
 target_compile_definitions(distance_bench PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(distance_bench craneguard_backend_eobb craneguard_backend_brute)
+
+add_executable(server_bench server_bench.cc)
+target_link_libraries(server_bench PRIVATE craneguard benchmark::benchmark)
+target_compile_definitions(server_bench PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(server_bench craneguard_backend_eobb craneguard_backend_brute)

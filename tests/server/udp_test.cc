@@ -83,7 +83,12 @@ TEST(UdpServer, PaperScenarioThroughTheServerAt100HzMatchesTheInProcessRun) {
 
   EXPECT_EQ(through.stop_cycles, 0);
   ASSERT_EQ(through.cycles, local.cycles);
-  EXPECT_NEAR(wall, through.cycles * config.scenario.control_period, 0.1 * wall) << "the run was not paced at 100 Hz";
+  // Paced: never faster than 100 Hz; and, unless sanitizers slow every cycle down, not slower.
+  EXPECT_GE(wall, 0.99 * through.cycles * config.scenario.control_period);
+#if !defined(__SANITIZE_ADDRESS__)
+  EXPECT_LE(wall, 1.1 * through.cycles * config.scenario.control_period) << "the loop did not keep 100 Hz";
+#endif
+  std::printf("through the server: %d cycles in %.2f s of wall time (%.1f Hz)\n", through.cycles, wall, through.cycles / wall);
   ASSERT_EQ(through.goals.size(), local.goals.size());
   for (std::size_t g = 0; g < local.goals.size(); ++g) {
     EXPECT_TRUE(through.goals[g].reached);
