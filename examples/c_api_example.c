@@ -68,7 +68,7 @@ static int OverUdp(const char* scenario, const char* host, int port) {
   int n, i;
   cg_result r;
   /* The start configuration comes from the in-process model; the distances from the server. */
-  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, 0.05, &client) != CG_OK) {
+  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, 0.1, &client) != CG_OK) {
     fprintf(stderr, "c_api_example: %s\n", cg_last_error());
     cg_world_destroy(world);
     return 1;

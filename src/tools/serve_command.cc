@@ -17,6 +17,8 @@ struct ServeArgs {
   std::string address;
   int port = -1;
   double duration = 0;
+  double query_deadline = 0;
+  bool no_monitor = false;
 };
 
 UdpServer* g_server = nullptr;
@@ -29,6 +31,8 @@ void Run(const ServeArgs& args) {
   ServerConfig config = ServerConfig::Load(args.config);
   if (!args.address.empty()) config.address = args.address;
   if (args.port >= 0) config.port = args.port;
+  if (args.query_deadline > 0) config.limits.query_deadline = args.query_deadline;
+  if (args.no_monitor) config.monitor.enabled = false;
   const double t0 = SteadySeconds();
   CollisionService service(config);
   UdpServer server(&service, config.address, config.port);
@@ -70,6 +74,8 @@ void AddServeCommand(CLI::App* app) {
   cmd->add_option("config", args->config, "Server YAML (configs/*.yaml)")->required();
   cmd->add_option("--address", args->address, "IPv4 address to bind (overrides server.address)");
   cmd->add_option("--port", args->port, "UDP port (overrides server.port; 0: any free port, printed)");
+  cmd->add_option("--query-deadline", args->query_deadline, "Seconds a query may take (overrides limits.query_deadline)");
+  cmd->add_flag("--no-monitor", args->no_monitor, "Run without the configured monitor backend");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds (default: until SIGINT/SIGTERM)");
   cmd->callback([args] { Run(*args); });
 }

@@ -150,7 +150,7 @@ int FreeUdpPort() {
 TEST(CApi, ClientQueriesAServerAndReportsALostOne) {
   cg_client* client = nullptr;
   const int port = FreeUdpPort();
-  ASSERT_EQ(cg_client_create("127.0.0.1", port, 0.02, &client), CG_OK);
+  ASSERT_EQ(cg_client_create("127.0.0.1", port, 0.5, &client), CG_OK);
   const double q[6] = {0, 0.433, -0.756, 0.745, -0.323, 0};
   auto report = std::make_unique<cg_report>();
   EXPECT_EQ(cg_client_query(client, q, 6, 0, report.get()), CG_ERROR_TIMEOUT);

@@ -3,7 +3,8 @@
 set -euo pipefail
 cli=$1 c_example=$2 cpp_example=$3 source=$4
 log=$(mktemp)
-"$cli" serve "$source/configs/paper_server.yaml" --port 0 >"$log" 2>&1 &
+# A generous deadline: a sanitized build on a busy machine is slow, and this tests the examples.
+"$cli" serve "$source/configs/paper_server.yaml" --port 0 --query-deadline 1 >"$log" 2>&1 &
 server=$!
 trap 'kill $server 2>/dev/null || true; rm -f "$log"' EXIT
 for _ in $(seq 1 600); do

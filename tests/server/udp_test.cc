@@ -268,7 +268,9 @@ class ServerProcess {
       const std::string config = test::SourcePath("configs/paper_server.yaml");
       const std::string p = std::to_string(port);
       freopen("/dev/null", "w", stdout);
-      execl(CRANEGUARD_CLI, CRANEGUARD_CLI, "serve", config.c_str(), "--port", p.c_str(), static_cast<char*>(nullptr));
+      // A generous deadline: sanitized builds are slow, and this test is about reconnecting.
+      execl(CRANEGUARD_CLI, CRANEGUARD_CLI, "serve", config.c_str(), "--port", p.c_str(), "--query-deadline", "1",
+            static_cast<char*>(nullptr));
       _exit(127);
     }
   }
