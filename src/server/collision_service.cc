@@ -100,6 +100,7 @@ CollisionService::~CollisionService() {
   builder_state_.store(kStop);
   builder_wake_.notify_one();
   if (builder_.joinable()) builder_.join();
+  FlushLog();
   delete built_.exchange(nullptr);
   delete retired_.exchange(nullptr);
 }
@@ -118,13 +119,47 @@ const CollisionWorld& CollisionService::world() const { return *current_->world;
 uint32_t CollisionService::environment_version() const { return current_->version; }
 
 void CollisionService::Log(const char* format, ...) noexcept {
-  char line[512];
+  // The service thread never writes to the sink itself (stdio locks): the line goes into a
+  // fixed ring that the builder thread drains. A full ring drops lines and counts them.
+  const uint32_t head = log_head_.load(std::memory_order_relaxed);
+  if (head - log_tail_.load(std::memory_order_acquire) >= kLogLines) {
+    log_dropped_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(log_ring_[head % kLogLines].data(), kLogLineSize, format, args);
+  va_end(args);
+  log_head_.store(head + 1, std::memory_order_release);
+}
+
+void CollisionService::LogNow(const char* format, ...) noexcept {
+  char line[kLogLineSize];
   va_list args;
   va_start(args, format);
   std::vsnprintf(line, sizeof line, format, args);
   va_end(args);
+  std::lock_guard<std::mutex> lock(log_mutex_);
+  Emit(line);
+}
+
+void CollisionService::Emit(const char* line) noexcept {
   if (log_) log_(log_context_, line);
   else std::fprintf(stderr, "craneguard serve: %s\n", line);
+}
+
+void CollisionService::FlushLog() noexcept {
+  std::lock_guard<std::mutex> lock(log_mutex_);
+  const uint32_t head = log_head_.load(std::memory_order_acquire);
+  uint32_t tail = log_tail_.load(std::memory_order_relaxed);
+  for (; tail != head; ++tail) Emit(log_ring_[tail % kLogLines].data());
+  log_tail_.store(tail, std::memory_order_release);
+  const uint64_t dropped = log_dropped_.exchange(0);
+  if (dropped > 0) {
+    char line[96];
+    std::snprintf(line, sizeof line, "%llu log lines dropped (the log could not keep up)", static_cast<unsigned long long>(dropped));
+    Emit(line);
+  }
 }
 
 void CollisionService::Reject(protocol::Reject reason, uint64_t sender, const char* detail) noexcept {
@@ -465,6 +500,7 @@ void CollisionService::BuilderLoop() {
                              [&] { return builder_state_.load() != kIdle || retired_.load() != nullptr; });
     }
     delete retired_.exchange(nullptr);
+    FlushLog();
     const int state = builder_state_.load();
     if (state == kStop) return;
     if (state != kPending) continue;
@@ -502,10 +538,10 @@ void CollisionService::BuilderLoop() {
       const std::size_t points = environment->cloud.size();
       delete built_.exchange(set.release(), std::memory_order_acq_rel);  // an unadopted older one is dropped
       environment_updates_.fetch_add(1);
-      Log("environment update %u (%s, %zu scan points) built in %.3f s: %zu environment points", building_.update_id,
+      LogNow("environment update %u (%s, %zu scan points) built in %.3f s: %zu environment points", building_.update_id,
           building_.mode == protocol::ChunkMode::kReplace ? "replace" : "merge", building_.points.size() / 3, SecondsSince(t0), points);
     } catch (const std::exception& e) {
-      Log("environment update %u rejected: %s", building_.update_id, e.what());
+      LogNow("environment update %u rejected: %s", building_.update_id, e.what());
     }
     int expected = kBuilding;
     builder_state_.compare_exchange_strong(expected, kIdle);

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -68,13 +69,26 @@ Eigen::VectorXd AtStart() {
   return q;
 }
 
+// Collects the service's log lines (written from its builder thread, or by FlushLog).
 struct Lines {
+  std::mutex mutex;
   std::vector<std::string> lines;
-  static void Sink(void* self, const char* line) { static_cast<Lines*>(self)->lines.emplace_back(line); }
-  bool Contains(const std::string& s) const {
+  static void Sink(void* self, const char* line) {
+    auto* l = static_cast<Lines*>(self);
+    std::lock_guard<std::mutex> lock(l->mutex);
+    l->lines.emplace_back(line);
+  }
+  bool Contains(CollisionService& service, const std::string& s) {
+    service.FlushLog();
+    std::lock_guard<std::mutex> lock(mutex);
     for (const auto& l : lines)
       if (l.find(s) != std::string::npos) return true;
     return false;
+  }
+  std::size_t Count(CollisionService& service) {
+    service.FlushLog();
+    std::lock_guard<std::mutex> lock(mutex);
+    return lines.size();
   }
 };
 
@@ -225,8 +239,8 @@ TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
 TEST(CollisionService, InvalidJointVectorsAreAnsweredWithTheReason) {
   ServerConfig config = PaperConfig();
   config.monitor.enabled = false;
+  Lines log;  // outlives the service, which flushes its last lines on destruction
   CollisionService service(config);
-  Lines log;
   service.set_log(&Lines::Sink, &log);
   Sender sender(&service);
   const double now = SteadySeconds();
@@ -238,7 +252,7 @@ TEST(CollisionService, InvalidJointVectorsAreAnsweredWithTheReason) {
   ASSERT_GT(sender.Joints(Eigen::VectorXd::Zero(4), now), 0u);  // the model has 6
   EXPECT_TRUE(sender.Report().flags & protocol::kInvalidJoints);
   EXPECT_EQ(service.counter(Counter::kInvalidJoints), 2u);
-  EXPECT_TRUE(log.Contains("4 positions (the model has 6)")) << (log.lines.empty() ? "" : log.lines.back());
+  EXPECT_TRUE(log.Contains(service, "4 positions (the model has 6)"));
   ASSERT_GT(sender.Joints(AtStart(), now), 0u);
   EXPECT_EQ(sender.Report().flags, 0u);
 }
@@ -247,15 +261,15 @@ TEST(CollisionService, AQuerySlowerThanTheDeadlineIsFlagged) {
   ServerConfig config = PaperConfig();
   config.monitor.enabled = false;
   config.limits.query_deadline = 1e-7;  // no real query is this fast
+  Lines log;  // outlives the service, which flushes its last lines on destruction
   CollisionService service(config);
-  Lines log;
   service.set_log(&Lines::Sink, &log);
   Sender sender(&service);
   ASSERT_GT(sender.Joints(NearObstacle(), SteadySeconds()), 0u);
   EXPECT_EQ(sender.Report().flags, uint32_t{protocol::kDeadlineMissed});
   EXPECT_GT(sender.Report().query_time, 1e-7);
   EXPECT_EQ(service.counter(Counter::kDeadlineMisses), 1u);
-  EXPECT_TRUE(log.Contains("over the 0.000 ms deadline"));
+  EXPECT_TRUE(log.Contains(service, "over the 0.000 ms deadline"));
 }
 
 TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
@@ -263,8 +277,8 @@ TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
   config.monitor.enabled = false;
   config.log_first = 3;
   config.log_every = 100;
+  Lines log;  // outlives the service, which flushes its last lines on destruction
   CollisionService service(config);
-  Lines log;
   service.set_log(&Lines::Sink, &log);
   Sender good(&service), attacker(&service, 0x0a000002ull << 16 | 666, 0x77);
   const double now = SteadySeconds();
@@ -309,14 +323,14 @@ TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
   EXPECT_EQ(service.rejected(Reject::kUnknownType), 1u);
   EXPECT_EQ(service.rejected(Reject::kBadVersion), 1u);
   EXPECT_EQ(service.counter(Counter::kRejected), 9u);
-  EXPECT_TRUE(log.Contains("from 10.0.0.2:666: replayed: sequence 1 after 1"));
-  EXPECT_TRUE(log.Contains("bad_checksum"));
+  EXPECT_TRUE(log.Contains(service, "from 10.0.0.2:666: replayed: sequence 1 after 1"));
+  EXPECT_TRUE(log.Contains(service, "bad_checksum"));
 
   // A flood: logged only for the first 3 and every 100th of a reason.
-  const std::size_t lines_before = log.lines.size();
+  const std::size_t lines_before = log.Count(service);
   for (int i = 0; i < 1000; ++i) attacker.Raw(flipped, now);
   EXPECT_EQ(service.rejected(Reject::kBadChecksum), 1001u);
-  EXPECT_LE(log.lines.size() - lines_before, 12u);
+  EXPECT_LE(log.Count(service) - lines_before, 12u);
 
   ASSERT_GT(good.Joints(NearObstacle(), now), 0u);
   EXPECT_EQ(good.Report().flags, 0u);
@@ -337,8 +351,8 @@ TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBack
     config.monitor.distance.backend = corrupted ? "offset_test" : "brute";
     config.monitor.distance.options = corrupted ? std::map<std::string, std::string>{{"offset", "0.01"}} : std::map<std::string, std::string>{};
     config.limits.query_deadline = 10;  // the corrupted monitor is brute force: slow, not late here
+    Lines log;  // outlives the service, which flushes its last lines on destruction
     CollisionService service(config);
-    Lines log;
     service.set_log(&Lines::Sink, &log);
     Sender sender(&service);
     const double t0 = SteadySeconds();
@@ -352,7 +366,7 @@ TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBack
       ASSERT_GE(first_flag, 0) << "no disagreement raised";
       EXPECT_LT(first_flag, config.monitor.every) << "raised later than one monitor period";
       EXPECT_GT(service.counter(Counter::kDisagreements), 0u);
-      EXPECT_TRUE(log.Contains("disagreement on "));
+      EXPECT_TRUE(log.Contains(service, "disagreement on "));
       // The pairs it disagrees on are marked in the report.
       int marked = 0;
       for (int i = 0; i < sender.Report().num_pairs; ++i) marked += sender.Report().pairs[static_cast<std::size_t>(i)].flags & 1;
@@ -367,8 +381,8 @@ TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBack
 TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
   ServerConfig config = PaperConfig();
   config.monitor.enabled = false;
+  Lines log;  // outlives the service, which flushes its last lines on destruction
   CollisionService service(config);
-  Lines log;
   service.set_log(&Lines::Sink, &log);
   Sender sender(&service);
   double now = SteadySeconds();
@@ -426,7 +440,7 @@ TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
   EXPECT_NEAR(r.distance, 0.08, 0.03) << "the grabber must see the new plate";
   EXPECT_NEAR(r.p_WCb[2], plate_z, 1e-4);
   EXPECT_LT(sender.Report().environment_age, 60.0);
-  EXPECT_TRUE(log.Contains("environment update 5 (merge"));
+  EXPECT_TRUE(log.Contains(service, "environment update 5 (merge"));
   ASSERT_GT(sender.Request(MessageType::kStatusRequest, now), 0u);
   EXPECT_EQ(sender.Status().counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)], 1u);
   EXPECT_EQ(sender.Status().environment_version, 2u);

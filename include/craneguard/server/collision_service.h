@@ -46,10 +46,15 @@ class CollisionService {
   /// The front end could not send a reply.
   void CountSendError() noexcept { ++counters_[static_cast<std::size_t>(protocol::Counter::kSendErrors)]; }
 
+  /// Where log lines go. Lines from the request path are queued and written by the builder
+  /// thread (about every 20 ms) or by FlushLog, so the request path never blocks on output.
   void set_log(LogSink sink, void* context) {
+    std::lock_guard<std::mutex> lock(log_mutex_);
     log_ = sink;
     log_context_ = context;
   }
+  /// Writes the queued log lines now.
+  void FlushLog() noexcept;
 
   const ServerConfig& config() const { return config_; }
   const RobotModel& model() const { return *model_; }
@@ -85,7 +90,9 @@ class CollisionService {
   bool AcceptSequence(uint64_t sender, const protocol::Header& h, double now) noexcept;
   void AdoptBuiltWorld(double now) noexcept;
   uint32_t CurrentFlags(double now) const noexcept;
-  void Log(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));
+  void Log(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));     // request path: queued
+  void LogNow(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));  // other threads: written
+  void Emit(const char* line) noexcept;
   void BuilderLoop();
   std::unique_ptr<WorldSet> BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const;
 
@@ -143,6 +150,12 @@ class CollisionService {
   uint32_t names_size_ = 0;
   protocol::StatusReply status_;
 
+  static constexpr uint32_t kLogLines = 256;
+  static constexpr std::size_t kLogLineSize = 256;
+  std::array<std::array<char, kLogLineSize>, kLogLines> log_ring_{};
+  std::atomic<uint32_t> log_head_{0}, log_tail_{0};  // single producer: the request path
+  std::atomic<uint64_t> log_dropped_{0};
+  std::mutex log_mutex_;  // serialises writing to the sink (never taken on the request path)
   LogSink log_ = nullptr;
   void* log_context_ = nullptr;
 };
