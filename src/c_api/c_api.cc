@@ -125,6 +125,17 @@ void LostReport(cg_report* report) {
   report->joint_age = report->environment_age = std::numeric_limits<double>::quiet_NaN();
 }
 
+// The C report for the client's last answer, or the lost-server report and its message.
+cg_result Answer(cg_client* client, uint32_t flags, cg_report* report) {
+  if (flags & protocol::kLostServer) {
+    LostReport(report);
+    return Fail(CG_ERROR_TIMEOUT, "no report from %s:%d within %g s", client->client->options().address.c_str(),
+                client->client->options().port, client->client->options().timeout);
+  }
+  FillReport(*client->report, client->client->last_round_trip(), report);
+  return Ok();
+}
+
 double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 }  // namespace
@@ -260,26 +271,13 @@ cg_result cg_client_query(cg_client* client, const double* q, int num_positions,
   if (!client || !q || !report) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_query: client, q and report must not be NULL");
   if (num_positions < 0 || num_positions > protocol::kMaxPositions)
     return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_query: %d joint positions (at most %d)", num_positions, protocol::kMaxPositions);
-  const uint32_t flags = client->client->Query(Eigen::Map<const Eigen::VectorXd>(q, num_positions), sample_age, client->report.get());
-  if (flags & protocol::kLostServer) {
-    LostReport(report);
-    return Fail(CG_ERROR_TIMEOUT, "no report from %s:%d within %g s", client->client->options().address.c_str(),
-                client->client->options().port, client->client->options().timeout);
-  }
-  FillReport(*client->report, client->client->last_round_trip(), report);
-  return Ok();
+  return Answer(client, client->client->Query(Eigen::Map<const Eigen::VectorXd>(q, num_positions), sample_age, client->report.get()),
+                report);
 }
 
 cg_result cg_client_request_report(cg_client* client, cg_report* report) {
   if (!client || !report) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_request_report: client and report must not be NULL");
-  const uint32_t flags = client->client->RequestReport(client->report.get());
-  if (flags & protocol::kLostServer) {
-    LostReport(report);
-    return Fail(CG_ERROR_TIMEOUT, "no report from %s:%d within %g s", client->client->options().address.c_str(),
-                client->client->options().port, client->client->options().timeout);
-  }
-  FillReport(*client->report, client->client->last_round_trip(), report);
-  return Ok();
+  return Answer(client, client->client->RequestReport(client->report.get()), report);
 }
 
 cg_result cg_client_status(cg_client* client, cg_server_status* status) {

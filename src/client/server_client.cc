@@ -133,8 +133,11 @@ uint32_t ServerClient::Query(const Eigen::Ref<const Eigen::VectorXd>& q, double 
   joint_.sample_age = sample_age;
   joint_.num_positions = static_cast<uint16_t>(q.size());
   for (Eigen::Index i = 0; i < q.size(); ++i) joint_.q[static_cast<std::size_t>(i)] = q[i];
-  const std::size_t n = protocol::EncodeJointState(h, joint_, out_, sizeof out_);
-  if (n == 0 || !SendRaw(out_, n) || !AwaitReport(h.sequence, report)) {
+  return Exchange(h.sequence, protocol::EncodeJointState(h, joint_, out_, sizeof out_), report);
+}
+
+uint32_t ServerClient::Exchange(uint64_t sequence, std::size_t size, protocol::DistanceReport* report) noexcept {
+  if (size == 0 || !SendRaw(out_, size) || !AwaitReport(sequence, report)) {
     report->num_pairs = 0;
     report->flags = protocol::kLostServer;
     return protocol::kLostServer;
@@ -144,13 +147,7 @@ uint32_t ServerClient::Query(const Eigen::Ref<const Eigen::VectorXd>& q, double 
 
 uint32_t ServerClient::RequestReport(protocol::DistanceReport* report) noexcept {
   const protocol::Header h = NextHeader(MessageType::kReportRequest);
-  const std::size_t n = protocol::EncodeTimeRequest(h, {SteadyNanoseconds()}, out_, sizeof out_);
-  if (n == 0 || !SendRaw(out_, n) || !AwaitReport(h.sequence, report)) {
-    report->num_pairs = 0;
-    report->flags = protocol::kLostServer;
-    return protocol::kLostServer;
-  }
-  return report->flags;
+  return Exchange(h.sequence, protocol::EncodeTimeRequest(h, {SteadyNanoseconds()}, out_, sizeof out_), report);
 }
 
 bool ServerClient::GetStatus(protocol::StatusReply* status) noexcept {

@@ -3,9 +3,6 @@
 
 #include "craneguard/c_api.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -20,6 +17,7 @@
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/server/udp_server.h"
 #include "craneguard/sim/scenario.h"
+#include "server/free_port.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -135,21 +133,9 @@ TEST(CApi, ErrorsNameTheFileOrTheArgument) {
   EXPECT_STREQ(flags, "stale_environment,disagreement");
 }
 
-int FreeUdpPort() {
-  const int s = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
-  close(s);
-  return ntohs(a.sin_port);
-}
-
 TEST(CApi, ClientQueriesAServerAndReportsALostOne) {
   cg_client* client = nullptr;
-  const int port = FreeUdpPort();
+  const int port = test::FreeUdpPort();
   ASSERT_EQ(cg_client_create("127.0.0.1", port, 0.5, &client), CG_OK);
   const double q[6] = {0, 0.433, -0.756, 0.745, -0.323, 0};
   auto report = std::make_unique<cg_report>();

@@ -2,10 +2,7 @@
 // at 100 Hz equals the in-process run, a load of 100 000 requests loses no reply, and the faults
 // a deployment meets (a silent sensor, a killed server, garbage on the port) behave as specified.
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -25,6 +22,7 @@
 #include "craneguard/control/apf_controller.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/server/udp_server.h"
+#include "server/free_port.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -287,18 +285,6 @@ class ServerProcess {
   pid_t pid_ = -1;
 };
 
-int FreeUdpPort() {
-  const int s = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
-  close(s);
-  return ntohs(a.sin_port);
-}
-
 // Queries until one is answered (the server starting up) or the time is over.
 uint32_t QueryUntilAnswered(ServerClient* client, protocol::DistanceReport* report, double seconds) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
@@ -309,7 +295,7 @@ uint32_t QueryUntilAnswered(ServerClient* client, protocol::DistanceReport* repo
 }
 
 TEST(UdpServer, AKilledAndRestartedServerIsFoundAgainByTheClient) {
-  const int port = FreeUdpPort();
+  const int port = test::FreeUdpPort();
   ClientOptions o;
   o.port = port;
   o.timeout = 0.05;
@@ -332,7 +318,7 @@ TEST(UdpServer, AKilledAndRestartedServerIsFoundAgainByTheClient) {
 
 TEST(UdpServer, ARemoteWorldWithoutAServerNamesTheAddress) {
   ClientOptions o;
-  o.port = FreeUdpPort();  // nobody listens there
+  o.port = test::FreeUdpPort();  // nobody listens there
   o.timeout = 0.01;
   ServerClient client(o);
   const RobotModel model = LoadUrdf(test::CraneUrdf());

@@ -60,6 +60,8 @@ class ServerClient {
   /// Waits for a reply of `type` answering `sequence`; payload decoded by the caller.
   bool Await(protocol::MessageType type, uint64_t sequence, double timeout, const uint8_t** payload, std::size_t* size) noexcept;
   bool AwaitReport(uint64_t sequence, protocol::DistanceReport* report) noexcept;
+  /// Sends the `size` bytes in out_ and waits for the report answering `sequence`.
+  uint32_t Exchange(uint64_t sequence, std::size_t size, protocol::DistanceReport* report) noexcept;
 
   ClientOptions options_;
   int socket_ = -1;
