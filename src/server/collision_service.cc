@@ -402,18 +402,21 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
   ack.chunk_count = c.chunk_count;
   auto reply_ack = [&](protocol::AckState state) {
     ack.state = state;
-    ack.chunks_received = u.active && u.update_id == c.update_id ? u.chunks_received : 0;
+    ack.chunks_received = u.active && u.update_id == c.update_id && u.sender == current_sender_ ? u.chunks_received : 0;
     ack.environment_version = current_->version;
     protocol::Header out;
     out.session = session_;
     out.sequence = ++reply_sequence_;
     return protocol::EncodeEnvironmentAck(out, ack, reply, capacity);
   };
-  if (!u.active || u.update_id != c.update_id) {
+  // An update is one sender's: ids are chosen by each sender, so the same id from another
+  // sender is another update.
+  if (!u.active || u.update_id != c.update_id || u.sender != current_sender_) {
     if (u.active)
       Log("environment update %u abandoned with %u of %u chunks: update %u started", u.update_id, u.chunks_received, u.chunk_count,
           c.update_id);
     u.active = true;
+    u.sender = current_sender_;
     u.update_id = c.update_id;
     u.mode = c.mode;
     u.chunk_count = c.chunk_count;

@@ -131,6 +131,7 @@ class CollisionService {
   // Environment update being received (service thread) and being built (builder thread).
   struct UpdateBuffer {
     uint32_t update_id = 0;
+    uint64_t sender = 0;
     bool active = false;
     protocol::ChunkMode mode = protocol::ChunkMode::kMerge;
     uint16_t chunk_count = 0, chunks_received = 0;
