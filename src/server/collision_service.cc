@@ -471,9 +471,9 @@ void CollisionService::GetStatus(double now, protocol::StatusReply* out) noexcep
   out->environment_age = now - current_->data_time;
   out->last_query_time = last_query_time_;
   out->max_query_time = max_query_time_;
-  out->counters = counters_;
+  for (std::size_t i = 0; i < counters_.size(); ++i) out->counters[i] = counters_[i].load(std::memory_order_relaxed);
   out->counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)] = environment_updates_.load();
-  out->rejected = rejected_;
+  for (std::size_t i = 0; i < rejected_.size(); ++i) out->rejected[i] = rejected_[i].load(std::memory_order_relaxed);
   out->num_positions = static_cast<uint16_t>(q_.size());
   out->num_pairs = static_cast<uint16_t>(current_->world->pairs().size());
   out->names = names_;

@@ -58,10 +58,12 @@ class CollisionService {
 
   const ServerConfig& config() const { return config_; }
   const RobotModel& model() const { return *model_; }
-  /// The world the queries use now (replaced when an environment update is applied).
+  /// The world the queries use now (replaced when an environment update is applied). Like
+  /// environment_version(), only for the thread that calls Handle, or while nobody does; the
+  /// counters may be read from any thread.
   const CollisionWorld& world() const;
-  uint64_t counter(protocol::Counter c) const { return counters_[static_cast<std::size_t>(c)]; }
-  uint64_t rejected(protocol::Reject r) const { return rejected_[static_cast<std::size_t>(r)]; }
+  uint64_t counter(protocol::Counter c) const { return counters_[static_cast<std::size_t>(c)].load(std::memory_order_relaxed); }
+  uint64_t rejected(protocol::Reject r) const { return rejected_[static_cast<std::size_t>(r)].load(std::memory_order_relaxed); }
   uint32_t environment_version() const;
   /// True while an environment update is being built.
   bool building() const { return builder_state_.load() != kIdle; }
@@ -125,8 +127,9 @@ class CollisionService {
   double last_query_time_ = 0, max_query_time_ = 0;
 
   std::vector<Sender> senders_;
-  std::array<uint64_t, static_cast<std::size_t>(protocol::Counter::kCount)> counters_{};
-  std::array<uint64_t, protocol::kNumRejectReasons> rejected_{};
+  // Atomic so that other threads (a status display, tests) may read them while requests run.
+  std::array<std::atomic<uint64_t>, static_cast<std::size_t>(protocol::Counter::kCount)> counters_{};
+  std::array<std::atomic<uint64_t>, protocol::kNumRejectReasons> rejected_{};
 
   // Environment update being received (service thread) and being built (builder thread).
   struct UpdateBuffer {
