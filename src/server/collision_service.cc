@@ -162,10 +162,21 @@ void CollisionService::FlushLog() noexcept {
   }
 }
 
+protocol::Header CollisionService::ReplyHeader() noexcept {
+  protocol::Header h;
+  h.session = session_;
+  h.sequence = ++reply_sequence_;
+  return h;
+}
+
+bool CollisionService::ShouldLog(uint64_t count) const noexcept {
+  return count <= static_cast<uint64_t>(config_.log_first) || count % static_cast<uint64_t>(config_.log_every) == 0;
+}
+
 void CollisionService::Reject(protocol::Reject reason, uint64_t sender, const char* detail) noexcept {
   const uint64_t n = ++rejected_[static_cast<std::size_t>(reason)];
   ++counters_[static_cast<std::size_t>(Counter::kRejected)];
-  if (n <= static_cast<uint64_t>(config_.log_first) || n % static_cast<uint64_t>(config_.log_every) == 0) {
+  if (ShouldLog(n)) {
     char from[32];
     FormatSender(sender, from, sizeof from);
     Log("rejected a datagram from %s: %s%s%s (%llu of this kind so far)", from, protocol::ToString(reason), *detail ? ": " : "",
@@ -202,7 +213,7 @@ bool CollisionService::AcceptSequence(uint64_t sender, const protocol::Header& h
   return true;
 }
 
-void CollisionService::AdoptBuiltWorld(double /*now*/) noexcept {
+void CollisionService::AdoptBuiltWorld() noexcept {
   if (built_.load(std::memory_order_acquire) == nullptr) return;
   WorldSet* fresh = built_.exchange(nullptr, std::memory_order_acq_rel);
   if (!fresh) return;
@@ -226,11 +237,16 @@ uint32_t CollisionService::CurrentFlags(double now) const noexcept {
   return flags;
 }
 
+namespace {
+// What a handler returns instead of a reply size when it did not answer.
+constexpr std::size_t kBadPayload = static_cast<std::size_t>(-1);  // the payload did not decode
+constexpr std::size_t kReplayed = static_cast<std::size_t>(-2);    // already counted and logged
+}  // namespace
+
 std::size_t CollisionService::Handle(const uint8_t* data, std::size_t size, uint64_t sender, double now, uint8_t* reply,
                                      std::size_t capacity) noexcept {
   ++counters_[static_cast<std::size_t>(Counter::kDatagrams)];
-  current_sender_ = sender;
-  AdoptBuiltWorld(now);
+  AdoptBuiltWorld();
   protocol::Header h;
   const protocol::Reject r = protocol::DecodeHeader(data, size, &h);
   if (r != Reject::kNone) {
@@ -242,54 +258,39 @@ std::size_t CollisionService::Handle(const uint8_t* data, std::size_t size, uint
   const uint8_t* payload = data + protocol::kHeaderSize;
   std::size_t n = 0;
   switch (h.type) {
-    case MessageType::kJointState: n = HandleJointState(h, payload, now, reply, capacity); break;
-    case MessageType::kReportRequest: n = HandleReportRequest(h, payload, now, reply, capacity); break;
-    case MessageType::kEnvironmentChunk: n = HandleChunk(h, payload, now, reply, capacity); break;
-    case MessageType::kStatusRequest: n = HandleStatus(h, payload, now, reply, capacity); break;
+    case MessageType::kJointState: n = HandleJointState(h, payload, sender, now, reply, capacity); break;
+    case MessageType::kReportRequest: n = HandleReportRequest(h, payload, sender, now, reply, capacity); break;
+    case MessageType::kEnvironmentChunk: n = HandleChunk(h, payload, sender, now, reply, capacity); break;
+    case MessageType::kStatusRequest: n = HandleStatus(h, payload, sender, now, reply, capacity); break;
     default: {
       Reject(Reject::kUnknownType, sender, "a server-to-client message type");
       return 0;
     }
   }
-  if (n == static_cast<std::size_t>(-1)) {  // the payload did not decode
+  if (n == kBadPayload) {
     Reject(Reject::kBadPayload, sender, "payload layout");
     return 0;
   }
-  if (n == static_cast<std::size_t>(-2)) return 0;  // replayed: already counted
+  if (n == kReplayed) return 0;
   if (n > 0) ++counters_[static_cast<std::size_t>(Counter::kReplies)];
   return n;
 }
 
-namespace {
-constexpr std::size_t kBadPayload = static_cast<std::size_t>(-1);
-constexpr std::size_t kReplayed = static_cast<std::size_t>(-2);
-}  // namespace
-
-std::size_t CollisionService::HandleJointState(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+std::size_t CollisionService::HandleJointState(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                                std::size_t capacity) noexcept {
   protocol::JointState& m = joint_msg_;
   if (protocol::DecodeJointState(payload, h.payload_size, &m) != Reject::kNone) return kBadPayload;
-  if (!AcceptSequence(current_sender_, h, now)) return kReplayed;
+  if (!AcceptSequence(sender, h, now)) return kReplayed;
   ++counters_[static_cast<std::size_t>(Counter::kJointStates)];
   bool valid = m.num_positions == q_.size() && std::isfinite(m.sample_age) && m.sample_age >= 0;
   for (int i = 0; valid && i < m.num_positions; ++i) valid = std::isfinite(m.q[static_cast<std::size_t>(i)]);
-  protocol::Header out;
-  out.session = session_;
-  out.sequence = ++reply_sequence_;
+  const protocol::Header out = ReplyHeader();
   if (!valid) {
     const uint64_t count = ++counters_[static_cast<std::size_t>(Counter::kInvalidJoints)];
-    if (count <= static_cast<uint64_t>(config_.log_first) || count % static_cast<uint64_t>(config_.log_every) == 0)
+    if (ShouldLog(count))
       Log("joint state %llu rejected: %d positions (the model has %d), sample age %g s, or a value that is not finite",
           static_cast<unsigned long long>(h.sequence), m.num_positions, static_cast<int>(q_.size()), m.sample_age);
-    report_.request_sequence = h.sequence;
-    report_.request_send_time_ns = m.send_time_ns;
-    report_.flags = protocol::kInvalidJoints | CurrentFlags(now);
-    report_.num_pairs = 0;
-    report_.environment_version = current_->version;
-    report_.query_time = 0;
-    report_.joint_sequence = joint_sequence_;
-    report_.joint_age = have_joints_ ? joint_sample_age_ + (now - joint_received_at_) : std::nan("");
-    report_.environment_age = now - current_->data_time;
+    PairlessReport(now, h.sequence, m.send_time_ns, protocol::kInvalidJoints | CurrentFlags(now));
     return protocol::EncodeDistanceReport(out, report_, reply, capacity);
   }
   for (int i = 0; i < m.num_positions; ++i) q_[i] = m.q[static_cast<std::size_t>(i)];
@@ -301,27 +302,31 @@ std::size_t CollisionService::HandleJointState(const protocol::Header& h, const 
   return protocol::EncodeDistanceReport(out, report_, reply, capacity);
 }
 
-std::size_t CollisionService::HandleReportRequest(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+std::size_t CollisionService::HandleReportRequest(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                                   std::size_t capacity) noexcept {
   protocol::TimeRequest m;
   if (protocol::DecodeTimeRequest(payload, h.payload_size, &m) != Reject::kNone) return kBadPayload;
-  if (!AcceptSequence(current_sender_, h, now)) return kReplayed;
+  if (!AcceptSequence(sender, h, now)) return kReplayed;
   ++counters_[static_cast<std::size_t>(Counter::kReportRequests)];
-  protocol::Header out;
-  out.session = session_;
-  out.sequence = ++reply_sequence_;
+  const protocol::Header out = ReplyHeader();
   if (!have_joints_) {
-    report_ = {};
-    report_.request_sequence = h.sequence;
-    report_.request_send_time_ns = m.send_time_ns;
-    report_.flags = CurrentFlags(now);
-    report_.joint_age = std::nan("");
-    report_.environment_age = now - current_->data_time;
-    report_.environment_version = current_->version;
+    PairlessReport(now, h.sequence, m.send_time_ns, CurrentFlags(now));
   } else {
     Query(now, h.sequence, m.send_time_ns);
   }
   return protocol::EncodeDistanceReport(out, report_, reply, capacity);
+}
+
+void CollisionService::PairlessReport(double now, uint64_t request_sequence, uint64_t request_time_ns, uint32_t flags) noexcept {
+  report_.request_sequence = request_sequence;
+  report_.request_send_time_ns = request_time_ns;
+  report_.flags = flags;
+  report_.num_pairs = 0;
+  report_.environment_version = current_->version;
+  report_.query_time = 0;
+  report_.joint_sequence = joint_sequence_;
+  report_.joint_age = have_joints_ ? joint_sample_age_ + (now - joint_received_at_) : std::nan("");
+  report_.environment_age = now - current_->data_time;
 }
 
 void CollisionService::Query(double now, uint64_t request_sequence, uint64_t request_time_ns) noexcept {
@@ -356,7 +361,7 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   last_deadline_missed_ = dt > config_.limits.query_deadline;
   if (last_deadline_missed_) {
     const uint64_t count = ++counters_[static_cast<std::size_t>(Counter::kDeadlineMisses)];
-    if (count <= static_cast<uint64_t>(config_.log_first) || count % static_cast<uint64_t>(config_.log_every) == 0)
+    if (ShouldLog(count))
       Log("query took %.3f ms, over the %.3f ms deadline (%llu misses so far)", dt * 1e3, config_.limits.query_deadline * 1e3,
           static_cast<unsigned long long>(count));
   }
@@ -385,7 +390,7 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   }
 }
 
-std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                           std::size_t capacity) noexcept {
   protocol::EnvironmentChunk c;
   if (protocol::DecodeEnvironmentChunk(payload, h.payload_size, &c) != Reject::kNone) return kBadPayload;
@@ -394,7 +399,7 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
     c.Point(i, p);
     if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) return kBadPayload;
   }
-  if (!AcceptSequence(current_sender_, h, now)) return kReplayed;
+  if (!AcceptSequence(sender, h, now)) return kReplayed;
   ++counters_[static_cast<std::size_t>(Counter::kEnvironmentChunks)];
   UpdateBuffer& u = receiving_;
   protocol::EnvironmentAck ack;
@@ -402,21 +407,18 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
   ack.chunk_count = c.chunk_count;
   auto reply_ack = [&](protocol::AckState state) {
     ack.state = state;
-    ack.chunks_received = u.active && u.update_id == c.update_id && u.sender == current_sender_ ? u.chunks_received : 0;
+    ack.chunks_received = u.active && u.update_id == c.update_id && u.sender == sender ? u.chunks_received : 0;
     ack.environment_version = current_->version;
-    protocol::Header out;
-    out.session = session_;
-    out.sequence = ++reply_sequence_;
-    return protocol::EncodeEnvironmentAck(out, ack, reply, capacity);
+    return protocol::EncodeEnvironmentAck(ReplyHeader(), ack, reply, capacity);
   };
   // An update is one sender's: ids are chosen by each sender, so the same id from another
   // sender is another update.
-  if (!u.active || u.update_id != c.update_id || u.sender != current_sender_) {
+  if (!u.active || u.update_id != c.update_id || u.sender != sender) {
     if (u.active)
       Log("environment update %u abandoned with %u of %u chunks: update %u started", u.update_id, u.chunks_received, u.chunk_count,
           c.update_id);
     u.active = true;
-    u.sender = current_sender_;
+    u.sender = sender;
     u.update_id = c.update_id;
     u.mode = c.mode;
     u.chunk_count = c.chunk_count;
@@ -480,17 +482,15 @@ void CollisionService::GetStatus(double now, protocol::StatusReply* out) noexcep
   out->names_size = names_size_;
 }
 
-std::size_t CollisionService::HandleStatus(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+std::size_t CollisionService::HandleStatus(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                            std::size_t capacity) noexcept {
   protocol::TimeRequest m;
   if (protocol::DecodeTimeRequest(payload, h.payload_size, &m) != Reject::kNone) return kBadPayload;
-  if (!AcceptSequence(current_sender_, h, now)) return kReplayed;
+  if (!AcceptSequence(sender, h, now)) return kReplayed;
   GetStatus(now, &status_);
   status_.request_sequence = h.sequence;
   status_.request_send_time_ns = m.send_time_ns;
-  protocol::Header out;
-  out.session = session_;
-  out.sequence = ++reply_sequence_;
+  const protocol::Header out = ReplyHeader();
   return protocol::EncodeStatusReply(out, status_, reply, capacity);
 }
 

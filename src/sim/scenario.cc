@@ -196,9 +196,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         c.p_WG = p_WG;
         c.goal = static_cast<int>(g);
         c.judge_clearance = clearance;
-        c.backend_min = std::numeric_limits<double>::infinity();
-        for (const auto& r : results)
-          if (r.within_margin()) c.backend_min = std::min(c.backend_min, r.distance);
+        c.backend_min = MinDistanceWithinMargin(results);
         c.query_us = run.query_us.back();
         c.controller_us = run.controller_us.back();
         c.controller = info;

@@ -171,11 +171,13 @@ WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>
   return status;
 }
 
-double CollisionWorld::MinDistance() const noexcept {
+double MinDistanceWithinMargin(const std::vector<PairResult>& results) noexcept {
   double d = std::numeric_limits<double>::infinity();
-  for (const auto& r : results_)
+  for (const auto& r : results)
     if (r.within_margin()) d = std::min(d, r.distance);
   return d;
 }
+
+double CollisionWorld::MinDistance() const noexcept { return MinDistanceWithinMargin(results_); }
 
 }  // namespace craneguard

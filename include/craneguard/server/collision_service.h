@@ -78,19 +78,24 @@ class CollisionService {
   };
   enum BuilderState : int { kIdle = 0, kPending = 1, kBuilding = 2, kStop = 3 };
 
-  std::size_t HandleJointState(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+  std::size_t HandleJointState(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                std::size_t capacity) noexcept;
-  std::size_t HandleReportRequest(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+  std::size_t HandleReportRequest(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                                   std::size_t capacity) noexcept;
-  std::size_t HandleChunk(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+  std::size_t HandleChunk(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                           std::size_t capacity) noexcept;
-  std::size_t HandleStatus(const protocol::Header& h, const uint8_t* payload, double now, uint8_t* reply,
+  std::size_t HandleStatus(const protocol::Header& h, const uint8_t* payload, uint64_t sender, double now, uint8_t* reply,
                            std::size_t capacity) noexcept;
+  /// A report without pairs (no or invalid joints) answering the given request.
+  void PairlessReport(double now, uint64_t request_sequence, uint64_t request_time_ns, uint32_t flags) noexcept;
+  protocol::Header ReplyHeader() noexcept;
+  /// The first log_first of a kind, then one in log_every: a flood cannot flood the log.
+  bool ShouldLog(uint64_t count) const noexcept;
   /// Runs the queries for q_ and fills report_; `request` identifies what it answers.
   void Query(double now, uint64_t request_sequence, uint64_t request_time_ns) noexcept;
   void Reject(protocol::Reject reason, uint64_t sender, const char* detail) noexcept;
   bool AcceptSequence(uint64_t sender, const protocol::Header& h, double now) noexcept;
-  void AdoptBuiltWorld(double now) noexcept;
+  void AdoptBuiltWorld() noexcept;
   uint32_t CurrentFlags(double now) const noexcept;
   void Log(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));     // request path: queued
   void LogNow(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));  // other threads: written
@@ -118,7 +123,6 @@ class CollisionService {
   protocol::JointState joint_msg_;
   protocol::DistanceReport report_;
   uint64_t cycle_ = 0;
-  uint64_t current_sender_ = 0;  // of the datagram being handled
   uint64_t reply_sequence_ = 0;
   uint32_t session_ = 0;
   std::vector<uint8_t> disagreeing_;  // per pair: the monitor's last check disagreed

@@ -84,6 +84,9 @@ class CollisionWorld {
   KinematicsData kinematics_;
 };
 
+/// Smallest distance over the results within their margins (+inf when none is).
+double MinDistanceWithinMargin(const std::vector<PairResult>& results) noexcept;
+
 /// True when links a and b touch through a joint, directly or across links without geometry
 /// (e.g. extension → tcp → swing_link): such pairs are in contact by construction.
 bool AreAdjacent(const RobotModel& model, int a, int b);
