@@ -71,3 +71,7 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/craneguardConfigVer
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/craneguardConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/craneguardConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/craneguard)
 install(DIRECTORY include/craneguard DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The bundled crane, scenes, scenarios and server configurations: the commands' default paths
+# resolve here when installed (src/tools/data_paths.cc).
+install(DIRECTORY models scenarios configs DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard)
+install(FILES scripts/plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard/scripts)

@@ -3,6 +3,8 @@ add_library(craneguard SHARED
   geometry/triangle_mesh.cc
   io/cloud_io.cc
   io/mesh_io.cc
+  io/local_origin.cc
+  io/scan_formats.cc
   model/robot_model.cc
   model/package_resolver.cc
   model/urdf_loader.cc

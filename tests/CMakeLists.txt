@@ -53,3 +53,11 @@ set_tests_properties(c_api_example.in_process PROPERTIES PASS_REGULAR_EXPRESSION
 add_test(NAME examples.against_server COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/run_examples_against_server.sh
   $<TARGET_FILE:craneguard_cli> $<TARGET_FILE:c_api_example> $<TARGET_FILE:client_example> ${PROJECT_SOURCE_DIR})
 set_tests_properties(examples.against_server PROPERTIES TIMEOUT 180)
+craneguard_test(scan_formats_test io/scan_formats_test.cc)
+craneguard_test(georeferenced_test environment/georeferenced_test.cc)
+add_dependencies(georeferenced_test craneguard_backend_eobb craneguard_backend_brute)
+# model-info, sample and scan --input on every file of ../shared/testdata, against values a
+# Python script computes on its own (skipped when the data is absent).
+add_test(NAME testdata_suite COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/testdata_suite.py
+  $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR}/../shared/testdata)
+set_tests_properties(testdata_suite PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

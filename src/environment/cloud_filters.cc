@@ -1,6 +1,8 @@
 #include "craneguard/environment/cloud_filters.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <unordered_map>
 
 #include "geometry/cloud_kd_tree.h"
@@ -24,13 +26,50 @@ struct CellHash {
 
 std::vector<bool> InsideBox(const PointCloud& cloud, const Aabb& box) {
   std::vector<bool> keep(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) keep[i] = box.Contains(cloud.points.col(static_cast<Eigen::Index>(i)).cast<double>());
+  for (std::size_t i = 0; i < cloud.size(); ++i) keep[i] = box.Contains(cloud.PointInW(static_cast<Eigen::Index>(i)));
   return keep;
+}
+
+Aabb BoundsInW(const PointCloud& cloud) {
+  const Aabb local = Aabb::Of(cloud.points);
+  if (local.empty() || !cloud.has_local_origin()) return local;
+  return AreaInLocal(local, cloud.X_W_local.inverse());
+}
+
+Aabb AreaInLocal(const Aabb& area_W, const Eigen::Isometry3d& X_W_local) {
+  if (area_W.empty() || !(area_W.min.array().isFinite().all() && area_W.max.array().isFinite().all())) {
+    // An unbounded area stays unbounded (only a translation can keep its infinite faces exact).
+    if (X_W_local.linear().isIdentity(0.0)) return {area_W.min - X_W_local.translation(), area_W.max - X_W_local.translation()};
+    return area_W.empty() ? area_W : UnboundedBox();
+  }
+  const Eigen::Isometry3d X_local_W = X_W_local.inverse();
+  Aabb out{Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+           Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())};
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? area_W.max.x() : area_W.min.x(), (c & 2) ? area_W.max.y() : area_W.min.y(),
+                                 (c & 4) ? area_W.max.z() : area_W.min.z());
+    const Eigen::Vector3d p = X_local_W * corner;
+    out.min = out.min.cwiseMin(p);
+    out.max = out.max.cwiseMax(p);
+  }
+  return out;
+}
+
+Aabb UnboundedBox() {
+  const double inf = std::numeric_limits<double>::infinity();
+  return {Eigen::Vector3d::Constant(-inf), Eigen::Vector3d::Constant(inf)};
 }
 
 std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, double radius) {
   std::vector<bool> keep(cloud.size(), true);
   if (other.empty() || radius <= 0) return keep;
+  if (cloud.X_W_local.matrix() != other.X_W_local.matrix()) {
+    // Compare in other's frame: the two clouds' relative pose, applied in double.
+    PointCloud in_other;
+    in_other.X_W_local = other.X_W_local;
+    in_other.points = ((other.X_W_local.inverse() * cloud.X_W_local) * cloud.points.cast<double>()).cast<float>();
+    return FartherThan(in_other, other, radius);
+  }
   CloudAdaptor adaptor{&other.points};
   KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   tree.buildIndex();
@@ -47,6 +86,7 @@ std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, 
 PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
   CG_THROW_UNLESS(keep.size() == cloud.size(), "mask of ", keep.size(), " for ", cloud.size(), " points");
   PointCloud out;
+  out.X_W_local = cloud.X_W_local;
   out.points.resize(3, static_cast<Eigen::Index>(std::count(keep.begin(), keep.end(), true)));
   Eigen::Index k = 0;
   for (std::size_t i = 0; i < keep.size(); ++i)
@@ -92,6 +132,7 @@ PointCloud ThinToMinSpacing(const PointCloud& cloud, double spacing) {
     kept.push_back(i);
   }
   PointCloud out;
+  out.X_W_local = cloud.X_W_local;  // thinning is the same in any translated or rotated frame
   out.points.resize(3, static_cast<Eigen::Index>(kept.size()));
   for (std::size_t k = 0; k < kept.size(); ++k) out.points.col(static_cast<Eigen::Index>(k)) = cloud.points.col(kept[k]);
   return out;

@@ -1,6 +1,9 @@
 #include "craneguard/environment/environment.h"
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <limits>
 #include <filesystem>
 
 #include "craneguard/common/error.h"
@@ -29,6 +32,8 @@ FilteredScan FilterScan(const Scan& scan, const EnvironmentProcessing& p, const 
     report->raw_points = scan.points.size();
     report->in_working_area = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), true));
     report->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+    report->outside_working_area = report->raw_points - report->in_working_area;
+    report->self_filtered = report->in_working_area - report->after_self_filter;
   }
   return {SelectPoints(scan, far), SelectPoints(scan, keep)};
 }
@@ -60,36 +65,81 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
   m.cloud = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels
                 ? CloudFromMap(m, options)
                 : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
-  m.bounds = Aabb::Of(m.cloud.points);
+  m.bounds = BoundsInW(m.cloud);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
+  r->voxelized = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels;
+  r->thinned = r->voxelized ? 0 : filtered.in_area.points.size() - m.cloud.size();
+  r->map_resolution = m.octree ? m.octree->getResolution() : 0.0;
   r->seconds = m.built_at_s - start;
   return m;
 }
 
-EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report) {
+Aabb UnboundedArea() { return UnboundedBox(); }
+
+EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report,
+                                 const PointCloud* crane_points_W) {
   const double start = SteadySeconds();
   EnvironmentReport local;
   EnvironmentReport* r = report ? report : &local;
-  const std::string ext = std::filesystem::path(path).extension().string();
+  *r = EnvironmentReport{};
+  const EnvironmentProcessing& p = options.processing;
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  const bool is_map = ext == ".bt" || ext == ".ot";
   EnvironmentModel m;
-  if (ext == ".bt" || ext == ".ot") {
+  // A map's points are its occupied voxel centres (and, if conservative, the unseen frontier),
+  // a file cloud's are its finite points; both then go through the same crop and self-filter.
+  PointCloud raw;
+  if (is_map) {
     m.octree = LoadOctoMap(path);
-    m.cloud = OccupiedVoxelCentres(*m.octree, options.processing.working_area, options.processing.conservative_unknown);
-    r->raw_points = r->in_working_area = r->after_self_filter = m.cloud.size();
+    raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), p.conservative_unknown);
+    r->points_in_file = raw.size();
   } else {
     CloudReadReport read;
-    const PointCloud raw = ReadPointCloud(path, &read);
-    r->raw_points = raw.size();
-    const PointCloud cropped = SelectPoints(raw, InsideBox(raw, options.processing.working_area));
-    r->in_working_area = r->after_self_filter = cropped.size();
-    m.cloud = ThinToMinSpacing(cropped, options.processing.min_spacing);
-    if (options.build_octomap) m.octree = OctoMapFromPoints(cropped, options.processing.octomap_resolution);
+    raw = ReadPointCloud(path, &read, options.read);
+    r->points_in_file = read.points_in_file;
+    r->dropped_non_finite = read.dropped_non_finite;
   }
-  if (m.cloud.empty()) throw LoadError(path, "no points left inside the working area");
-  m.bounds = Aabb::Of(m.cloud.points);
+  r->raw_points = raw.size();
+  const std::vector<bool> inside = InsideBox(raw, p.working_area);
+  std::vector<bool> keep = inside;
+  if (crane_points_W && !crane_points_W->empty()) {
+    const std::vector<bool> far = FartherThan(raw, *crane_points_W, p.self_filter_radius);
+    for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = keep[i] && far[i];
+  }
+  r->in_working_area = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), true));
+  r->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+  r->outside_working_area = r->raw_points - r->in_working_area;
+  r->self_filtered = r->in_working_area - r->after_self_filter;
+  const PointCloud kept = SelectPoints(raw, keep);
+  if (is_map) {
+    m.cloud = kept;  // voxel centres already: nothing to thin
+    r->voxelized = true;
+  } else {
+    r->voxelized = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels;
+    // The map is built in the cloud's local frame (OctoMap's keys reach only ±2¹⁵ cells, far
+    // short of georeferenced coordinates); cloud.X_W_local places both in W.
+    if (options.build_octomap || r->voxelized) m.octree = OctoMapFromPoints(kept, p.octomap_resolution);
+    if (r->voxelized) {
+      PointCloud centres = OccupiedVoxelCentres(*m.octree, AreaInLocal(p.working_area, kept.X_W_local), p.conservative_unknown);
+      centres.X_W_local = kept.X_W_local;
+      m.cloud = SelectPoints(centres, InsideBox(centres, p.working_area));
+    } else {
+      m.cloud = ThinToMinSpacing(kept, p.min_spacing);
+      r->thinned = kept.size() - m.cloud.size();
+    }
+  }
+  if (m.cloud.empty()) {
+    if (r->raw_points == 0) throw LoadError(path, is_map ? "the map has no occupied cells" : "the file holds no finite points");
+    throw LoadError(path, "no points left: " + std::to_string(r->outside_working_area) + " of " +
+                              std::to_string(r->raw_points) + " outside the working area, " +
+                              std::to_string(r->self_filtered) + " self-filtered");
+  }
+  m.bounds = BoundsInW(m.cloud);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
+  r->map_resolution = m.octree ? m.octree->getResolution() : 0.0;
   r->seconds = m.built_at_s - start;
   return m;
 }
@@ -105,16 +155,27 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   const double start = SteadySeconds();
   const std::shared_ptr<const EnvironmentModel> old = Current();
   auto next = std::make_shared<EnvironmentModel>();
-  const FilteredScan filtered = FilterScan(scan, options_.processing, crane_points_W, nullptr);
+  FilteredScan filtered = FilterScan(scan, options_.processing, crane_points_W, nullptr);
+  // The scan is in W; a georeferenced environment keeps its points (and map) in its local frame.
+  const Eigen::Isometry3d X_W_local = old->cloud.X_W_local;
+  if (old->cloud.has_local_origin()) {
+    Scan local = filtered.without_crane;
+    local.points.points = (X_W_local.inverse() * local.points.points.cast<double>()).cast<float>();
+    for (auto& o : local.origins_W) o = X_W_local.inverse() * o;
+    for (auto& d : local.no_return_dir_W) d = (X_W_local.linear().transpose() * d.cast<double>()).cast<float>();
+    filtered.without_crane = std::move(local);
+    filtered.in_area.points.points = (X_W_local.inverse() * filtered.in_area.points.points.cast<double>()).cast<float>();
+  }
   if (old->octree) {
     auto tree = std::make_shared<octomap::OcTree>(*old->octree);
-    const Aabb limit = options_.processing.working_area;
+    const Aabb limit = AreaInLocal(options_.processing.working_area, X_W_local);
     InsertScan(filtered.without_crane, tree.get(), options_.processing.octomap_max_range, &limit,
                options_.processing.no_return_as_free ? options_.processing.octomap_max_range : 0.0);
     next->octree = tree;
   }
   if (options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree) {
-    next->cloud = CloudFromMap(*next, options_);
+    next->cloud = OccupiedVoxelCentres(*next->octree, AreaInLocal(options_.processing.working_area, X_W_local),
+                                       options_.processing.conservative_unknown);
   } else {
     const auto& p = filtered.in_area.points.points;
     accumulated_.insert(accumulated_.end(), p.data(), p.data() + 3 * p.cols());
@@ -122,6 +183,7 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
     all.points = Eigen::Map<const Eigen::Matrix3Xf>(accumulated_.data(), 3, static_cast<Eigen::Index>(accumulated_.size() / 3));
     next->cloud = ThinToMinSpacing(all, options_.processing.min_spacing);
   }
+  next->cloud.X_W_local = X_W_local;
   next->bounds = Aabb::Of(next->cloud.points);
   next->version = old->version + 1;
   next->built_at_s = SteadySeconds();

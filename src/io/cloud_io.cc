@@ -14,6 +14,8 @@
 #include <liblzf/lzf.h>
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/scan_formats.h"
+#include "io/local_origin.h"
 
 namespace craneguard {
 namespace {
@@ -88,13 +90,13 @@ class PointSink {
   void Add(double x, double y, double z) {
     ++seen_;
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) { ++dropped_; return; }
-    xyz_.push_back(static_cast<float>(x));
-    xyz_.push_back(static_cast<float>(y));
-    xyz_.push_back(static_cast<float>(z));
+    xyz_.push_back(x);
+    xyz_.push_back(y);
+    xyz_.push_back(z);
   }
   PointCloud Finish(CloudReadReport* report, std::string format, std::size_t declared) {
-    PointCloud cloud;
-    cloud.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz_.data(), 3, static_cast<Eigen::Index>(xyz_.size() / 3));
+    // Read in double; stored relative to a local origin when too far out for float (UTM).
+    PointCloud cloud = internal::CloudFromPointsInW(xyz_);
     if (report) {
       report->points_in_file = declared;
       report->dropped_non_finite = dropped_;
@@ -104,7 +106,7 @@ class PointSink {
   }
 
  private:
-  std::vector<float> xyz_;
+  std::vector<double> xyz_;
   std::size_t seen_ = 0, dropped_ = 0;
 };
 
@@ -465,16 +467,55 @@ PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
   return sink.Finish(report, "xyz", n);
 }
 
-PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report) {
+PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report, const CloudReadOptions& options) {
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
-  if (ext == ".ply") return ReadPly(path, report);
-  if (ext == ".pcd") return ReadPcd(path, report);
-  if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") return ReadXyz(path, report);
-  if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
-  throw LoadError(path, "unknown point cloud extension '" + ext + "' (expected .ply, .pcd, .xyz, .txt or .csv)");
+  if (!(options.unit_m >= 0) || !std::isfinite(options.unit_m))
+    throw ArgumentError("the unit must be a positive number of meters, got " + std::to_string(options.unit_m));
+  // The formats' own units: 3DTK scans are in centimetres, everything else in meters.
+  if (ext == ".3d") return Read3dtkScan(path, options.unit_m > 0 ? options.unit_m : 0.01, report);
+  if (ext == ".dat" || ext == ".log") return ReadOctoMapScanGraph(path, options.unit_m > 0 ? options.unit_m : 1.0, report);
+  PointCloud cloud;
+  if (ext == ".ply") cloud = ReadPly(path, report);
+  else if (ext == ".pcd") cloud = ReadPcd(path, report);
+  else if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") cloud = ReadXyz(path, report);
+  else if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
+  else
+    throw LoadError(path, "unknown point cloud extension '" + ext +
+                              "' (expected .ply, .pcd, .xyz, .txt, .csv, .pts, .3d (3DTK) or .dat (OctoMap scan graph))");
+  if (options.unit_m > 0 && options.unit_m != 1.0) {
+    cloud.points *= static_cast<float>(options.unit_m);
+    cloud.X_W_local.translation() *= options.unit_m;
+  }
+  return cloud;
 }
 
+namespace {
+
+// A cloud with a local origin is written in W as doubles: the file stands alone (any reader
+// sees world coordinates) and keeps the millimetres that float would lose.
+void WritePlyInWDouble(const std::string& path, const PointCloud& cloud, bool ascii) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw LoadError(path, "cannot open for writing");
+  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\n"
+      << "comment craneguard point cloud, meters, world coordinates in double\n"
+      << "element vertex " << cloud.size() << "\nproperty double x\nproperty double y\nproperty double z\nend_header\n";
+  out.precision(17);
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+    const Eigen::Vector3d p = cloud.PointInW(i);
+    if (ascii) {
+      out << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
+    } else {
+      static_assert(std::endian::native == std::endian::little, "binary PLY writer assumes a little-endian host");
+      out.write(reinterpret_cast<const char*>(p.data()), sizeof(double) * 3);
+    }
+  }
+  if (!out) throw LoadError(path, "write failed");
+}
+
+}  // namespace
+
 void WritePly(const std::string& path, const PointCloud& cloud, bool ascii) {
+  if (cloud.has_local_origin()) return WritePlyInWDouble(path, cloud, ascii);
   std::ofstream out(path, std::ios::binary);
   if (!out) throw LoadError(path, "cannot open for writing");
   out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\n"

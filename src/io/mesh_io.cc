@@ -1,6 +1,11 @@
 #include "craneguard/io/mesh_io.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 
@@ -8,46 +13,109 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <Eigen/Geometry>
+
 #include "craneguard/common/error.h"
 
 namespace craneguard {
 
+namespace {
+
+std::string LowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
+  Eigen::Matrix4d e;
+  e << m.a1, m.a2, m.a3, m.a4, m.b1, m.b2, m.b3, m.b4, m.c1, m.c2, m.c3, m.c4, m.d1, m.d2, m.d3, m.d4;
+  return e;
+}
+
+// A mesh of the file placed by the composed transform of the node that references it.
+struct MeshInstance {
+  const aiMesh* mesh;
+  Eigen::Affine3d X_FileMesh;
+};
+
+// Walks the node tree (iteratively: a hostile file may nest deeply) and composes each node's
+// transform in double, exactly as written: assimp's aiProcess_PreTransformVertices skips any
+// transform within 0.01 of identity per entry, which moves a mesh by up to 1 cm in silence.
+std::vector<MeshInstance> CollectInstances(const std::string& path, const aiScene* scene, const Eigen::Affine3d& X_root) {
+  std::vector<MeshInstance> out;
+  std::vector<std::pair<const aiNode*, Eigen::Affine3d>> stack{{scene->mRootNode, X_root}};
+  while (!stack.empty()) {
+    const auto [node, X_parent] = stack.back();
+    stack.pop_back();
+    const Eigen::Matrix4d m = ToEigen(node->mTransformation);
+    const std::string name = node->mName.length ? node->mName.C_Str() : "(unnamed)";
+    if (!m.allFinite()) throw LoadError(path, "node '" + name + "' has a non-finite transform");
+    if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+      throw LoadError(path, "node '" + name + "' has a projective transform (last row not 0 0 0 1)");
+    Eigen::Affine3d X_node;
+    X_node.matrix() = m;
+    const Eigen::Affine3d X_FileNode = X_parent * X_node;
+    for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+      if (node->mMeshes[i] >= scene->mNumMeshes) throw LoadError(path, "node '" + name + "' references a missing mesh");
+      out.push_back({scene->mMeshes[node->mMeshes[i]], X_FileNode});
+    }
+    for (unsigned c = node->mNumChildren; c-- > 0;) stack.emplace_back(node->mChildren[c], X_FileNode);
+  }
+  return out;
+}
+
+}  // namespace
+
 TriangleMesh LoadMesh(const std::string& path) {
   if (!std::filesystem::exists(path)) throw LoadError(path, "no such mesh file");
+  const std::string ext = LowerExtension(path);
   Assimp::Importer importer;
   // Keep points and lines out of the triangle list; they carry no surface to sample.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  // assimp turns Z_UP COLLADA files to its own Y-up; robot descriptions mean the file's axes.
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
+  // assimp turns every COLLADA file to Y up (rotating the root by the file's <up_axis>); the
+  // rotation below takes that Y up to craneguard's Z up, so a Y_UP file and its Z_UP twin load
+  // alike, and a Z_UP file comes out in its own axes (the two rotations cancel exactly).
+  const bool collada = ext == ".dae" || ext == ".zae";
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, false);
   const aiScene* scene = importer.ReadFile(
-      path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                aiProcess_SortByPType | aiProcess_FindDegenerates);
-  if (scene == nullptr) throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
+      path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_FindDegenerates);
+  if (scene == nullptr || scene->mRootNode == nullptr)
+    throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
+  Eigen::Affine3d X_root = Eigen::Affine3d::Identity();
+  if (collada) X_root.linear() << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // Y up → Z up: (x, y, z) ↦ (x, −z, y)
 
+  const std::vector<MeshInstance> instances = CollectInstances(path, scene, X_root);
   TriangleMesh mesh;
   std::size_t nv = 0, nt = 0;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* am = scene->mMeshes[m];
+  for (const MeshInstance& in : instances) {
+    const aiMesh* am = in.mesh;
     if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
     nv += am->mNumVertices;
     for (unsigned f = 0; f < am->mNumFaces; ++f) nt += am->mFaces[f].mNumIndices == 3 ? 1 : 0;
   }
   if (nt == 0) throw LoadError(path, "mesh has no triangles");
+  if (nv > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw LoadError(path, "mesh has " + std::to_string(nv) + " vertices, more than an int index holds");
   mesh.vertices.resize(3, static_cast<Eigen::Index>(nv));
   mesh.triangles.resize(3, static_cast<Eigen::Index>(nt));
   Eigen::Index v0 = 0, t = 0;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* am = scene->mMeshes[m];
+  for (const MeshInstance& in : instances) {
+    const aiMesh* am = in.mesh;
     if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    // A mirroring transform turns the faces inside out; swap two corners to keep them outward.
+    const bool mirrored = in.X_FileMesh.linear().determinant() < 0;
     for (unsigned i = 0; i < am->mNumVertices; ++i) {
       const aiVector3D& p = am->mVertices[i];
-      mesh.vertices.col(v0 + i) << p.x, p.y, p.z;
+      mesh.vertices.col(v0 + i) = in.X_FileMesh * Eigen::Vector3d(p.x, p.y, p.z);
     }
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
       if (face.mNumIndices != 3) continue;
-      mesh.triangles.col(t++) << static_cast<int>(v0 + face.mIndices[0]), static_cast<int>(v0 + face.mIndices[1]),
-          static_cast<int>(v0 + face.mIndices[2]);
+      const int a = static_cast<int>(v0 + face.mIndices[0]), b = static_cast<int>(v0 + face.mIndices[1]),
+                c = static_cast<int>(v0 + face.mIndices[2]);
+      if (mirrored) mesh.triangles.col(t++) << a, c, b;
+      else mesh.triangles.col(t++) << a, b, c;
     }
     v0 += am->mNumVertices;
   }

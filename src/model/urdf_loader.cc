@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <string_view>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -102,6 +103,28 @@ TriangleMesh GeometryMesh(const urdf::Geometry& g, const std::string& urdf_path,
   return {};
 }
 
+// True when any element below `e` (or `e`) is a xacro macro element (xacro:include, xacro:macro, …).
+bool HasXacroElement(const tinyxml2::XMLElement* e, int depth = 0) {
+  for (; e != nullptr; e = e->NextSiblingElement()) {
+    if (std::string_view(e->Name()).starts_with("xacro:")) return true;
+    if (depth < 64 && HasXacroElement(e->FirstChildElement(), depth + 1)) return true;
+  }
+  return false;
+}
+
+// urdfdom rejects xacro with "No link elements found" or "joint xml is not initialized
+// correctly", which does not tell the user the file needs expanding first.
+void RefuseXacro(const tinyxml2::XMLDocument& doc, const std::string& path) {
+  const tinyxml2::XMLElement* root = doc.RootElement();
+  const bool by_name = std::filesystem::path(path).extension() == ".xacro";
+  // (Expanded URDFs keep the xmlns:xacro attribute, so the namespace alone proves nothing.)
+  if (by_name || HasXacroElement(root)) {
+    throw LoadError(path, "a xacro file (URDF with macros), which must be expanded to plain URDF first: run `xacro " +
+                              std::filesystem::path(path).filename().string() +
+                              " > robot.urdf` (ROS's xacro, or `pip install xacro`) and load robot.urdf");
+  }
+}
+
 }  // namespace
 
 RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
@@ -118,6 +141,7 @@ RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
     throw LoadError(path + ":" + std::to_string(doc.ErrorLineNum()),
                     std::string("not well-formed XML: ") + doc.ErrorName() + (doc.ErrorStr() ? std::string(" (") + doc.ErrorStr() + ")" : ""));
   }
+  RefuseXacro(doc, path);
   const CraneguardExtension ext = ReadExtension(doc, path);
 
   CapturingOutputHandler capture;

@@ -13,6 +13,7 @@ add_executable(craneguard_cli
   run_output.cc
   time_stats.cc
   object_loading.cc
+  data_paths.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)
@@ -21,3 +22,7 @@ install(TARGETS craneguard_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The tools share the library's private helpers (YAML reading).
 target_include_directories(craneguard_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(craneguard_cli PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Default data paths (models/, scenarios/, configs/): the source tree when run from this build
+# tree, else the install tree (top-level CMakeLists.txt installs them to share/craneguard).
+set_source_files_properties(data_paths.cc PROPERTIES COMPILE_DEFINITIONS
+  "CRANEGUARD_BUILD_DIR=\"${PROJECT_BINARY_DIR}\";CRANEGUARD_DATA_INSTALL_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/craneguard\"")

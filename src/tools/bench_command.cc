@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "data_paths.h"
 #include "json_util.h"
 #include "object_loading.h"
 #include "craneguard/common/error.h"
@@ -20,7 +21,7 @@ namespace craneguard::tools {
 namespace {
 
 struct BenchArgs {
-  std::string scenario = "scenarios/paper.yaml";
+  std::string scenario = DefaultDataPath("scenarios/paper.yaml");
   std::string backends = "eobb,eobb_refined,brute,fcl";
   std::string densities = "1,10,100";
   int cycles = 400;

@@ -16,7 +16,8 @@ ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   ObjectGeometry object;
   object.name = std::filesystem::path(path).filename().string();
-  if (ext == ".ply" || ext == ".pcd" || ext == ".xyz" || ext == ".txt" || ext == ".csv") {
+  if (ext == ".ply" || ext == ".pcd" || ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts" || ext == ".3d" ||
+      ext == ".dat") {
     object.points = ReadPointCloud(path);
     if (object.points.empty()) throw LoadError(path, "the cloud has no points");
   } else if (ext == ".bt" || ext == ".ot") {

@@ -59,11 +59,13 @@ void Run(const QueryArgs& args) {
     throw LoadError(args.b, e.what());
   }
   const PairId pair = backend->AddPair(0, 1);
+  // A georeferenced cloud's points are relative to its local origin: the pose places the file's frame.
+  const Eigen::Isometry3d X_WA_points = X_WA * a.points.X_W_local, X_WB_points = X_WB * b.points.X_W_local;
   PairResult r;
   std::vector<double> us;
   for (int i = 0; i < args.repeat; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    backend->ComputeDistance(pair, X_WA, X_WB, config.margin, &r);
+    backend->ComputeDistance(pair, X_WA_points, X_WB_points, config.margin, &r);
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   const TimeStats t = Summarize(us);

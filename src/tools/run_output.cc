@@ -1,5 +1,7 @@
 #include "run_output.h"
 
+#include "data_paths.h"
+
 #include "craneguard/server/protocol.h"
 
 #include <cmath>
@@ -76,7 +78,7 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
 }
 
 void PlotRun(const std::string& dir) {
-  const std::string script = (std::filesystem::path(CRANEGUARD_SOURCE_DIR) / "scripts" / "plot_run.py").string();
+  const std::string script = DefaultDataPath("scripts/plot_run.py");
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' > /dev/null";
   if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
 }

@@ -1,6 +1,7 @@
 // craneguard scan SCENE.yaml -o env.ply --octomap env.bt: the simulated tilting laser scan of a
 // scene, filtered into the environment cloud; or, with --input, the same filters on a real scan.
 
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 
@@ -29,7 +30,23 @@ struct ScanArgs {
   bool json = false;
   std::string crane;
   std::vector<double> q;
+  double units = 0;          // meters per file unit; 0: the format's own
+  std::vector<double> area;  // xmin ymin zmin xmax ymax zmax, m in W; empty: the scene's, or none
 };
+
+// The working area: --area, else the scene's, else (a file scan without a scene) everything, so
+// nothing is cropped that the user did not ask to crop.
+Aabb WorkingArea(const ScanArgs& args, const Scene* scene) {
+  if (!args.area.empty()) {
+    if (args.area.size() != 6) throw ArgumentError("--area: 6 numbers expected (xmin ymin zmin xmax ymax zmax), got " + std::to_string(args.area.size()));
+    const Aabb a{Eigen::Vector3d(args.area[0], args.area[1], args.area[2]), Eigen::Vector3d(args.area[3], args.area[4], args.area[5])};
+    if (a.empty() || !a.min.array().isFinite().all() || !a.max.array().isFinite().all())
+      throw ArgumentError("--area: min must be below max on every axis, all finite");
+    return a;
+  }
+  if (scene) return scene->processing.working_area;
+  return UnboundedArea();
+}
 
 // The crane standing in the scene at q (actuated joints; the grabber hangs plumb): its posed
 // meshes join what the scanner sees, and its posed link clouds drive the self-filter.
@@ -61,6 +78,10 @@ void Run(const ScanArgs& args) {
     scene = LoadScene(args.scene);
     options.processing = scene.processing;
   }
+  options.processing.working_area = WorkingArea(args, args.scene.empty() ? nullptr : &scene);
+  if (args.units != 0 && !(args.units > 0 && std::isfinite(args.units)))
+    throw ArgumentError("--units " + std::to_string(args.units) + ": must be a positive number of meters per file unit");
+  options.read.unit_m = args.units;
   if (args.resolution != 0) {
     if (!(args.resolution > 0)) throw ArgumentError("--resolution " + std::to_string(args.resolution) + ": must be > 0 m");
     options.processing.octomap_resolution = args.resolution;
@@ -74,7 +95,12 @@ void Run(const ScanArgs& args) {
   EnvironmentModel env;
   std::size_t rays = 0, lines = 0;
   if (!args.input.empty()) {
-    env = LoadEnvironment(args.input, options, &report);
+    PointCloud crane_points_W;
+    if (!args.crane.empty()) {
+      TriangleMesh unused;
+      AddCrane(args, &unused, &crane_points_W);
+    }
+    env = LoadEnvironment(args.input, options, &report, args.crane.empty() ? nullptr : &crane_points_W);
   } else {
     if (args.scene.empty()) throw ArgumentError("give a SCENE.yaml to simulate, or --input FILE for a real scan");
     TriangleMesh world_W = scene.CombinedMesh();
@@ -92,19 +118,30 @@ void Run(const ScanArgs& args) {
   }
   const double seconds = SteadySeconds() - start;
   const Eigen::Vector3d lo = env.bounds.min, hi = env.bounds.max;
+  const Aabb& area = options.processing.working_area;
+  const bool bounded = area.min.array().isFinite().all() && area.max.array().isFinite().all();
   if (args.json) {
     nlohmann::json j;
     j["scene"] = args.scene.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.scene);
     j["input"] = args.input.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.input);
     j["rays"] = rays;
     j["scan_lines"] = lines;
+    j["points_in_file"] = report.points_in_file;
     j["raw_points"] = report.raw_points;
     j["in_working_area"] = report.in_working_area;
     j["after_self_filter"] = report.after_self_filter;
     j["points"] = report.points;
+    // Every point that did not reach the environment cloud, by the reason it was removed.
+    j["removed"] = {{"non_finite", report.dropped_non_finite},
+                    {"outside_working_area", report.outside_working_area},
+                    {"self_filter", report.self_filtered},
+                    {"thinning", report.thinned}};
+    j["working_area"] = bounded ? nlohmann::json{{"min", Vec3(area.min)}, {"max", Vec3(area.max)}} : nlohmann::json(nullptr);
+    j["min_spacing"] = report.voxelized ? nlohmann::json(nullptr) : nlohmann::json(options.processing.min_spacing);
+    j["cloud"] = report.voxelized ? "occupied voxels" : "filtered scan";
     j["bounds_min"] = Vec3(lo);
     j["bounds_max"] = Vec3(hi);
-    j["octomap_resolution"] = options.processing.octomap_resolution;
+    j["octomap_resolution"] = env.octree ? nlohmann::json(report.map_resolution) : nlohmann::json(nullptr);
     j["octomap_leaves"] = env.octree ? env.octree->getNumLeafNodes() : 0;
     j["build_seconds"] = report.seconds;
     j["seconds"] = seconds;
@@ -113,10 +150,19 @@ void Run(const ScanArgs& args) {
   }
   std::cout << std::fixed << std::setprecision(3);
   if (rays) std::cout << "rays " << rays << " in " << lines << " scan lines\n";
+  if (!args.input.empty()) std::cout << "file points " << report.points_in_file << "\n";
   std::cout << "raw points " << report.raw_points << ", in working area " << report.in_working_area << ", after self-filter "
-            << report.after_self_filter << ", environment points " << report.points << "\n"
+            << report.after_self_filter << ", environment points " << report.points
+            << (report.voxelized ? " (occupied voxel centres)" : "") << "\n";
+  std::cout << "removed: " << report.dropped_non_finite << " non-finite, " << report.outside_working_area
+            << " outside the working area";
+  if (bounded) std::cout << " [" << area.min.transpose() << "] .. [" << area.max.transpose() << "] m";
+  else std::cout << " (none given: nothing cropped)";
+  std::cout << ", " << report.self_filtered << " self-filtered, " << report.thinned << " thinned";
+  if (!report.voxelized) std::cout << " to " << options.processing.min_spacing << " m spacing";
+  std::cout << "\n"
             << "bounds [" << lo.transpose() << "] .. [" << hi.transpose() << "] m\n";
-  if (env.octree) std::cout << "octomap " << env.octree->getNumLeafNodes() << " leaves at " << options.processing.octomap_resolution << " m\n";
+  if (env.octree) std::cout << "octomap " << env.octree->getNumLeafNodes() << " leaves at " << report.map_resolution << " m\n";
   std::cout << "time " << seconds << " s (filtering and map " << report.seconds << " s)\n";
 }
 
@@ -126,7 +172,9 @@ void AddScanCommand(CLI::App* app) {
   auto args = std::make_shared<ScanArgs>();
   CLI::App* cmd = app->add_subcommand("scan", "Simulate a tilting laser scan of a scene (or load a real one) and filter it");
   cmd->add_option("scene", args->scene, "Scene YAML (models/scenes/*.yaml)");
-  cmd->add_option("--input", args->input, "A real scan instead: PLY, PCD, XYZ or an OctoMap .bt/.ot");
+  cmd->add_option("--input", args->input,
+                  "A real scan instead: PLY, PCD, XYZ/CSV, 3DTK .3d, OctoMap scan graph .dat/.graph, or an OctoMap .bt/.ot "
+                  "(nothing is cropped unless a scene or --area gives a working area)");
   cmd->add_option("-o,--output", args->output, "Environment cloud (.ply)");
   cmd->add_option("--octomap", args->octomap, "OctoMap to write (.bt or .ot)");
   cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)");
@@ -136,6 +184,13 @@ void AddScanCommand(CLI::App* app) {
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_option("--crane", args->crane, "Put this crane (URDF) in the scene and filter its own points out");
   cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4");
+  cmd->add_option("--area", args->area,
+                  "Working area XMIN YMIN ZMIN XMAX YMAX ZMAX, m: points outside are cropped (default: the scene's; "
+                  "with --input and no scene, nothing is cropped)")
+      ->expected(6);
+  cmd->add_option("--units", args->units,
+                  "Meters per unit of the --input file, e.g. 0.001 for millimetres (default: the format's own: 3DTK .3d "
+                  "centimetres, everything else meters)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "data_paths.h"
 #include "json_util.h"
 #include "object_loading.h"
 #include "craneguard/common/error.h"
@@ -239,8 +240,8 @@ void Run(const ValidateArgs& args) {
 void AddValidateCommand(CLI::App* app) {
   auto args = std::make_shared<ValidateArgs>();
   CLI::App* cmd = app->add_subcommand("validate", "Cross-validate distance backends against brute force and the mesh reference");
-  cmd->add_option("--model", args->model, "URDF")->default_val("models/hiab_xs033/crane.urdf");
-  cmd->add_option("--scene", args->scene, "Scene to scan for the environment")->default_val("models/scenes/paper.yaml");
+  cmd->add_option("--model", args->model, "URDF")->default_val(DefaultDataPath("models/hiab_xs033/crane.urdf"));
+  cmd->add_option("--scene", args->scene, "Scene to scan for the environment")->default_val(DefaultDataPath("models/scenes/paper.yaml"));
   cmd->add_option("--env", args->env_file, "Environment file instead of a scene (cloud or OctoMap)");
   cmd->add_option("--env-cloud", args->env_cloud, "Environment points: voxels (occupied voxel centres) or scan")->capture_default_str();
   cmd->add_option("--backends", args->backends, "Comma-separated backend names")->capture_default_str();

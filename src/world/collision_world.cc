@@ -7,7 +7,6 @@
 
 namespace craneguard {
 namespace {
-const Eigen::Isometry3d kIdentity = Eigen::Isometry3d::Identity();  // the environment's pose
 }  // namespace
 
 CollisionRules LoadCollisionRules(const std::string& yaml_file, const std::string& section) {
@@ -83,6 +82,7 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
   if (environment.points.empty() && !environment.octree && !environment.mesh)
     throw ArgumentError("the environment '" + environment.name + "' is empty");
   environment_object_ = backend_->AddObject(environment);
+  X_WE_ = environment.points.X_W_local;  // a georeferenced cloud's local origin
 
   auto find = [&](const std::string& name) {
     const int l = model.FindLink(name);
@@ -140,6 +140,7 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
 
 void CollisionWorld::ReplaceEnvironment(const ObjectGeometry& environment) {
   backend_->UpdateObject(environment_object_, environment);
+  X_WE_ = environment.points.X_W_local;
 }
 
 const LinkCloud* CollisionWorld::link_cloud(int link) const {
@@ -163,7 +164,7 @@ WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>
   for (std::size_t i = static_cast<std::size_t>(std::max(offset, 0)); i < pairs_.size(); i += static_cast<std::size_t>(stride)) {
     const WatchedPair& p = pairs_[i];
     const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
-    const Eigen::Isometry3d& X_WB = p.link_b < 0 ? kIdentity : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];
+    const Eigen::Isometry3d& X_WB = p.link_b < 0 ? X_WE_ : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];
     backend_->ComputeDistance(backend_pair_[i], X_WA, X_WB, p.margin, &results_[i]);
     if (results_[i].status == DistanceStatus::kError || results_[i].status == DistanceStatus::kInvalidInput)
       status = WorldStatus::kBackendError;

@@ -1,11 +1,17 @@
 #include "craneguard/io/mesh_io.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
+#include "craneguard/model/surface_sampler.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -92,6 +98,88 @@ TEST(LoadMesh, ColladaUnitsNestedNodesAndZUpAreApplied) {
   ASSERT_EQ(m.num_triangles(), 1u);
   EXPECT_TRUE(m.BoundsMin().isApprox(Eigen::Vector3d(0.9, 0.0, 0.0), 1e-6)) << m.BoundsMin().transpose();
   EXPECT_LT((m.BoundsMax() - Eigen::Vector3d(1.0, 0.1, 0.0)).norm(), 1e-6) << m.BoundsMax().transpose();
+}
+
+// A COLLADA file holding one irregular tetrahedron (no symmetry a wrong transform could hide
+// behind) in one node with the given transform elements, unit and up axis.
+std::string WriteTetraDae(const std::string& dir, const std::string& name, const std::string& node_transform,
+                          const std::string& unit_meter, const std::string& up_axis) {
+  const std::string path = dir + "/" + name + ".dae";
+  std::ofstream(path) << R"(<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="u" meter=")" << unit_meter << R"("/><up_axis>)" << up_axis << R"(</up_axis></asset>
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="pa" count="12">0.1 0.2 0.3  0.6 0.25 0.35  0.2 0.9 0.3  0.25 0.3 1.1</float_array>
+      <technique_common><accessor source="#pa" count="4" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="4"><input semantic="VERTEX" source="#v" offset="0"/><p>0 2 1 0 1 3 1 2 3 0 3 2</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="S"><node id="n" name="n">)"
+                      << node_transform << R"(<instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#S"/></scene>
+</COLLADA>
+)";
+  return path;
+}
+
+// Largest distance from a point of `a` to its nearest point of `b`, both ways.
+double Hausdorff(const Eigen::Matrix3Xf& a, const Eigen::Matrix3Xf& b) {
+  auto one_way = [](const Eigen::Matrix3Xf& p, const Eigen::Matrix3Xf& q) {
+    double worst = 0;
+    for (Eigen::Index i = 0; i < p.cols(); ++i)
+      worst = std::max(worst, static_cast<double>((q.colwise() - p.col(i)).colwise().norm().minCoeff()));
+    return worst;
+  };
+  return std::max(one_way(a, b), one_way(b, a));
+}
+
+TEST(LoadMesh, ColladaTransformsUnitsAndUpAxisEqualAnIndependentTransform) {
+  const std::string dir = test::TempDir("dae_exact");
+  // The reference: the same tetrahedron with an identity node, meters, Z up.
+  const TriangleMesh plain = LoadMesh(WriteTetraDae(dir, "plain", "", "1", "Z_UP"));
+  ASSERT_EQ(plain.num_triangles(), 4u);
+  SamplerOptions sampling;
+  sampling.num_points = 300;
+  sampling.check_points = 2000;
+  const PointCloud plain_cloud = SampleSurface(plain, sampling).cloud;
+
+  struct Case {
+    const char* name;
+    std::string node, unit, up;
+    Eigen::Affine3d X;  // what the file means: file → craneguard (meters, Z up)
+  };
+  const double deg = M_PI / 180;
+  Eigen::Affine3d y_up = Eigen::Affine3d::Identity();
+  y_up.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 0.5).normalized();
+  const std::vector<Case> cases = {
+      // 3 mm and 0.3°: within assimp's 0.01 "identity" epsilon, so PreTransformVertices dropped them.
+      {"offset_3mm", "<translate>0.003 0 0</translate>", "1", "Z_UP", Eigen::Affine3d(Eigen::Translation3d(0.003, 0, 0))},
+      {"rotation_0.3deg", "<rotate>0 0 1 0.3</rotate>", "1", "Z_UP",
+       Eigen::Affine3d(Eigen::AngleAxisd(0.3 * deg, Eigen::Vector3d::UnitZ()))},
+      // (assimp does not normalise a <rotate> axis, so the file gives a unit one, as exporters do.)
+      {"rotation_37deg", "<translate>0.5 -0.2 1.5</translate><rotate>0.4364357804719848 0.8728715609439696 0.2182178902359924 37</rotate>",
+       "1", "Z_UP",
+       Eigen::Translation3d(0.5, -0.2, 1.5) * Eigen::AngleAxisd(37 * deg, axis)},
+      {"y_up", "", "1", "Y_UP", y_up},
+      {"inches", "<translate>10 0 0</translate>", "0.0254", "Z_UP",
+       Eigen::Scaling(0.0254) * Eigen::Translation3d(10, 0, 0)},
+      {"y_up_mm_matrix", "<matrix>1 0 0 2 0 1 0 3 0 0 1 4 0 0 0 1</matrix>", "0.001", "Y_UP",
+       y_up * Eigen::Scaling(0.001) * Eigen::Translation3d(2, 3, 4)},
+  };
+  for (const Case& c : cases) {
+    const TriangleMesh got = LoadMesh(WriteTetraDae(dir, c.name, c.node, c.unit, c.up));
+    ASSERT_EQ(got.num_vertices(), plain.num_vertices()) << c.name;
+    // Vertex by vertex, against the transform computed here in double.
+    const Eigen::Matrix3Xd want = c.X * plain.vertices;
+    EXPECT_LT((got.vertices - want).cwiseAbs().maxCoeff(), 1e-6) << c.name << "\n" << got.vertices << "\n" << want;
+    // The sampled clouds: sampling commutes with a rigid motion and a uniform scale.
+    const PointCloud cloud = SampleSurface(got, sampling).cloud;
+    const Eigen::Matrix3Xf want_cloud = (c.X * plain_cloud.points.cast<double>()).cast<float>();
+    EXPECT_LT(Hausdorff(cloud.points, want_cloud), 1e-5) << c.name;
+  }
 }
 
 TEST(LoadMesh, ReadsObjAndPlyMeshes) {

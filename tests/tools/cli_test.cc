@@ -177,5 +177,110 @@ TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
   }
 }
 
+
+// A street lamp 25 m away, 12 m tall, and a road: well outside the old hidden ±10 m default area.
+std::string WriteStreetLamp(const std::string& dir) {
+  std::ofstream out(dir + "/lamp.xyz");
+  int n = 0;
+  for (int i = 0; i < 120; ++i) out << 25.0 << " " << 3.0 + 0.01 * (i % 3) << " " << 0.1 * i << "\n", ++n;      // the pole
+  for (int i = 0; i < 200; ++i) out << -30.0 + 0.3 * i << " " << -2.0 + 0.07 * (i % 50) << " 0\n", ++n;  // the road
+  out << "nan nan nan\n";
+  return dir + "/lamp.xyz";
+}
+
+TEST(ScanCommand, ARealScanKeepsEveryValidPointUnlessAnAreaIsGiven) {
+  const std::string dir = test::TempDir("cli_scan_nocrop");
+  const std::string lamp = WriteStreetLamp(dir);
+  const auto all = RunJson("scan --input " + lamp + " --spacing 0 --json");
+  EXPECT_EQ(all["points_in_file"], 321);
+  EXPECT_EQ(all["raw_points"], 320);
+  EXPECT_EQ(all["points"], 320);
+  EXPECT_EQ(all["removed"]["non_finite"], 1);
+  EXPECT_EQ(all["removed"]["outside_working_area"], 0);
+  EXPECT_TRUE(all["working_area"].is_null());
+  EXPECT_NEAR(all["bounds_max"][2].get<double>(), 11.9, 1e-5);
+  EXPECT_NEAR(all["bounds_min"][0].get<double>(), -30.0, 1e-5);
+  // A working area crops, and says how many it cropped: the pole (x = 25) and the road beyond ±10.
+  const auto cropped = RunJson("scan --input " + lamp + " --spacing 0 --area -10 -10 -1 10 10 10 --json");
+  int road_inside = 0;
+  for (int i = 0; i < 200; ++i) road_inside += (-30.0 + 0.3 * i >= -10 && -30.0 + 0.3 * i <= 10) ? 1 : 0;
+  EXPECT_EQ(cropped["points"], road_inside);
+  EXPECT_EQ(cropped["removed"]["outside_working_area"], 320 - road_inside);
+  // Thinning is counted too, and the text says every reason.
+  const auto thinned = RunJson("scan --input " + lamp + " --spacing 0.5 --json");
+  EXPECT_EQ(thinned["removed"]["thinning"].get<int>(), 320 - thinned["points"].get<int>());
+  EXPECT_GT(thinned["removed"]["thinning"].get<int>(), 0);
+  const Result text = RunCli("scan --input " + lamp + " --area -10 -10 -1 10 10 10");
+  EXPECT_EQ(text.exit_code, 0) << text.out;
+  EXPECT_THAT(text.out, AllOf(HasSubstr("1 non-finite"), HasSubstr(std::to_string(320 - road_inside) + " outside the working area"),
+                              HasSubstr("thinned")));
+}
+
+TEST(ScanCommand, VoxelsWorkWithAnInputAndAMapReportsItsOwnResolution) {
+  const std::string dir = test::TempDir("cli_scan_voxels");
+  const std::string lamp = WriteStreetLamp(dir);
+  const auto points = RunJson("scan --input " + lamp + " --spacing 0 --json");
+  const auto voxels = RunJson("scan --input " + lamp + " --voxels --resolution 0.4 -o " + dir + "/v.ply --octomap " + dir + "/m.bt --json");
+  EXPECT_EQ(voxels["cloud"], "occupied voxels");
+  EXPECT_DOUBLE_EQ(voxels["octomap_resolution"].get<double>(), 0.4);
+  EXPECT_LT(voxels["points"].get<int>(), points["points"].get<int>());
+  // Loading the 0.4 m map while the option (default 0.05 m) says otherwise: the map's own.
+  const auto map = RunJson("scan --input " + dir + "/m.bt --json");
+  EXPECT_DOUBLE_EQ(map["octomap_resolution"].get<double>(), 0.4);
+  EXPECT_EQ(map["points"], voxels["points"]);
+}
+
+TEST(ScanCommand, ReadsUtmCoordinatesAndWritesThemBackExactly) {
+  const std::string dir = test::TempDir("cli_scan_utm");
+  {
+    std::ofstream out(dir + "/terrain.xyz");
+    out.precision(12);
+    for (int i = 0; i < 30; ++i) out << 512345.6789 + 0.31 * i << " " << 6712345.4321 + 0.17 * i << " " << 87.1234 + 0.01 * i << "\n";
+  }
+  const auto j = RunJson("scan --input " + dir + "/terrain.xyz --spacing 0 -o " + dir + "/out.ply --json");
+  EXPECT_EQ(j["points"], 30);
+  EXPECT_NEAR(j["bounds_min"][0].get<double>(), 512345.6789, 1e-3);
+  EXPECT_NEAR(j["bounds_min"][1].get<double>(), 6712345.4321, 1e-3);
+  EXPECT_NEAR(j["bounds_max"][1].get<double>(), 6712345.4321 + 0.17 * 29, 1e-3);
+  const auto back = RunJson("scan --input " + dir + "/out.ply --spacing 0 --json");
+  EXPECT_NEAR(back["bounds_max"][1].get<double>(), 6712345.4321 + 0.17 * 29, 1e-3);
+  EXPECT_NEAR(back["bounds_min"][2].get<double>(), 87.1234, 1e-3);
+}
+
+TEST(ModelInfoCommand, AXacroFileIsRefusedWithTheCommandThatExpandsIt) {
+  const std::string dir = test::TempDir("cli_xacro");
+  std::ofstream(dir + "/arm.urdf.xacro") << R"(<?xml version="1.0"?>
+<robot name="arm" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:property name="l" value="0.5"/>
+  <xacro:macro name="seg" params="n"><link name="${n}"/></xacro:macro>
+  <xacro:seg n="base"/>
+</robot>
+)";
+  const Result r = RunCli("model-info " + dir + "/arm.urdf.xacro");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.out, AllOf(HasSubstr("arm.urdf.xacro"), HasSubstr("xacro arm.urdf.xacro > robot.urdf")));
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+}
+
+TEST(Cli, DefaultPathsWorkFromAnyDirectory) {
+  const std::string dir = test::TempDir("cli_elsewhere");
+  // validate's defaults (the bundled crane and scene) used to be relative to the repository root.
+  auto run_in_dir = [&](const std::string& args) {
+    const std::string cmd = "cd '" + dir + "' && " + std::string(CRANEGUARD_CLI) + " " + args + " 2>&1";
+    Result r;
+    FILE* pipe = popen(cmd.c_str(), "r");
+    std::array<char, 4096> buf;
+    while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
+    const int status = pclose(pipe);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+  };
+  const Result help = run_in_dir("validate --help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_THAT(help.out, HasSubstr(test::SourcePath("models/hiab_xs033/crane.urdf")));
+  const Result r = run_in_dir("validate --queries 10 --mesh-queries 1 --backends brute --json");
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+}
+
 }  // namespace
 }  // namespace craneguard

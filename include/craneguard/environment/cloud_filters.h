@@ -10,14 +10,22 @@
 
 namespace craneguard {
 
-/// keep[i]: point i lies inside `box`.
+/// keep[i]: point i lies inside `box` (in the cloud's owner frame W: X_W_local is applied).
 std::vector<bool> InsideBox(const PointCloud& cloud, const Aabb& box);
 
+/// Bounds of the cloud in W (its local bounds moved by X_W_local; exact for a translation).
+Aabb BoundsInW(const PointCloud& cloud);
+/// An axis-aligned box in W expressed as an axis-aligned box (its bounds) in the local frame
+/// that X_W_local places in W. Unbounded boxes stay unbounded.
+Aabb AreaInLocal(const Aabb& area_W, const Eigen::Isometry3d& X_W_local);
+/// A box that contains every finite point.
+Aabb UnboundedBox();
+
 /// keep[i]: point i is farther than `radius` from every point of `other` (the self-filter, with
-/// the crane's posed link clouds as `other`). Both clouds in the same frame.
+/// the crane's posed link clouds as `other`). Both clouds' X_W_local place them in one frame W.
 std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, double radius);
 
-/// The points (and their scan lines) with keep[i] set.
+/// The points (and their scan lines) with keep[i] set, in the same frame (X_W_local kept).
 Scan SelectPoints(const Scan& scan, const std::vector<bool>& keep);
 PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep);
 

@@ -12,24 +12,34 @@
 
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/environment/scene.h"
+#include "craneguard/io/cloud_io.h"
 
 namespace craneguard {
 
 /// One immutable version of the environment.
 struct EnvironmentModel {
-  PointCloud cloud;                        ///< W; the points the point backends use
-  std::shared_ptr<const octomap::OcTree> octree;  ///< W; may be null for clouds without origins
-  Aabb bounds;                             ///< of `cloud`
+  PointCloud cloud;                        ///< the points the point backends use; cloud.X_W_local places them in W
+  /// In the cloud's local frame (W unless the cloud is georeferenced); may be null for clouds without origins
+  std::shared_ptr<const octomap::OcTree> octree;
+  Aabb bounds;                             ///< of `cloud`, in W
   uint64_t version = 0;                    ///< increases with every merge
   double built_at_s = 0;                   ///< steady-clock seconds when it was built (its age)
 };
 
-/// Point counts through the pipeline, and the time it took.
+/// Point counts through the pipeline, and the time it took. Every point that does not reach the
+/// environment cloud is counted under the one reason it was removed for.
 struct EnvironmentReport {
-  std::size_t raw_points = 0;
+  std::size_t points_in_file = 0;        ///< file inputs: what the file declared (organized PCD: width×height)
+  std::size_t dropped_non_finite = 0;    ///< file inputs: points with a NaN or infinite coordinate
+  std::size_t raw_points = 0;            ///< finite points (a map: its occupied voxel centres)
+  std::size_t outside_working_area = 0;  ///< cropped: outside the working area
   std::size_t in_working_area = 0;
+  std::size_t self_filtered = 0;         ///< within the self-filter radius of the crane's own points
   std::size_t after_self_filter = 0;
-  std::size_t points = 0;
+  std::size_t thinned = 0;               ///< removed by the minimum-spacing thinning (filtered-scan clouds)
+  bool voxelized = false;                ///< the cloud is occupied voxel centres, not scan points
+  std::size_t points = 0;                ///< in the environment cloud
+  double map_resolution = 0;             ///< m, the OctoMap's leaf size (a loaded map's own); 0 without a map
   double seconds = 0;
 };
 
@@ -43,17 +53,24 @@ struct EnvironmentOptions {
   EnvironmentProcessing processing;
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool build_octomap = true;
+  CloudReadOptions read;  ///< for file scans: the unit (0: the format's own)
 };
 
 /// Crops, self-filters (against `crane_points_W`, may be null), thins, and builds the OctoMap.
 EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& options, const PointCloud* crane_points_W,
                                   EnvironmentReport* report = nullptr);
 
-/// A real scan from a file: PLY/PCD/XYZ (points, with the same crop and thinning; the OctoMap
-/// marks the points occupied, as the file has no sensor origins) or .bt/.ot (the map, and its
-/// occupied voxel centres as the cloud).
-/// @throws LoadError naming the file.
-EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report = nullptr);
+/// A real scan from a file: PLY/PCD/XYZ and the other cloud formats ReadPointCloud reads
+/// (points, with the same crop, self-filter against `crane_points_W` (may be null) and thinning
+/// or voxelization; the OctoMap marks the points occupied, as the file has no sensor origins) or
+/// .bt/.ot (the map at its own resolution, and its occupied voxel centres as the cloud). To keep
+/// every point, give an unbounded working area (UnboundedArea()).
+/// @throws LoadError naming the file, also when nothing is left after filtering.
+EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report = nullptr,
+                                 const PointCloud* crane_points_W = nullptr);
+
+/// A working area that crops nothing (every finite point is inside).
+Aabb UnboundedArea();
 
 /// Holds the current environment. Readers take a snapshot (a shared pointer) and keep using it;
 /// Merge builds the next version aside and swaps it in. Current() is lock-free.

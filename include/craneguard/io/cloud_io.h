@@ -9,18 +9,27 @@
 
 namespace craneguard {
 
-/// Reads a cloud, choosing the format by extension (.ply, .pcd, .xyz/.txt/.csv).
+struct CloudReadOptions {
+  /// Meters per file unit; 0: the format's own (3DTK .3d: centimetres, 0.01; the rest meters).
+  double unit_m = 0;
+};
+
+/// Reads a cloud, choosing the format by extension (.ply, .pcd, .xyz/.txt/.csv/.pts, 3DTK .3d
+/// with its .pose, OctoMap scan graph .dat). Coordinates are read in double; a cloud far from
+/// the origin (georeferenced) comes back relative to a local origin (PointCloud::X_W_local).
 /// Points with a non-finite coordinate (organized PCD clouds use NaN for "no return") are
 /// dropped and counted in `report`.
 /// @throws LoadError naming the file (and line, where it has one) when it is missing, has an
 ///         unknown extension, a malformed header, no x/y/z fields, or a truncated body.
-PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report = nullptr);
+/// @throws ArgumentError for a negative or non-finite unit.
+PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report = nullptr, const CloudReadOptions& options = {});
 
 PointCloud ReadPly(const std::string& path, CloudReadReport* report = nullptr);
 PointCloud ReadPcd(const std::string& path, CloudReadReport* report = nullptr);
 PointCloud ReadXyz(const std::string& path, CloudReadReport* report = nullptr);
 
-/// Writes the points as a PLY vertex list (binary little endian unless `ascii`).
+/// Writes the points as a PLY vertex list (binary little endian unless `ascii`): float x y z,
+/// or, for a cloud with a local origin, double x y z in W (so no millimetre is lost).
 /// @throws LoadError naming the file when it cannot be written.
 void WritePly(const std::string& path, const PointCloud& cloud, bool ascii = false);
 

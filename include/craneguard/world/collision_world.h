@@ -78,6 +78,8 @@ class CollisionWorld {
   std::vector<LinkCloud> clouds_;
   std::vector<ObjectId> object_of_link_;  // model link index → backend object, -1
   ObjectId environment_object_ = -1;
+  // The environment's pose: identity, or the local origin of a georeferenced cloud (X_W_local).
+  Eigen::Isometry3d X_WE_ = Eigen::Isometry3d::Identity();
   std::vector<WatchedPair> pairs_;
   std::vector<PairId> backend_pair_;
   std::vector<PairResult> results_;
