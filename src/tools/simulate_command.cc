@@ -17,6 +17,8 @@
 #include "craneguard/sim/scenario.h"
 #include "run_output.h"
 #include "sweep.h"
+#include "viewer_page.h"
+#include "viewer_run_files.h"
 
 namespace fs = std::filesystem;
 
@@ -36,17 +38,30 @@ struct SimulateArgs {
   std::string sweep_backends = "eobb,eobb_refined";
   std::string csv;
   int sweep_only = -1;
+  std::string shard;
+  std::string records;
   std::string server;
   bool realtime = false;
+  bool no_viewer = false;
 };
 
 void Run(const SimulateArgs& args) {
   Scenario scenario = Scenario::Load(args.scenario);
   if (args.sweep > 0) {
-    RunSweep(scenario, args.sweep, args.seed, args.backend.empty() ? args.sweep_backends : args.backend, args.csv, args.json,
-             args.sweep_only, args.output);
+    SweepOptions sweep;
+    sweep.count = args.sweep;
+    sweep.seed = args.seed;
+    sweep.backends = args.backend.empty() ? args.sweep_backends : args.backend;
+    sweep.csv = args.csv;
+    sweep.records = args.records;
+    sweep.json = args.json;
+    sweep.only = args.sweep_only;
+    sweep.output = args.output;
+    if (!args.shard.empty()) sweep.shard = ShardSpec::Parse(args.shard);
+    RunSweep(scenario, sweep);
     return;
   }
+  if (!args.shard.empty() || !args.records.empty()) throw ArgumentError("--shard and --records: only with --sweep N");
   if (args.no_safety) scenario.controller.safety_layer = false;
   RunOptions options;
   options.avoidance = !args.no_avoidance;
@@ -64,6 +79,8 @@ void Run(const SimulateArgs& args) {
     WriteLogs(run, args.output);
     std::ofstream(args.output + "/summary.json") << summary.dump(2) << "\n";
     if (!args.no_plots) PlotRun(args.output);
+    WriteViewerRunFiles(scenario, run, args.output);
+    if (!args.no_viewer) WriteViewerPage(args.output, ViewerOptionsFromEnvironment());
   }
   if (args.json) {
     std::cout << summary.dump(2) << "\n";
@@ -91,6 +108,7 @@ void Run(const SimulateArgs& args) {
   }
   if (!run.failure.empty()) std::cout << "  " << run.failure << "\n";
   if (!args.output.empty()) std::cout << "  logs, summary.json and plots in " << args.output << "\n";
+  if (!args.output.empty() && !args.no_viewer) std::cout << "  3D viewer: " << args.output << "/viewer.html (craneguard view " << args.output << ")\n";
 }
 
 }  // namespace
@@ -104,6 +122,7 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_flag("--no-avoidance", args->no_avoidance, "Disable collision avoidance (the straight run)");
   cmd->add_flag("--no-safety-layer", args->no_safety, "Run the paper's controller alone");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the PNG plots");
+  cmd->add_flag("--no-viewer", args->no_viewer, "Skip viewer.html (the files it is built from are still written)");
   cmd->add_flag("--json", args->json, "Print the summary as JSON");
   cmd->add_option("--sweep", args->sweep, "Run N seeded variations (safety layer on and off) and print their statistics");
   cmd->add_option("--seed", args->seed, "Seed of the sweep")->capture_default_str();
@@ -112,6 +131,9 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_option("--server", args->server, "host:port of a collision server serving this scenario (craneguard serve)");
   cmd->add_flag("--realtime", args->realtime, "Pace the loop to the control period on the wall clock");
   cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)");
+  cmd->add_option("--shard", args->shard,
+                  "With --sweep: run only slice i of K (i/K, 1-based; variation j is in slice j mod K + 1); merge with merge-sweep");
+  cmd->add_option("--records", args->records, "With --sweep: write every run as mergeable JSON (craneguard merge-sweep)");
   cmd->callback([args] { Run(*args); });
 }
 
