@@ -39,7 +39,28 @@ FilteredScan FilterScan(const Scan& scan, const EnvironmentProcessing& p, const 
 }
 
 PointCloud CloudFromMap(const EnvironmentModel& m, const EnvironmentOptions& o) {
-  return OccupiedVoxelCentres(*m.octree, o.processing.working_area, o.processing.conservative_unknown);
+  return OccupiedVoxelCentres(*m.octree, o.processing.working_area, false);
+}
+
+// Adds the unknown space the processing counts as occupied to the cloud (every cloud source).
+// The map and the cloud live in the cloud's local frame (W unless georeferenced); the working
+// area and the sensor origins are in W, so they are brought into it first.
+void AddUnknownSpace(EnvironmentModel* m, const EnvironmentOptions& o, EnvironmentReport* r) {
+  if (!m->octree || o.processing.unknown_space == UnknownSpace::kOff) return;
+  const Eigen::Isometry3d X_local_W = m->cloud.X_W_local.inverse();
+  std::vector<Eigen::Vector3d> origins_local;
+  origins_local.reserve(m->sensor_origins_W.size());
+  for (const Eigen::Vector3d& p_WO : m->sensor_origins_W) origins_local.push_back(X_local_W * p_WO);
+  const PointCloud extra = UnknownSpaceCentres(*m->octree, AreaInLocal(o.processing.working_area, m->cloud.X_W_local),
+                                               origins_local, o.processing.unknown_space, &m->unknown);
+  if (r) {
+    r->shadow_points = m->unknown.shadow_cells;
+    r->never_observed_cells = m->unknown.never_observed_cells;
+  }
+  if (extra.empty()) return;
+  Eigen::Matrix3Xf all(3, m->cloud.points.cols() + extra.points.cols());
+  all << m->cloud.points, extra.points;
+  m->cloud.points = std::move(all);
 }
 
 }  // namespace
@@ -55,6 +76,7 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
   EnvironmentReport* r = report ? report : &local;
   const FilteredScan filtered = FilterScan(scan, options.processing, crane_points_W, r);
   EnvironmentModel m;
+  m.sensor_origins_W = DistinctOrigins(scan.origins_W);
   if (options.build_octomap || options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels) {
     // The map covers the working area: the region whose contents the crane must avoid.
     const Aabb limit = options.processing.working_area;
@@ -65,6 +87,7 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
   m.cloud = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels
                 ? CloudFromMap(m, options)
                 : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
+  AddUnknownSpace(&m, options, r);
   m.bounds = BoundsInW(m.cloud);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
@@ -93,7 +116,7 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   PointCloud raw;
   if (is_map) {
     m.octree = LoadOctoMap(path);
-    raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), p.conservative_unknown);
+    raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), false);
     r->points_in_file = raw.size();
   } else {
     CloudReadReport read;
@@ -116,13 +139,14 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   if (is_map) {
     m.cloud = kept;  // voxel centres already: nothing to thin
     r->voxelized = true;
+    AddUnknownSpace(&m, options, r);  // a map file has no sensor origins: its whole frontier is shadow
   } else {
     r->voxelized = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels;
     // The map is built in the cloud's local frame (OctoMap's keys reach only ±2¹⁵ cells, far
     // short of georeferenced coordinates); cloud.X_W_local places both in W.
     if (options.build_octomap || r->voxelized) m.octree = OctoMapFromPoints(kept, p.octomap_resolution);
     if (r->voxelized) {
-      PointCloud centres = OccupiedVoxelCentres(*m.octree, AreaInLocal(p.working_area, kept.X_W_local), p.conservative_unknown);
+      PointCloud centres = OccupiedVoxelCentres(*m.octree, AreaInLocal(p.working_area, kept.X_W_local), false);
       centres.X_W_local = kept.X_W_local;
       m.cloud = SelectPoints(centres, InsideBox(centres, p.working_area));
     } else {
@@ -173,18 +197,25 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
                options_.processing.no_return_as_free ? options_.processing.octomap_max_range : 0.0);
     next->octree = tree;
   }
+  next->sensor_origins_W = old->sensor_origins_W;
+  for (const auto& o : DistinctOrigins(scan.origins_W)) next->sensor_origins_W.push_back(o);
+  next->sensor_origins_W = DistinctOrigins(next->sensor_origins_W);
   if (options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree) {
-    next->cloud = OccupiedVoxelCentres(*next->octree, AreaInLocal(options_.processing.working_area, X_W_local),
-                                       options_.processing.conservative_unknown);
+    next->cloud = OccupiedVoxelCentres(*next->octree, AreaInLocal(options_.processing.working_area, X_W_local), false);
   } else {
     const auto& p = filtered.in_area.points.points;
     accumulated_.insert(accumulated_.end(), p.data(), p.data() + 3 * p.cols());
     PointCloud all;
     all.points = Eigen::Map<const Eigen::Matrix3Xf>(accumulated_.data(), 3, static_cast<Eigen::Index>(accumulated_.size() / 3));
     next->cloud = ThinToMinSpacing(all, options_.processing.min_spacing);
+    // Only the thinned points are kept: thinning them with the next scan keeps the spacing, and
+    // repeated merges of the same surfaces no longer grow the memory with every scan.
+    const auto& t = next->cloud.points;
+    accumulated_.assign(t.data(), t.data() + 3 * t.cols());
   }
   next->cloud.X_W_local = X_W_local;
-  next->bounds = Aabb::Of(next->cloud.points);
+  AddUnknownSpace(next.get(), options_, nullptr);
+  next->bounds = BoundsInW(next->cloud);
   next->version = old->version + 1;
   next->built_at_s = SteadySeconds();
   std::atomic_store(&current_, std::shared_ptr<const EnvironmentModel>(std::move(next)));

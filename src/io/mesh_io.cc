@@ -15,7 +15,9 @@
 
 #include <Eigen/Geometry>
 
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 
 namespace craneguard {
 
@@ -68,7 +70,7 @@ std::vector<MeshInstance> CollectInstances(const std::string& path, const aiScen
 }  // namespace
 
 TriangleMesh LoadMesh(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw LoadError(path, "no such mesh file");
+  internal::CheckInputFile(path, internal::kMaxMeshBytes, "a mesh file");
   const std::string ext = LowerExtension(path);
   Assimp::Importer importer;
   // Keep points and lines out of the triangle list; they carry no surface to sample.
@@ -95,8 +97,11 @@ TriangleMesh LoadMesh(const std::string& path) {
     for (unsigned f = 0; f < am->mNumFaces; ++f) nt += am->mFaces[f].mNumIndices == 3 ? 1 : 0;
   }
   if (nt == 0) throw LoadError(path, "mesh has no triangles");
-  if (nv > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw LoadError(path, "mesh has " + std::to_string(nv) + " vertices, more than an int index holds");
+  // Indices are stored as int: more would wrap (and no crane part needs a fraction of it).
+  constexpr std::size_t kMaxMeshElements = 50'000'000;
+  if (nv > kMaxMeshElements || nt > kMaxMeshElements)
+    throw LoadError(path, "mesh has " + std::to_string(nv) + " vertices and " + std::to_string(nt) + " triangles, more than the " +
+                              std::to_string(kMaxMeshElements) + " a mesh may have");
   mesh.vertices.resize(3, static_cast<Eigen::Index>(nv));
   mesh.triangles.resize(3, static_cast<Eigen::Index>(nt));
   Eigen::Index v0 = 0, t = 0;
@@ -112,6 +117,10 @@ TriangleMesh LoadMesh(const std::string& path) {
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
       if (face.mNumIndices != 3) continue;
+      for (int k = 0; k < 3; ++k)
+        if (face.mIndices[k] >= am->mNumVertices)
+          throw LoadError(path, "mesh face " + std::to_string(f) + " names vertex " + std::to_string(face.mIndices[k]) + " of " +
+                                    std::to_string(am->mNumVertices));
       const int a = static_cast<int>(v0 + face.mIndices[0]), b = static_cast<int>(v0 + face.mIndices[1]),
                 c = static_cast<int>(v0 + face.mIndices[2]);
       if (mirrored) mesh.triangles.col(t++) << a, c, b;
@@ -124,8 +133,8 @@ TriangleMesh LoadMesh(const std::string& path) {
 }
 
 void WriteStl(const std::string& path, const TriangleMesh& mesh) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw LoadError(path, "cannot open for writing");
+  AtomicOutput file(path);
+  std::ostream& out = file.stream();
   char header[80] = "craneguard binary STL, meters";
   out.write(header, 80);
   const uint32_t n = static_cast<uint32_t>(mesh.num_triangles());
@@ -146,7 +155,7 @@ void WriteStl(const std::string& path, const TriangleMesh& mesh) {
     const uint16_t attr = 0;
     out.write(reinterpret_cast<const char*>(&attr), 2);
   }
-  if (!out) throw LoadError(path, "write failed");
+  file.Commit();
 }
 
 }  // namespace craneguard

@@ -9,13 +9,16 @@ add_executable(craneguard_cli
   sweep.cc
   sweep_records.cc
   merge_sweep_command.cc
+  hydraulics_sweep.cc
   bench_command.cc
+  nanoflann_baseline.cc
   serve_command.cc
   client_commands.cc
   run_output.cc
   time_stats.cc
   object_loading.cc
   data_paths.cc
+  error_format.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)

@@ -2,10 +2,12 @@
 // scene, filtered into the environment cloud; or, with --input, the same filters on a real scan.
 
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 
 #include "commands.h"
+#include "option_ranges.h"
 #include "json_util.h"
 #include "progress.h"
 #include "craneguard/environment/scan_progress.h"
@@ -74,6 +76,11 @@ void AddCrane(const ScanArgs& args, TriangleMesh* world_W, PointCloud* crane_poi
 
 void Run(const ScanArgs& args) {
   const double start = SteadySeconds();
+  // Every output is checked before any is written: a bad --octomap must not leave -o replaced.
+  if (!args.octomap.empty()) {
+    const std::string ext = std::filesystem::path(args.octomap).extension().string();
+    if (ext != ".bt" && ext != ".ot") throw LoadError(args.octomap, "unknown OctoMap extension '" + ext + "' (expected .bt or .ot)");
+  }
   EnvironmentOptions options;
   Scene scene;
   if (!args.scene.empty()) {
@@ -89,7 +96,7 @@ void Run(const ScanArgs& args) {
     options.processing.octomap_resolution = args.resolution;
   }
   if (args.spacing >= 0) options.processing.min_spacing = args.spacing;
-  if (args.conservative) options.processing.conservative_unknown = true;
+  if (args.conservative) options.processing.unknown_space = UnknownSpace::kAll;
   options.cloud_source = args.voxels ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan;
   options.build_octomap = !args.octomap.empty() || args.voxels;
 
@@ -145,6 +152,8 @@ void Run(const ScanArgs& args) {
     j["working_area"] = bounded ? nlohmann::json{{"min", Vec3(area.min)}, {"max", Vec3(area.max)}} : nlohmann::json(nullptr);
     j["min_spacing"] = report.voxelized ? nlohmann::json(nullptr) : nlohmann::json(options.processing.min_spacing);
     j["cloud"] = report.voxelized ? "occupied voxels" : "filtered scan";
+    j["shadow_points"] = report.shadow_points;
+    j["never_observed_cells"] = report.never_observed_cells;
     j["bounds_min"] = Vec3(lo);
     j["bounds_max"] = Vec3(hi);
     j["octomap_resolution"] = env.octree ? nlohmann::json(report.map_resolution) : nlohmann::json(nullptr);
@@ -167,6 +176,8 @@ void Run(const ScanArgs& args) {
   std::cout << ", " << report.self_filtered << " self-filtered, " << report.thinned << " thinned";
   if (!report.voxelized) std::cout << " to " << options.processing.min_spacing << " m spacing";
   std::cout << "\n"
+            << "unknown space: " << report.shadow_points << " shadow cells filled, " << report.never_observed_cells
+            << " never-observed frontier cells left free\n"
             << "bounds [" << lo.transpose() << "] .. [" << hi.transpose() << "] m\n";
   if (env.octree) std::cout << "octomap " << env.octree->getNumLeafNodes() << " leaves at " << report.map_resolution << " m\n";
   std::cout << "time " << seconds << " s (filtering and map " << report.seconds << " s)\n";
@@ -183,20 +194,22 @@ void AddScanCommand(CLI::App* app) {
                   "(nothing is cropped unless a scene or --area gives a working area)");
   cmd->add_option("-o,--output", args->output, "Environment cloud (.ply)");
   cmd->add_option("--octomap", args->octomap, "OctoMap to write (.bt or .ot)");
-  cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)");
-  cmd->add_option("--spacing", args->spacing, "Minimum point spacing, m (overrides the scene)");
+  cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)")->check(Within(0.005, 10));
+  cmd->add_option("--spacing", args->spacing, "Minimum point spacing, m (overrides the scene)")->check(Within(0, 10));
   cmd->add_flag("--voxels", args->voxels, "Use occupied voxel centres as the environment cloud");
   cmd->add_flag("--conservative", args->conservative, "Treat unknown voxels bordering free space as occupied");
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_option("--crane", args->crane, "Put this crane (URDF) in the scene and filter its own points out");
-  cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4");
+  cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4")->check(Within(-1e3, 1e3));
   cmd->add_option("--area", args->area,
                   "Working area XMIN YMIN ZMIN XMAX YMAX ZMAX, m: points outside are cropped (default: the scene's; "
                   "with --input and no scene, nothing is cropped)")
-      ->expected(6);
+      ->expected(6)
+      ->check(Within(-1e8, 1e8));
   cmd->add_option("--units", args->units,
                   "Meters per unit of the --input file, e.g. 0.001 for millimetres (default: the format's own: 3DTK .3d "
-                  "centimetres, everything else meters)");
+                  "centimetres, everything else meters)")
+      ->check(Within(1e-6, 1e6));
   cmd->callback([args] { Run(*args); });
 }
 

@@ -9,9 +9,11 @@
 #include <iostream>
 
 #include "commands.h"
+#include "option_ranges.h"
 #include "json_util.h"
 #include "object_loading.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/server/protocol.h"
 #include "craneguard/sim/scenario.h"
@@ -41,6 +43,7 @@ struct SimulateArgs {
   std::string shard;
   std::string records;
   std::string server;
+  std::string server_key;
   bool realtime = false;
   bool no_viewer = false;
 };
@@ -67,6 +70,7 @@ void Run(const SimulateArgs& args) {
   options.avoidance = !args.no_avoidance;
   options.backend = args.backend;
   options.server = args.server;
+  options.server_key = args.server_key;
   options.realtime = args.realtime;
   const RunResult run = RunScenario(scenario, options);
   nlohmann::json summary = Summary(scenario, run);
@@ -77,7 +81,7 @@ void Run(const SimulateArgs& args) {
     fs::create_directories(args.output, ec);
     if (ec) throw LoadError(args.output, "cannot create the run folder: " + ec.message());
     WriteLogs(run, args.output);
-    std::ofstream(args.output + "/summary.json") << summary.dump(2) << "\n";
+    WriteFileAtomically(args.output + "/summary.json", [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
     if (!args.no_plots) PlotRun(args.output);
     WriteViewerRunFiles(scenario, run, args.output);
     if (!args.no_viewer) WriteViewerPage(args.output, ViewerOptionsFromEnvironment());
@@ -94,8 +98,18 @@ void Run(const SimulateArgs& args) {
     if (goal["time_s"].is_number()) std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s";
     std::cout << "\n";
   }
-  std::cout << std::fixed << std::setprecision(3) << "  judge: " << (run.collided ? "COLLISION" : "collision-free")
-            << ", minimum clearance " << run.judge_min_clearance << " m\n"
+  std::cout << std::fixed << std::setprecision(3) << "  judge (every " << scenario.actuators.step * 1000 << " ms step, signed, link-link too): "
+            << (run.collided ? "COLLISION" : "collision-free") << ", minimum clearance " << run.judge_min_clearance << " m ("
+            << run.judge.min_clearance_pair << " at " << run.judge.min_clearance_time << " s)";
+  if (run.collided)
+    std::cout << ", deepest penetration " << run.judge.deepest_penetration << " m (" << run.judge.deepest_penetration_pair << " at "
+              << run.judge.deepest_penetration_time << " s, " << run.judge.steps_in_contact << " steps in contact)";
+  std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
+            << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
+            << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "
+            << run.safety_stop_cycles << " safety stops, " << run.accel_limit_breaks << " over the TCP acceleration limit)\n"
+            << "  unknown space: " << run.environment.unknown.shadow_cells << " shadow cells filled, "
+            << run.environment.unknown.never_observed_cells << " never-observed frontier cells left free\n"
             << "  TCP path " << run.path_length << " m in " << run.cycles << " cycles\n"
             << std::setprecision(1) << "  query us: median " << summary["query_us"]["median"].get<double>() << ", p99 "
             << summary["query_us"]["p99"].get<double>() << ", max " << summary["query_us"]["max"].get<double>() << "\n"
@@ -124,13 +138,14 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the PNG plots");
   cmd->add_flag("--no-viewer", args->no_viewer, "Skip viewer.html (the files it is built from are still written)");
   cmd->add_flag("--json", args->json, "Print the summary as JSON");
-  cmd->add_option("--sweep", args->sweep, "Run N seeded variations (safety layer on and off) and print their statistics");
+  cmd->add_option("--sweep", args->sweep, "Run N seeded variations (safety layer on and off) and print their statistics")->check(Within(1, 100'000));
   cmd->add_option("--seed", args->seed, "Seed of the sweep")->capture_default_str();
   cmd->add_option("--sweep-backends", args->sweep_backends, "Backends the sweep alternates")->capture_default_str();
   cmd->add_option("--csv", args->csv, "With --sweep: one row per run");
   cmd->add_option("--server", args->server, "host:port of a collision server serving this scenario (craneguard serve)");
+  cmd->add_option("--server-key", args->server_key, "This client's key file for --server (e.g. configs/demo_keys/crane.key)");
   cmd->add_flag("--realtime", args->realtime, "Pace the loop to the control period on the wall clock");
-  cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)");
+  cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)")->check(Within(0, 100'000));
   cmd->add_option("--shard", args->shard,
                   "With --sweep: run only slice i of K (i/K, 1-based; variation j is in slice j mod K + 1); merge with merge-sweep");
   cmd->add_option("--records", args->records, "With --sweep: write every run as mergeable JSON (craneguard merge-sweep)");

@@ -15,6 +15,7 @@
 #include "viewer_page.h"
 #include "viewer_run_files.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 
 namespace craneguard::tools {
 namespace {
@@ -111,7 +112,7 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
         const std::string dir = output + "/" + (variants[v].safety_layer ? "safety" : "paper_only");
         std::filesystem::create_directories(dir);
         WriteLogs(run, dir);
-        std::ofstream(dir + "/summary.json") << Summary(s, run).dump(2) << "\n";
+        WriteFileAtomically(dir + "/summary.json", [&](std::ostream& out) { out << Summary(s, run).dump(2) << "\n"; });
         PlotRun(dir);
         WriteViewerRunFiles(s, run, dir);
         WriteViewerPage(dir, ViewerOptionsFromEnvironment());
@@ -126,17 +127,13 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
   progress.Finish();
   meta.redrawn_infeasible_goals = redrawn;
   if (!opt.csv.empty()) {
-    std::ofstream csv(opt.csv);
-    csv << SweepCsvHeader();
-    for (const auto& r : records) csv << SweepCsvRow(r);
-    csv.close();
-    if (!csv) throw LoadError(opt.csv, "cannot write the CSV");
+    WriteFileAtomically(opt.csv, [&](std::ostream& csv) {
+      csv << SweepCsvHeader();
+      for (const auto& r : records) csv << SweepCsvRow(r);
+    });
   }
   if (!opt.records.empty()) {
-    std::ofstream out(opt.records);
-    out << SweepDocument(meta, opt.shard, records).dump(1) << "\n";
-    out.close();
-    if (!out) throw LoadError(opt.records, "cannot write the sweep records");
+    WriteFileAtomically(opt.records, [&](std::ostream& out) { out << SweepDocument(meta, opt.shard, records).dump(1) << "\n"; });
   }
   const nlohmann::json table = SweepTable(meta, records);
   if (opt.json) {

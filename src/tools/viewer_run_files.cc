@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/kinematics/kinematics.h"
@@ -26,17 +27,6 @@ std::string SafeFileName(const std::string& name, int index) {
   std::string out;
   for (char c : name) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-') ? c : '_';
   return std::to_string(index) + "_" + out;
-}
-
-std::ofstream OpenForWriting(const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw LoadError(path, "cannot write the file");
-  return f;
-}
-
-void CheckWritten(std::ofstream& f, const std::string& path) {
-  f.flush();
-  if (!f) throw LoadError(path, "writing failed (disk full?)");
 }
 
 }  // namespace
@@ -82,7 +72,8 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
 
   // Poses from the logged joint vectors through the same forward kinematics the run used.
   const std::string poses_path = dir + "/link_poses.csv";
-  std::ofstream poses = OpenForWriting(poses_path);
+  AtomicOutput poses_out(poses_path);  // renamed into place when complete
+  std::ostream& poses = poses_out.stream();
   poses << "t";
   for (const auto& link : model.links())
     for (const char* c : {"x", "y", "z", "qw", "qx", "qy", "qz"}) poses << "," << link.name << "." << c;
@@ -99,10 +90,11 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
     }
     poses << "\n";
   }
-  CheckWritten(poses, poses_path);
+  poses_out.Commit();
 
   const std::string closest_path = dir + "/closest_points.csv";
-  std::ofstream closest = OpenForWriting(closest_path);
+  AtomicOutput closest_out(closest_path);  // renamed into place when complete
+  std::ostream& closest = closest_out.stream();
   closest << "t,pair,distance_m,ca_x,ca_y,ca_z,cb_x,cb_y,cb_z\n" << std::setprecision(7);
   for (const auto& c : run.log)
     for (std::size_t i = 0; i < c.pair_distance.size() && i < c.pair_p_WCa.size() && i < run.pair_names.size(); ++i) {
@@ -112,14 +104,15 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
       closest << std::setprecision(9) << c.t << std::setprecision(7) << "," << run.pair_names[i] << "," << c.pair_distance[i] << "," << a.x() << "," << a.y() << "," << a.z() << ","
               << b.x() << "," << b.y() << "," << b.z() << "\n";
     }
-  CheckWritten(closest, closest_path);
+  closest_out.Commit();
 
   if (run.environment.octree) SaveOctoMap(*run.environment.octree, dir + "/environment.bt");
 
   const std::string info_path = dir + "/run.json";
-  std::ofstream info_file = OpenForWriting(info_path);
+  AtomicOutput info_file_out(info_path);  // renamed into place when complete
+  std::ostream& info_file = info_file_out.stream();
   info_file << info.dump(2) << "\n";
-  CheckWritten(info_file, info_path);
+  info_file_out.Commit();
 }
 
 }  // namespace craneguard::tools

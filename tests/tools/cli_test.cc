@@ -101,8 +101,11 @@ TEST(ScanCommand, SimulatesThePaperSceneAndWritesCloudAndMap) {
   const auto j = RunJson("scan " + test::SourcePath("models/scenes/paper.yaml") + " -o " + dir + "/env.ply --octomap " +
                          dir + "/env.bt --json");
   EXPECT_GT(j["raw_points"].get<int>(), j["points"].get<int>());
-  EXPECT_GE(j["points"].get<int>(), 5000);
-  EXPECT_LE(j["points"].get<int>(), 6000);
+  // The thinned scan is the paper's ~5500 points; the default shadow mode adds the unseen cells.
+  const int shadow = j["shadow_points"].get<int>();
+  EXPECT_GT(shadow, 0);
+  EXPECT_GE(j["points"].get<int>() - shadow, 5000);
+  EXPECT_LE(j["points"].get<int>() - shadow, 6000);
   EXPECT_EQ(j["bounds_min"].size(), 3u);
   EXPECT_EQ(j["bounds_max"].size(), 3u);
   EXPECT_GT(j["seconds"].get<double>(), 0.0);
@@ -166,7 +169,7 @@ TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
   for (const Case& c : {Case{"model-info " + dir + "/absent.urdf", "absent.urdf"},
                         Case{"model-info " + dir + "/broken.urdf", "broken.urdf:1"},
                         Case{"sample " + dir + "/empty.obj", "empty.obj"},
-                        Case{"sample " + test::CraneUrdf() + " -n 0", "-n 0"},
+                        Case{"sample " + test::CraneUrdf() + " -n 0", "--points"},
                         Case{"sample " + test::CraneUrdf() + " --link nope", "nope"},
                         Case{"scan " + dir + "/absent.yaml", "absent.yaml"},
                         Case{"scan --input " + dir + "/short.ply", "short.ply"}}) {

@@ -3,11 +3,18 @@
 /// Point cloud files: PLY (ascii, binary little/big endian), PCD (ascii, binary,
 /// binary_compressed; any field layout containing x y z; organized clouds) and XYZ text.
 
+#include <cstddef>
 #include <string>
 
 #include "craneguard/geometry/point_cloud.h"
 
 namespace craneguard {
+
+/// Limits every reader checks (with overflow-safe arithmetic, against the bytes present) before
+/// it allocates anything: a header that declares more is an error naming the file.
+inline constexpr std::size_t kMaxCloudPoints = 100'000'000;                  ///< 2.4 GB of double xyz while reading
+inline constexpr std::size_t kMaxCloudFileBytes = std::size_t{8} << 30;     ///< 8 GiB
+inline constexpr std::size_t kMaxPcdFieldCount = 65'536;                     ///< PCD COUNT per field, and fields
 
 struct CloudReadOptions {
   /// Meters per file unit; 0: the format's own (3DTK .3d: centimetres, 0.01; the rest meters).
@@ -19,8 +26,9 @@ struct CloudReadOptions {
 /// the origin (georeferenced) comes back relative to a local origin (PointCloud::X_W_local).
 /// Points with a non-finite coordinate (organized PCD clouds use NaN for "no return") are
 /// dropped and counted in `report`.
-/// @throws LoadError naming the file (and line, where it has one) when it is missing, has an
-///         unknown extension, a malformed header, no x/y/z fields, or a truncated body.
+/// @throws LoadError naming the file (and line, where it has one) when it is missing, not a
+///         regular file, has an unknown extension, a malformed header, no x/y/z fields, counts
+///         beyond the limits above or the bytes present, or a truncated body.
 /// @throws ArgumentError for a negative or non-finite unit.
 PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report = nullptr, const CloudReadOptions& options = {});
 
@@ -32,5 +40,10 @@ PointCloud ReadXyz(const std::string& path, CloudReadReport* report = nullptr);
 /// or, for a cloud with a local origin, double x y z in W (so no millimetre is lost).
 /// @throws LoadError naming the file when it cannot be written.
 void WritePly(const std::string& path, const PointCloud& cloud, bool ascii = false);
+
+/// Writes the points as a PCD v0.7 file with float fields x y z (DATA binary unless `ascii`),
+/// unorganized (HEIGHT 1), VIEWPOINT identity. Atomic, as every writer.
+/// @throws LoadError naming the file when it cannot be written.
+void WritePcd(const std::string& path, const PointCloud& cloud, bool ascii = false);
 
 }  // namespace craneguard
