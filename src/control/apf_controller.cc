@@ -134,6 +134,40 @@ bool ApfController::StopStep(Eigen::Ref<Eigen::VectorXd> q_dot_command) noexcept
   return stop_fraction_ == 0.0;
 }
 
+template <typename Limit>
+void ApfController::GovernAcceleration(const PointJacobian& J_G, Limit&& limit, JointVector* q_dot, ApfStepInfo* out) noexcept {
+  const double most = params_.p_ddot_max * params_.control_period;  // m/s of TCP velocity change per cycle
+  const Eigen::Vector3d d1 = J_G * (*q_dot - q_dot_last_);
+  if (!(d1.norm() > 1.01 * most)) return;
+  // The filter found no gentle stop from its own command: braking harder is what keeps it safe.
+  if (out->filter.hard_brake || out->filter.safety_stop) {
+    out->acceleration_needed_for_safety = true;
+    return;
+  }
+  // b: the last command one step down its own backup ramp (the TCP slowing at p_ddot_max). The
+  // previous cycle verified exactly that stop, so b keeps the constraints up to what the new
+  // measurement adds, and it is within the limit by construction.
+  const double last_speed = (J_G * q_dot_last_).norm();
+  const JointVector b = last_speed > most ? JointVector(q_dot_last_ * (1.0 - most / last_speed)) : JointVector(JointVector::Zero(q_dot_last_.size()));
+  const Eigen::Vector3d d0 = J_G * (b - q_dot_last_);
+  // The largest λ ∈ [0, 1] with |d0 + λ(d1 − d0)| ≤ most: the constraints are close to linear in
+  // the command, so the blend of two admissible commands is admissible (checked below).
+  const Eigen::Vector3d e = d1 - d0;
+  const double A = e.squaredNorm(), B = 2.0 * d0.dot(e), C = d0.squaredNorm() - most * most;
+  double lambda = 0;
+  if (A > 1e-18) lambda = std::clamp((-B + std::sqrt(std::max(0.0, B * B - 4 * A * C))) / (2 * A), 0.0, 1.0);
+  for (const double l : {lambda, 0.0}) {
+    JointVector c = l * *q_dot + (1.0 - l) * b;
+    limit(&c);
+    if ((J_G * (c - q_dot_last_)).norm() > 1.01 * most || !filter_.Admissible(c, J_G)) continue;
+    *q_dot = c;
+    out->acceleration_governed = true;
+    p_dot_last_ = J_G * c;  // the APF's ramp continues from what is commanded
+    return;
+  }
+  out->acceleration_needed_for_safety = true;
+}
+
 void ApfController::Step(const KinematicsData& kin, const std::vector<WatchedPair>& pairs, const std::vector<PairResult>& results,
                          const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& p_WGd, bool avoidance,
                          Eigen::Ref<Eigen::VectorXd> q_dot_command, ApfStepInfo* info) noexcept {
@@ -220,6 +254,7 @@ void ApfController::Step(const KinematicsData& kin, const std::vector<WatchedPai
     // The TCP ramp continues from what is really commanded, so the APF does not pull back to
     // its own wish in one jump after the filter changed the TCP velocity.
     if (out.filter.task_altered) p_dot_last_ = J_G * q_dot;
+    if (params_.p_ddot_max > 0) GovernAcceleration(J_G, limit, &q_dot, &out);
   } else {
     limit(&q_dot);
   }

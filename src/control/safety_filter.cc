@@ -336,6 +336,15 @@ void SafetyFilter::Solve(const FilterJacobian& J_G, const FilterMatrix& N, Filte
   *q_dot = c;
 }
 
+bool SafetyFilter::Admissible(const FilterVector& c, const FilterJacobian& J_G) noexcept {
+  if (c.size() != n_ || !c.allFinite()) return false;
+  std::array<double, kMaxConstraints> e{};
+  double corner_excess = 0;
+  last_tcp_command_speed_ = (J_G * c).norm();
+  const double worst = Violations(c, RampTime(c, J_G), &e, &corner_excess);
+  return worst <= 10 * kTolerance && corner_excess <= 10 * kTolerance;
+}
+
 bool SafetyFilter::Satisfied(const FilterVector& c, const FilterJacobian& J_G) noexcept {
   std::array<double, kMaxConstraints> e{};
   double corner_excess = 0;

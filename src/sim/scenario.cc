@@ -213,6 +213,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (flags == 0) {
         run.filter_cycles += info.filter.changed;
         run.task_altered_cycles += info.filter.task_altered;
+        run.accel_governed_cycles += info.acceleration_governed;
         run.hard_brake_cycles += info.filter.hard_brake;
         run.safety_stop_cycles += info.filter.safety_stop;
         run.peak_commanded_tcp_acceleration = std::max(run.peak_commanded_tcp_acceleration, info.commanded_tcp_acceleration);

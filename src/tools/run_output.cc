@@ -51,6 +51,7 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"hard_brake_cycles", run.hard_brake_cycles},
                         {"safety_stop_cycles", run.safety_stop_cycles},
                         {"accel_limit_breaks", run.accel_limit_breaks},
+                        {"accel_governed_cycles", run.accel_governed_cycles},
                         {"peak_commanded_tcp_acceleration_m_s2", run.peak_commanded_tcp_acceleration},
                         {"min_clearance_m", std::isfinite(run.min_backend_clearance) ? nlohmann::json(run.min_backend_clearance) : nlohmann::json(nullptr)}};
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},

@@ -15,6 +15,19 @@ namespace {
 
 std::string PaperScenario() { return test::SourcePath("scenarios/paper.yaml"); }
 
+// The safety filter's corrections stay inside the TCP acceleration limit they enforce, except on
+// the cycles where braking harder is what keeps the crane safe (the filter's hard backup or a
+// safety stop), and a few where no smoother command is admitted. Before the acceleration
+// governor 504 of the paper run's 1145 corrected cycles broke the limit (44 %); now 72 of 1418.
+void ExpectWithinTheAccelerationLimit(const RunResult& run, const std::string& what) {
+  ASSERT_GT(run.filter_cycles, 0) << what;
+  EXPECT_LT(run.accel_limit_breaks, run.filter_cycles / 10) << what << ": " << run.accel_limit_breaks << " of " << run.filter_cycles
+                                                            << " corrected cycles over the TCP acceleration limit";
+  EXPECT_LE(run.accel_limit_breaks, 2 * (run.hard_brake_cycles + run.safety_stop_cycles) + 20)
+      << what << ": most breaks must be cycles the filter braked hard or stopped on";
+  EXPECT_GT(run.accel_governed_cycles, 0) << what;
+}
+
 TEST(PaperScenario, ReachesBothGoalsWithoutTouchingTheObstacle) {
   const Scenario s = Scenario::Load(PaperScenario());
   RunOptions options;
@@ -25,6 +38,7 @@ TEST(PaperScenario, ReachesBothGoalsWithoutTouchingTheObstacle) {
   EXPECT_TRUE(run.goals[1].reached);
   EXPECT_FALSE(run.collided);
   EXPECT_GT(run.judge_min_clearance, 0.0);
+  ExpectWithinTheAccelerationLimit(run, "paper");
 }
 
 TEST(PaperScenario, WithoutAvoidanceTheStraightRunCollides) {
@@ -75,6 +89,7 @@ TEST(SecondCrane, Patu655ReachesBothGoalsAroundTheLogStackWithoutTouchingIt) {
   EXPECT_TRUE(run.goals[1].reached) << run.failure;
   EXPECT_FALSE(run.collided);
   EXPECT_GT(run.judge_min_clearance, 0.0);
+  ExpectWithinTheAccelerationLimit(run, "patu655");
 }
 
 TEST(SecondCrane, Patu655WithoutAvoidanceHitsTheLogStack) {

@@ -58,6 +58,12 @@ struct ApfStepInfo {
   double swing_amplitude = 0;  ///< rad, the grabber's swing bound from its energy
   SafetyFilterInfo filter;    ///< what the safety filter did
   double commanded_tcp_acceleration = 0;  ///< m/s², |J_G(q̇ − q̇_last)|/T of the command
+  /// The filtered command changed the TCP velocity faster than p_ddot_max; a blend towards the
+  /// last command's own backup step, checked by the filter, brought it back within the limit.
+  bool acceleration_governed = false;
+  /// The filtered command breaks p_ddot_max and no smoother command keeps the constraints: the
+  /// limit is broken to stay safe (counted by the simulator as an acceleration-limit break).
+  bool acceleration_needed_for_safety = false;
   bool velocity_scaled = false;
   bool safety_stop = false;  ///< the constraints could not all be met: the task was dropped this cycle
 };
@@ -105,11 +111,17 @@ class ApfController {
   bool StopStep(Eigen::Ref<Eigen::VectorXd> q_dot_command) noexcept;
 
   const ApfParams& params() const { return params_; }
+
   const SafetyFilter& filter() const { return filter_; }
   /// True for links at or below the TCP (their avoidance points are end-effector points, eq. 6).
   bool is_end_effector_link(int link) const { return end_effector_[static_cast<std::size_t>(link)]; }
 
  private:
+  /// Brings the filtered command's TCP acceleration within p_ddot_max when a command that the
+  /// filter admits exists (docs/safety_filter.md, "Staying inside the acceleration limit").
+  template <typename Limit>
+  void GovernAcceleration(const PointJacobian& J_G, Limit&& limit, JointVector* q_dot, ApfStepInfo* out) noexcept;
+
   const RobotModel* model_;
   ApfParams params_;
   std::vector<bool> end_effector_;

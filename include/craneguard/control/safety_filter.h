@@ -83,6 +83,11 @@ class SafetyFilter {
     if (!q_dot->allFinite()) q_dot->setZero();
   }
 
+  /// After Filter (the same cycle's constraints): true when `c`, sent now and followed by the
+  /// gentle backup ramp, keeps every constraint. The controller uses it to check a smoother
+  /// command before it prefers it. RT-safe.
+  bool Admissible(const FilterVector& c, const FilterJacobian& J_G) noexcept;
+
   /// Every command actually sent (filtered or not, e.g. a stop ramp) must be recorded, once per
   /// control period: the filter's actuator model follows the crane with it. RT-safe.
   void Commit(const Eigen::Ref<const Eigen::VectorXd>& u) noexcept;

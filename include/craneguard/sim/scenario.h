@@ -109,6 +109,7 @@ struct RunResult {
   int hard_brake_cycles = 0;           ///< cycles relying on braking at the hydraulic limit (TCP acceleration limit broken)
   int safety_stop_cycles = 0;          ///< cycles the filter dropped the task and only backed away
   int accel_limit_breaks = 0;          ///< cycles whose commanded TCP acceleration exceeded p_ddot_max
+  int accel_governed_cycles = 0;       ///< cycles a smoother admissible command replaced the filter's (within p_ddot_max)
   double peak_commanded_tcp_acceleration = 0;  ///< m/s²
   double path_length = 0;              ///< m of TCP travel
   int cycles = 0;
