@@ -14,7 +14,6 @@ namespace {
 PointCloud Sample(const TriangleMesh& mesh, int n) {
   SamplerOptions o;
   o.num_points = n;
-  o.check_points = 1000;
   return SampleSurface(mesh, o).cloud;
 }
 

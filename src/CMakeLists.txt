@@ -7,6 +7,7 @@ add_library(craneguard SHARED
   model/package_resolver.cc
   model/urdf_loader.cc
   model/surface_sampler.cc
+  model/covering_radius.cc
   kinematics/kinematics.cc
   kinematics/inverse_kinematics.cc
   geometry/box.cc
@@ -15,6 +16,7 @@ add_library(craneguard SHARED
   distance/backend_registry.cc
   distance/closest_pair.cc
   distance/distance_backend.cc
+  distance/clearance_bound.cc
   common/yaml_reader.cc
   environment/scene.cc
   environment/scanner_simulation.cc

@@ -53,3 +53,8 @@ set_tests_properties(c_api_example.in_process PROPERTIES PASS_REGULAR_EXPRESSION
 add_test(NAME examples.against_server COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/run_examples_against_server.sh
   $<TARGET_FILE:craneguard_cli> $<TARGET_FILE:c_api_example> $<TARGET_FILE:client_example> ${PROJECT_SOURCE_DIR})
 set_tests_properties(examples.against_server PROPERTIES TIMEOUT 180)
+craneguard_test(covering_radius_test model/covering_radius_test.cc)
+craneguard_test(clearance_bound_test world/clearance_bound_test.cc)
+add_dependencies(clearance_bound_test craneguard_backend_brute craneguard_backend_fcl)
+craneguard_test(certify_test tools/certify_test.cc)
+add_dependencies(certify_test craneguard_cli craneguard_backend_eobb craneguard_backend_brute craneguard_backend_fcl)

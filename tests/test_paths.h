@@ -2,6 +2,7 @@
 // Paths the tests use: the source tree, the bundled crane, and the third-party test data in
 // ../shared/testdata (tests that need it skip when it is absent).
 
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -11,7 +12,11 @@ namespace craneguard::test {
 
 inline std::string SourcePath(const std::string& rel) { return std::string(CRANEGUARD_SOURCE_DIR) + "/" + rel; }
 inline std::string CraneUrdf() { return SourcePath("models/hiab_xs033/crane.urdf"); }
-inline std::string TestData(const std::string& rel) { return SourcePath("../shared/testdata/" + rel); }
+// CRANEGUARD_TESTDATA overrides the folder (a git worktree elsewhere than beside ../shared).
+inline std::string TestData(const std::string& rel) {
+  const char* dir = std::getenv("CRANEGUARD_TESTDATA");
+  return (dir && *dir ? std::string(dir) + "/" : SourcePath("../shared/testdata/")) + rel;
+}
 inline std::string Ur5Root() { return TestData("robots/ur5/example-robot-data"); }
 inline std::string Ur5Urdf() { return Ur5Root() + "/robots/ur_description/urdf/ur5_robot.urdf"; }
 

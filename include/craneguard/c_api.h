@@ -41,6 +41,7 @@ typedef enum cg_result {
 #define CG_FLAG_BACKEND_ERROR 0x10u
 #define CG_FLAG_INVALID_JOINTS 0x20u
 #define CG_FLAG_NO_JOINTS 0x40u
+#define CG_FLAG_CLEARANCE_LOW 0x80u /* a pair's certified clearance lower bound < limits.min_clearance */
 #define CG_FLAG_LOST_SERVER 0x10000u
 
 typedef enum cg_pair_status {
@@ -58,7 +59,18 @@ typedef struct cg_pair_result {
   double p_WCa[3];   /* closest point on the pair's first object (a crane link), W */
   double p_WCb[3];   /* closest point on the second object, W */
   double nhat_BA_W[3]; /* unit vector from Cb to Ca */
+  /* m: certified lower bound on the true clearance (distance, or the margin beyond it, minus
+     the terms below); may be negative (contact not ruled out); NaN when nothing was computed */
+  double clearance_lower_bound;
+  uint32_t clearance_terms; /* CG_TERM_* bits: what the bound subtracted */
 } cg_pair_result;
+
+/* Terms of cg_pair_result.clearance_lower_bound; the same bits as the wire protocol's. */
+#define CG_TERM_COVERING_A 0x1u  /* the crane link's proven sampling covering radius */
+#define CG_TERM_COVERING_B 0x2u  /* the other link's (self pairs) */
+#define CG_TERM_ENV_SPACING 0x4u /* the scan's thinning spacing */
+#define CG_TERM_ENV_VOXEL 0x8u   /* the voxel half-diagonal of an OctoMap-derived cloud */
+#define CG_TERM_ENV_NOISE 0x10u  /* the scanner's range noise at 4 sigma */
 
 typedef struct cg_report {
   uint32_t flags;               /* CG_FLAG_* bits; 0 = the distances are good */

@@ -88,6 +88,8 @@ void FillReport(const std::vector<PairResult>& results, uint32_t flags, double q
     out.status = static_cast<int>(r.status);
     out.disagreement = 0;
     out.distance = r.distance;
+    out.clearance_lower_bound = r.clearance_lower_bound_m;
+    out.clearance_terms = r.clearance_terms;
     for (int k = 0; k < 3; ++k) {
       out.p_WCa[k] = r.p_WCa[k];
       out.p_WCb[k] = r.p_WCb[k];
@@ -110,6 +112,8 @@ void FillReport(const protocol::DistanceReport& in, double round_trip, cg_report
     out.status = r.status;
     out.disagreement = r.flags & 1;
     out.distance = r.distance;
+    out.clearance_lower_bound = r.clearance_lower_bound;
+    out.clearance_terms = r.clearance_terms;
     for (int k = 0; k < 3; ++k) {
       out.p_WCa[k] = r.p_WCa[static_cast<std::size_t>(k)];
       out.p_WCb[k] = r.p_WCb[static_cast<std::size_t>(k)];
@@ -172,7 +176,7 @@ cg_result cg_world_create(const char* scenario_yaml, cg_world** world) {
     const Scene scene = LoadScene(w->scenario.scene);
     w->environment = BuildScenarioEnvironment(w->scenario, scene);
     w->world = std::make_unique<CollisionWorld>(w->model, w->scenario.collision,
-                                                ObjectGeometry{"environment", w->environment.cloud, nullptr, w->environment.octree},
+                                                ObjectGeometry{"environment", w->environment.cloud, nullptr, w->environment.octree, w->environment.bound.Total()},
                                                 CreateBackend(w->scenario.distance));
     w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller);
     w->q_start = ScenarioStartConfiguration(w->scenario, w->model);

@@ -61,6 +61,8 @@ uint32_t RemoteWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q, double 
     const protocol::PairRecord& rec = report_.pairs[i];
     r.status = static_cast<DistanceStatus>(rec.status);
     r.distance = rec.distance;
+    r.clearance_lower_bound_m = rec.clearance_lower_bound;
+    r.clearance_terms = rec.clearance_terms;
     r.p_WCa = Eigen::Vector3d(rec.p_WCa[0], rec.p_WCa[1], rec.p_WCa[2]);
     r.p_WCb = Eigen::Vector3d(rec.p_WCb[0], rec.p_WCb[1], rec.p_WCb[2]);
     r.nhat_BA_W = Eigen::Vector3d(rec.nhat_BA_W[0], rec.nhat_BA_W[1], rec.nhat_BA_W[2]);

@@ -1,6 +1,8 @@
 #include "craneguard/environment/environment.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include "craneguard/common/error.h"
@@ -39,6 +41,20 @@ PointCloud CloudFromMap(const EnvironmentModel& m, const EnvironmentOptions& o) 
 
 }  // namespace
 
+EnvironmentBound MakeEnvironmentBound(EnvironmentCloudSource cloud_source, const EnvironmentProcessing& processing,
+                                      double voxel_resolution, const RangeNoise& noise) {
+  EnvironmentBound b;
+  b.noise = noise;
+  if (cloud_source == EnvironmentCloudSource::kOccupiedVoxels) {
+    // A return lies inside its occupied voxel: within the half-diagonal of the centre.
+    b.voxel_m = 0.5 * std::sqrt(3.0) * voxel_resolution;
+  } else {
+    // ThinToMinSpacing drops a return only when a kept point is closer than the spacing.
+    b.spacing_m = std::max(0.0, processing.min_spacing);
+  }
+  return b;
+}
+
 double SteadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -61,6 +77,8 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
                 ? CloudFromMap(m, options)
                 : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
   m.bounds = Aabb::Of(m.cloud.points);
+  m.bound = MakeEnvironmentBound(options.cloud_source, options.processing, m.octree ? m.octree->getResolution() : 0.0,
+                                 scan.range_noise);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
   r->seconds = m.built_at_s - start;
@@ -88,6 +106,10 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   }
   if (m.cloud.empty()) throw LoadError(path, "no points left inside the working area");
   m.bounds = Aabb::Of(m.cloud.points);
+  // A file states no noise: the user's value (options.range_noise), unknown by default.
+  m.bound = MakeEnvironmentBound(ext == ".bt" || ext == ".ot" ? EnvironmentCloudSource::kOccupiedVoxels
+                                                               : EnvironmentCloudSource::kFilteredScan,
+                                 options.processing, m.octree ? m.octree->getResolution() : 0.0, options.range_noise);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
   r->seconds = m.built_at_s - start;
@@ -123,6 +145,17 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
     next->cloud = ThinToMinSpacing(all, options_.processing.min_spacing);
   }
   next->bounds = Aabb::Of(next->cloud.points);
+  {
+    // The merged cloud is as noisy as the noisiest scan in it.
+    RangeNoise noise = old->bound.noise;
+    if (!scan.points.empty()) {
+      noise.sigma_m = std::isnan(scan.range_noise.sigma_m) ? scan.range_noise.sigma_m : std::max(noise.sigma_m, scan.range_noise.sigma_m);
+      noise.resolution_m = std::max(noise.resolution_m, scan.range_noise.resolution_m);
+    }
+    const bool voxels = options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree;
+    next->bound = MakeEnvironmentBound(voxels ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan,
+                                       options_.processing, next->octree ? next->octree->getResolution() : 0.0, noise);
+  }
   next->version = old->version + 1;
   next->built_at_s = SteadySeconds();
   std::atomic_store(&current_, std::shared_ptr<const EnvironmentModel>(std::move(next)));

@@ -69,6 +69,14 @@ class RayCaster {
 }  // namespace
 
 void Scan::Append(const Scan& other) {
+  // The joined returns are as noisy as the noisier part (unknown if either part's is).
+  if (points.empty() && origins_W.empty()) {
+    range_noise = other.range_noise;
+  } else if (!other.points.empty()) {
+    range_noise.sigma_m = std::max(range_noise.sigma_m, other.range_noise.sigma_m);
+    if (std::isnan(other.range_noise.sigma_m)) range_noise.sigma_m = other.range_noise.sigma_m;
+    range_noise.resolution_m = std::max(range_noise.resolution_m, other.range_noise.resolution_m);
+  }
   const int32_t line0 = static_cast<int32_t>(origins_W.size());
   const Eigen::Index n0 = points.points.cols();
   points.points.conservativeResize(3, n0 + other.points.points.cols());
@@ -91,6 +99,8 @@ Scan SimulateScan(const TriangleMesh& world_W, const ScannerConfig& s) {
   const int lines = static_cast<int>(std::floor((s.tilt_end - s.tilt_start) / s.tilt_step() + 1e-9)) + 1;
 
   Scan scan;
+  scan.range_noise.sigma_m = s.range_noise_sigma;
+  scan.range_noise.resolution_m = s.range_resolution;
   std::vector<float> xyz;
   xyz.reserve(static_cast<std::size_t>(beams) * static_cast<std::size_t>(lines));
   for (int l = 0; l < lines; ++l) {

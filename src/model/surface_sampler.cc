@@ -4,9 +4,8 @@
 #include <cmath>
 #include <limits>
 
-#include "geometry/cloud_kd_tree.h"
-
 #include "craneguard/common/error.h"
+#include "craneguard/model/covering_radius.h"
 
 namespace craneguard {
 namespace {
@@ -56,9 +55,6 @@ class SurfaceDrawer {
   double area_ = 0.0;
 };
 
-using internal::CloudAdaptor;
-using KdTree = internal::CloudKdTree;
-
 uint64_t Fnv1a(const std::string& s) {
   uint64_t h = 1469598103934665603ull;
   for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
@@ -70,7 +66,7 @@ uint64_t Fnv1a(const std::string& s) {
 SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& options) {
   CG_THROW_UNLESS(options.num_points >= 1, "the sample count must be at least 1, got ", options.num_points);
   CG_THROW_UNLESS(!mesh.empty(), "the mesh has no triangles");
-  CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.check_points >= 1, "sampler options must be positive");
+  CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.covering_tolerance_m > 0, "sampler options must be positive");
   const SurfaceDrawer drawer(mesh);
   CG_THROW_UNLESS(drawer.area() > 0.0, "the mesh has zero surface area");
   Rng rng(options.seed);
@@ -90,6 +86,7 @@ SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& opt
   out.surface_area_m2 = drawer.area();
   out.cloud.points.resize(3, static_cast<Eigen::Index>(n));
   std::size_t pick = 0;
+  double last_farthest_sq = 0.0;  // after the loop: the farthest candidate from every chosen sample
   for (std::size_t k = 0; k < n; ++k) {
     const Eigen::Vector3d chosen = candidates[pick];
     out.cloud.points.col(static_cast<Eigen::Index>(k)) = chosen.cast<float>();
@@ -101,24 +98,16 @@ SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& opt
       if (dist_sq[c] > farthest) { farthest = dist_sq[c]; next = c; }
     }
     pick = next;
+    last_farthest_sq = farthest;
   }
 
-  // Covering radius: nearest sample of a dense, independent check sample and of every vertex.
-  CloudAdaptor adaptor{&out.cloud.points};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
-  Rng check_rng(options.seed ^ 0xC0FFEE1234567ull);
-  double worst_sq = 0.0;
-  auto probe = [&](const Eigen::Vector3d& p) {
-    const float q[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
-    unsigned index;
-    float d_sq;
-    tree.knnSearch(q, 1, &index, &d_sq);
-    worst_sq = std::max(worst_sq, static_cast<double>(d_sq));
-  };
-  for (int i = 0; i < options.check_points; ++i) probe(drawer.Draw(&check_rng));
-  for (Eigen::Index v = 0; v < mesh.vertices.cols(); ++v) probe(mesh.vertices.col(v));
-  out.covering_radius_m = std::sqrt(worst_sq);
+  // Covering radius: proven by subdividing every triangle (covering_radius.h). The pool's
+  // farthest remaining candidate is a surface point at a known distance: a lower bound that
+  // lets the subdivision prune most triangles at once.
+  const double pool_lower = n < candidates.size() ? std::sqrt(std::max(0.0, last_farthest_sq)) - 1e-6 : 0.0;
+  const CoveringRadiusBound bound = BoundCoveringRadius(mesh, out.cloud, options.covering_tolerance_m, pool_lower);
+  out.covering_radius_m = bound.upper_m;
+  out.covering_radius_lower_m = bound.lower_m;
   return out;
 }
 

@@ -107,7 +107,7 @@ CollisionService::~CollisionService() {
 
 std::unique_ptr<CollisionService::WorldSet> CollisionService::BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const {
   auto set = std::make_unique<WorldSet>();
-  const ObjectGeometry geometry{"environment", environment->cloud, nullptr, environment->octree};
+  const ObjectGeometry geometry{"environment", environment->cloud, nullptr, environment->octree, environment->bound.Total()};
   set->world = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.scenario.distance));
   if (config_.monitor.enabled)
     set->monitor = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.monitor.distance));
@@ -335,6 +335,9 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   uint32_t flags = 0;
   if (set.world->Update(q_) != WorldStatus::kOk) flags |= protocol::kBackendError;
   const auto& results = set.world->results();
+  // The certified bound, not the point distance: the steel may be nearer than the points.
+  if (std::isfinite(config_.limits.min_clearance) && !(MinClearanceLowerBound(results) >= config_.limits.min_clearance))
+    flags |= protocol::kClearanceLow;
   const auto& pairs = set.world->pairs();
   if (set.monitor) {
     const int every = config_.monitor.every;
@@ -382,6 +385,8 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
     rec.status = static_cast<uint8_t>(r.status);
     rec.flags = disagreeing_[i] ? 1 : 0;
     rec.distance = r.distance;
+    rec.clearance_terms = r.clearance_terms;
+    rec.clearance_lower_bound = r.clearance_lower_bound_m;
     for (int k = 0; k < 3; ++k) {
       rec.p_WCa[static_cast<std::size_t>(k)] = r.p_WCa[k];
       rec.p_WCb[static_cast<std::size_t>(k)] = r.p_WCb[k];

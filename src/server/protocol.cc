@@ -57,7 +57,8 @@ void FlagsToString(uint32_t flags, char* out, std::size_t size) {
   } kNames[] = {{kStaleJoints, "stale_joints"},   {kStaleEnvironment, "stale_environment"},
                 {kDeadlineMissed, "deadline_missed"}, {kDisagreement, "disagreement"},
                 {kBackendError, "backend_error"}, {kInvalidJoints, "invalid_joints"},
-                {kNoJoints, "no_joints"},         {kLostServer, "lost_server"}};
+                {kNoJoints, "no_joints"},         {kClearanceLow, "clearance_low"},
+                {kLostServer, "lost_server"}};
   std::size_t used = 0;
   out[0] = '\0';
   if (flags == 0) {
@@ -172,7 +173,9 @@ Reject DecodeDistanceReport(const uint8_t* p, std::size_t size, DistanceReport* 
     PairRecord& pr = out->pairs[i];
     pr.status = r[0];
     pr.flags = r[1];
+    pr.clearance_terms = GetUint<uint32_t>(r + 4);
     pr.distance = GetF64(r + 8);
+    pr.clearance_lower_bound = GetF64(r + 88);
     for (int k = 0; k < 3; ++k) {
       pr.p_WCa[k] = GetF64(r + 16 + 8 * k);
       pr.p_WCb[k] = GetF64(r + 40 + 8 * k);
@@ -201,7 +204,9 @@ std::size_t EncodeDistanceReport(const Header& h, const DistanceReport& m, uint8
     const PairRecord& pr = m.pairs[i];
     r[0] = pr.status;
     r[1] = pr.flags;
+    PutUint<uint32_t>(r + 4, pr.clearance_terms);
     PutF64(r + 8, pr.distance);
+    PutF64(r + 88, pr.clearance_lower_bound);
     for (int k = 0; k < 3; ++k) {
       PutF64(r + 16 + 8 * k, pr.p_WCa[k]);
       PutF64(r + 40 + 8 * k, pr.p_WCb[k]);

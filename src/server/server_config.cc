@@ -1,5 +1,7 @@
 #include "craneguard/server/server_config.h"
 
+#include <cmath>
+
 #include <filesystem>
 
 #include "common/yaml_reader.h"
@@ -31,13 +33,18 @@ ServerConfig ServerConfig::Load(const std::string& path) {
 
   if (root.Has("limits")) {
     const auto l = root.Child("limits");
-    l.CheckKeys({"joint_max_age", "environment_max_age", "query_deadline"});
+    l.CheckKeys({"joint_max_age", "environment_max_age", "query_deadline", "min_clearance"});
     c.limits.joint_max_age = l.Double("joint_max_age", c.limits.joint_max_age);
     c.limits.environment_max_age = l.Double("environment_max_age", c.limits.environment_max_age);
     c.limits.query_deadline = l.Double("query_deadline", c.limits.query_deadline);
     if (!(c.limits.joint_max_age > 0)) throw LoadError(l.Where("joint_max_age"), "must be > 0 s");
     if (!(c.limits.environment_max_age >= 0)) throw LoadError(l.Where("environment_max_age"), "must be ≥ 0 s (0: never stale)");
     if (!(c.limits.query_deadline > 0)) throw LoadError(l.Where("query_deadline"), "must be > 0 s");
+    if (l.Has("min_clearance")) {
+      c.limits.min_clearance = l.Double("min_clearance");
+      if (!std::isfinite(c.limits.min_clearance) || std::abs(c.limits.min_clearance) > 100)
+        throw LoadError(l.Where("min_clearance"), "must be a finite number of meters in [-100, 100]");
+    }
   }
   if (root.Has("monitor")) {
     const auto m = root.Child("monitor");

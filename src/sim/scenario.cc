@@ -1,6 +1,7 @@
 #include "craneguard/sim/scenario.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -29,12 +30,17 @@ Scenario Scenario::Load(const std::string& path) {
   if (!std::filesystem::exists(s.scene)) throw LoadError(r.Where("scene"), "no such file " + s.scene);
   if (r.Has("environment")) {
     const auto e = r.Child("environment");
-    e.CheckKeys({"file", "cloud", "conservative_unknown"});
+    e.CheckKeys({"file", "cloud", "conservative_unknown", "range_noise"});
     if (e.Has("file")) s.environment = e.ResolvePath(e.String("file"));
     const std::string cloud = e.String("cloud", "scan");
     if (cloud != "scan" && cloud != "voxels") throw LoadError(e.Where("cloud"), "must be scan or voxels, got '" + cloud + "'");
     s.cloud_source = cloud == "voxels" ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan;
     s.conservative_unknown = e.Bool("conservative_unknown", false);
+    if (e.Has("range_noise")) {
+      s.range_noise_sigma = e.Double("range_noise");
+      if (!(s.range_noise_sigma >= 0) || !std::isfinite(s.range_noise_sigma))
+        throw LoadError(e.Where("range_noise"), "must be a finite number ≥ 0 m");
+    }
   }
   const auto start = r.Child("start");
   start.CheckKeys({"tcp", "seed"});
@@ -74,6 +80,7 @@ EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Sc
   options.processing = scene.processing;
   options.processing.conservative_unknown = scenario.conservative_unknown;
   options.cloud_source = scenario.cloud_source;
+  options.range_noise.sigma_m = scenario.range_noise_sigma;
   return options;
 }
 
@@ -112,7 +119,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       distance.options.clear();  // the scenario's options belong to its own backend
     }
     world = std::make_unique<CollisionWorld>(model, scenario.collision,
-                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree},
+                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree, run.environment.bound.Total()},
                                              CreateBackend(distance));
     run.backend = world->backend().name();
   } else {

@@ -13,6 +13,7 @@ add_executable(craneguard_cli
   run_output.cc
   time_stats.cc
   object_loading.cc
+  certify.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)

@@ -1,6 +1,7 @@
 #include "object_loading.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "craneguard/common/error.h"
@@ -25,14 +26,17 @@ ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_
     object.points = OccupiedVoxelCentres(*tree, everywhere, false);
     if (object.points.empty()) throw LoadError(path, "the map has no occupied cells");
     object.octree = tree;
+    // A return lies inside its occupied voxel: within the half-diagonal of the centre.
+    object.bound = {0.5 * std::sqrt(3.0) * tree->getResolution(), kTermEnvVoxel};
   } else {
     auto mesh = std::make_shared<TriangleMesh>(LoadMesh(path));
     SamplerOptions options;
     options.num_points = mesh_samples;
     options.seed = seed;
-    options.check_points = 1000;
     try {
-      object.points = SampleSurface(*mesh, options).cloud;
+      const SampledSurface s = SampleSurface(*mesh, options);
+      object.points = s.cloud;
+      object.bound = {s.covering_radius_m, kTermCoveringA};
     } catch (const ArgumentError& e) {
       throw LoadError(path, e.what());
     }

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 
 #include "commands.h"
 #include "json_util.h"
@@ -10,6 +11,7 @@
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/environment/environment_bound.h"
 
 namespace craneguard::tools {
 namespace {
@@ -23,6 +25,7 @@ struct QueryArgs {
   double margin = 0;
   int samples = 1000;
   int repeat = 100;
+  double range_noise = std::numeric_limits<double>::quiet_NaN();
   bool json = false;
 };
 
@@ -59,6 +62,23 @@ void Run(const QueryArgs& args) {
     throw LoadError(args.b, e.what());
   }
   const PairId pair = backend->AddPair(0, 1);
+  // The certified bound: each side's own radius (a mesh's proven covering radius, a map's voxel
+  // half-diagonal), plus the stated range noise of a scanned (cloud or map) object.
+  if (!std::isnan(args.range_noise) && !(args.range_noise >= 0 && std::isfinite(args.range_noise)))
+    throw ArgumentError("--range-noise: must be a finite number ≥ 0 m");
+  RangeNoise noise;
+  noise.sigma_m = args.range_noise;
+  auto side_bound = [&](const ObjectGeometry& o, uint32_t covering_bit) {
+    ClearanceBound s = o.bound;
+    if (s.terms & kTermCoveringA) s.terms = (s.terms & ~kTermCoveringA) | covering_bit;
+    if (!o.mesh && noise.known()) {
+      s.radius_m += noise.term_m();
+      s.terms |= kTermEnvNoise;
+    }
+    return s;
+  };
+  const ClearanceBound bound_a = side_bound(a, kTermCoveringA), bound_b = side_bound(b, kTermCoveringB);
+  const ClearanceBound bound{bound_a.radius_m + bound_b.radius_m, bound_a.terms | bound_b.terms};
   PairResult r;
   std::vector<double> us;
   for (int i = 0; i < args.repeat; ++i) {
@@ -66,6 +86,7 @@ void Run(const QueryArgs& args) {
     backend->ComputeDistance(pair, X_WA, X_WB, config.margin, &r);
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
+  ApplyClearanceBound(bound, config.margin, &r);
   const TimeStats t = Summarize(us);
   if (args.json) {
     nlohmann::json j;
@@ -73,6 +94,10 @@ void Run(const QueryArgs& args) {
     j["status"] = ToString(r.status);
     j["distance_m"] = Number(r.distance);
     j["margin_m"] = config.margin;
+    j["clearance_lower_bound_m"] = Number(r.clearance_lower_bound_m);
+    j["clearance_terms"] = ClearanceTermsToString(r.clearance_terms);
+    j["bound_a_m"] = bound_a.radius_m;
+    j["bound_b_m"] = bound_b.radius_m;
     j["p_A_W"] = r.p_WCa.allFinite() ? Vec3(r.p_WCa) : nlohmann::json(nullptr);
     j["p_B_W"] = r.p_WCb.allFinite() ? Vec3(r.p_WCb) : nlohmann::json(nullptr);
     j["p_A_A"] = r.p_ACa.allFinite() ? Vec3(r.p_ACa) : nlohmann::json(nullptr);
@@ -96,6 +121,8 @@ void Run(const QueryArgs& args) {
               << "closest point on A (" << args.a << "): " << r.p_WCa.transpose() << " m in W\n"
               << "closest point on B (" << args.b << "): " << r.p_WCb.transpose() << " m in W\n";
   }
+  std::cout << "clearance lower bound " << r.clearance_lower_bound_m << " m (" << ClearanceTermsToString(r.clearance_terms)
+            << ": A " << bound_a.radius_m << " m + B " << bound_b.radius_m << " m)\n";
   std::cout << std::setprecision(1) << "query " << t.median << " us median over " << args.repeat << " runs (p99 " << t.p99
             << ", max " << t.max << ")\n";
 }
@@ -114,6 +141,8 @@ void AddQueryCommand(CLI::App* app) {
   cmd->add_option("--margin", args->margin, "Margin, m (default: the config's, else 0.3)");
   cmd->add_option("--samples", args->samples, "Points sampled on a mesh object")->capture_default_str();
   cmd->add_option("--repeat", args->repeat, "Repeat the query to time it")->capture_default_str();
+  cmd->add_option("--range-noise", args->range_noise,
+                  "1-sigma range noise (m) of a scanned cloud/OctoMap object, added to its bound at 4 sigma");
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->callback([args] { Run(*args); });
 }

@@ -6,9 +6,11 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <random>
 #include <sstream>
 
+#include "certify.h"
 #include "commands.h"
 #include "json_util.h"
 #include "object_loading.h"
@@ -35,6 +37,10 @@ struct ValidateArgs {
   double margin = 0.3;
   std::string csv;
   bool json = false;
+  bool certify = false;
+  std::string report;
+  int poses = 1000;
+  double range_noise = std::numeric_limits<double>::quiet_NaN();
 };
 
 std::vector<std::string> SplitList(const std::string& s) {
@@ -251,7 +257,33 @@ void AddValidateCommand(CLI::App* app) {
   cmd->add_option("--margin", args->margin, "Margin, m")->capture_default_str();
   cmd->add_option("--csv", args->csv, "Write every query's result here");
   cmd->add_flag("--json", args->json, "Print one JSON object");
-  cmd->callback([args] { Run(*args); });
+  cmd->add_flag("--certify", args->certify,
+                "Check the certified clearance lower bound against the true mesh clearance (0 violations expected)");
+  cmd->add_option("--report", args->report, "Write the accuracy table per representation (markdown) to this file, - for stdout");
+  cmd->add_option("--poses", args->poses, "Poses for --certify (--report: 400 unless given)")->capture_default_str();
+  cmd->add_option("--range-noise", args->range_noise, "1-sigma range noise (m) of the --env scan, for its bound");
+  cmd->callback([args, cmd] {
+    if (!args->certify && args->report.empty()) return Run(*args);
+    CertifyArgs c;
+    c.model = args->model;
+    c.scene = args->scene;
+    c.env_file = args->env_file;
+    c.env_cloud = args->env_cloud == "voxels" && args->env_file.empty() && args->certify ? "voxels" : "scan";
+    const auto names = SplitList(args->backends);
+    c.backend = names.empty() ? "eobb" : names.front();
+    c.link = args->link;
+    c.poses = args->poses;
+    c.seed = args->seed;
+    c.margin = args->margin;
+    c.range_noise = args->range_noise;
+    c.json = args->json;
+    if (!args->report.empty()) {
+      CertifyArgs r = c;
+      if (cmd->get_option("--poses")->count() == 0) r.poses = 400;  // the committed table's size
+      RunAccuracyReport(r, args->report);
+    }
+    if (args->certify) RunCertify(c);
+  });
 }
 
 }  // namespace craneguard::tools

@@ -73,7 +73,6 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
   SamplerOptions sampling;
   sampling.num_points = rules.points_per_link;
   sampling.seed = rules.seed;
-  sampling.check_points = 20000;
   clouds_ = SampleRobot(model, sampling);
   object_of_link_.assign(static_cast<std::size_t>(model.num_links()), -1);
   for (const auto& c : clouds_) {
@@ -95,12 +94,27 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
       if (n == pair_name) return m;
     return fallback;
   };
+  auto covering_of = [&](int link) {
+    for (const auto& c : clouds_)
+      if (c.link == link) return c.surface.covering_radius_m;
+    return 0.0;
+  };
   auto add = [&](int a, int b) {
     WatchedPair p;
     p.link_a = a;
     p.link_b = b;
     p.name = model.link(a).name + "/" + (b < 0 ? std::string("environment") : model.link(b).name);
     p.margin = margin_of(p.name, b < 0 ? rules.environment_margin : rules.self_margin);
+    // d − r_A − r_B: each side's true surface is within its radius of the geometry measured.
+    p.bound.radius_m = covering_of(a);
+    p.bound.terms = kTermCoveringA;
+    if (b < 0) {
+      p.bound.radius_m += environment.bound.radius_m;
+      p.bound.terms |= environment.bound.terms;
+    } else {
+      p.bound.radius_m += covering_of(b);
+      p.bound.terms |= kTermCoveringB;
+    }
     const ObjectId ob = b < 0 ? environment_object_ : object_of_link_[static_cast<std::size_t>(b)];
     backend_pair_.push_back(backend_->AddPair(object_of_link_[static_cast<std::size_t>(a)], ob));
     pairs_.push_back(p);
@@ -140,6 +154,12 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
 
 void CollisionWorld::ReplaceEnvironment(const ObjectGeometry& environment) {
   backend_->UpdateObject(environment_object_, environment);
+  for (auto& p : pairs_) {
+    if (p.link_b >= 0) continue;
+    const LinkCloud* c = link_cloud(p.link_a);
+    p.bound.radius_m = (c ? c->surface.covering_radius_m : 0.0) + environment.bound.radius_m;
+    p.bound.terms = kTermCoveringA | environment.bound.terms;
+  }
 }
 
 const LinkCloud* CollisionWorld::link_cloud(int link) const {
@@ -153,9 +173,10 @@ WorldStatus CollisionWorld::Update(const Eigen::Ref<const Eigen::VectorXd>& q) n
 WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>& q, int offset, int stride) noexcept {
   if (stride < 1) stride = 1;
   if (ComputeForwardKinematics(*model_, q, &kinematics_) != KinematicsStatus::kOk) {
-    for (auto& r : results_) {
-      r = PairResult{};
-      r.status = DistanceStatus::kInvalidInput;
+    for (std::size_t i = 0; i < results_.size(); ++i) {
+      results_[i] = PairResult{};
+      results_[i].status = DistanceStatus::kInvalidInput;
+      results_[i].clearance_terms = pairs_[i].bound.terms;
     }
     return WorldStatus::kBadJointVector;
   }
@@ -165,6 +186,7 @@ WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>
     const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
     const Eigen::Isometry3d& X_WB = p.link_b < 0 ? kIdentity : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];
     backend_->ComputeDistance(backend_pair_[i], X_WA, X_WB, p.margin, &results_[i]);
+    ApplyClearanceBound(p.bound, p.margin, &results_[i]);
     if (results_[i].status == DistanceStatus::kError || results_[i].status == DistanceStatus::kInvalidInput)
       status = WorldStatus::kBackendError;
   }
@@ -179,5 +201,16 @@ double MinDistanceWithinMargin(const std::vector<PairResult>& results) noexcept 
 }
 
 double CollisionWorld::MinDistance() const noexcept { return MinDistanceWithinMargin(results_); }
+
+double MinClearanceLowerBound(const std::vector<PairResult>& results) noexcept {
+  double d = std::numeric_limits<double>::infinity();
+  for (const auto& r : results) {
+    if (std::isnan(r.clearance_lower_bound_m)) return r.clearance_lower_bound_m;
+    d = std::min(d, r.clearance_lower_bound_m);
+  }
+  return d;
+}
+
+double CollisionWorld::MinClearanceLowerBound() const noexcept { return craneguard::MinClearanceLowerBound(results_); }
 
 }  // namespace craneguard

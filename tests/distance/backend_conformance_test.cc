@@ -24,7 +24,6 @@ PointCloud SampleBox(const Eigen::Vector3d& size, int n, uint64_t seed) {
   SamplerOptions o;
   o.num_points = n;
   o.seed = seed;
-  o.check_points = 1000;
   return SampleSurface(MakeBoxMesh(size), o).cloud;
 }
 
@@ -62,7 +61,6 @@ TEST_P(PointBackendTest, EqualsBruteForceWithinTheMargin) {
   auto backend = Make(GetParam(), margin);
   auto brute = Make("backend: brute", margin);
   SamplerOptions o;
-  o.check_points = 1000;
   const PointCloud grabber = SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
   const PointCloud env = Environment();
   for (DistanceBackend* b : {backend.get(), brute.get()}) {

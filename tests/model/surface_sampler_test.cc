@@ -22,7 +22,6 @@ TEST(SampleSurface, GivesExactlyNPointsOnTheSurface) {
   for (int n : {1, 7, 1000, 2500}) {
     SamplerOptions options;
     options.num_points = n;
-    options.check_points = 20000;
     const SampledSurface s = SampleSurface(box, options);
     ASSERT_EQ(s.cloud.size(), static_cast<std::size_t>(n));
     for (Eigen::Index i = 0; i < s.cloud.points.cols(); ++i)
@@ -35,7 +34,6 @@ TEST(SampleSurface, IsDeterministicForASeedAndDiffersAcrossSeeds) {
   const TriangleMesh box = MakeBoxMesh({1, 1, 1});
   SamplerOptions a;
   a.num_points = 300;
-  a.check_points = 1000;
   SamplerOptions b = a;
   b.seed = 2;
   EXPECT_EQ(SampleSurface(box, a).cloud.points, SampleSurface(box, a).cloud.points);
@@ -95,7 +93,6 @@ TEST(SampleSurface, RejectsBadCountAndEmptyMesh) {
 TEST(SampleRobot, GivesEveryCraneLinkItsCloud) {
   const RobotModel crane = LoadUrdf(test::CraneUrdf());
   SamplerOptions options;
-  options.check_points = 50000;
   const auto clouds = SampleRobot(crane, options);
   EXPECT_EQ(clouds.size(), 8u);
   for (const auto& c : clouds) {

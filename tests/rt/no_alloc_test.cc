@@ -57,7 +57,6 @@ class NoAllocationBackend : public ::testing::TestWithParam<std::string> {};
 TEST_P(NoAllocationBackend, DistanceQueries) {
   auto backend = CreateBackend(ParseBackendConfig("distance: {backend: " + GetParam() + ", margin: 0.3}", "test"));
   SamplerOptions o;
-  o.check_points = 1000;
   const PointCloud grabber = SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
   o.num_points = 3000;
   PointCloud box = SampleSurface(MakeBoxMesh({1.0, 1.0, 1.5}), o).cloud;
@@ -83,7 +82,6 @@ TEST_P(NoAllocationBackend, DistanceQueries) {
 TEST(NoAllocation, WorldUpdateAndControllerStep) {
   const RobotModel crane = LoadUrdf(test::CraneUrdf());
   SamplerOptions o;
-  o.check_points = 1000;
   o.num_points = 3000;
   PointCloud box = SampleSurface(MakeBoxMesh({1.0, 1.0, 1.5}), o).cloud;
   box.points.row(0).array() += 3.3f;

@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "craneguard/distance/backend_config.h"
+#include "craneguard/distance/clearance_bound.h"
 #include "craneguard/distance/pair_result.h"
 #include "craneguard/geometry/point_cloud.h"
 #include "craneguard/geometry/triangle_mesh.h"
@@ -27,6 +28,9 @@ struct ObjectGeometry {
   PointCloud points;
   std::shared_ptr<const TriangleMesh> mesh;     ///< optional (crane links, scene meshes)
   std::shared_ptr<const octomap::OcTree> octree;  ///< optional (scanned environments)
+  /// How far the true surface may be from this geometry (an environment's EnvironmentBound;
+  /// CollisionWorld sets its links' covering radii itself). Backends ignore it.
+  ClearanceBound bound;
 };
 
 using ObjectId = int32_t;

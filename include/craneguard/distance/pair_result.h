@@ -39,6 +39,14 @@ struct PairResult {
   /// How many points of each object the query examined (a measure of its work).
   int32_t examined_a = 0;
   int32_t examined_b = 0;
+  /// A certified lower bound (m) on the true clearance between the surfaces A and B stand for:
+  /// the distance (beyond the margin: the margin) minus every term in clearance_terms — the links'
+  /// proven covering radii and the environment's own bound (CollisionWorld fills it; a backend
+  /// alone leaves it NaN). May be negative: contact cannot be ruled out. NaN when nothing was
+  /// computed (invalid input, empty object, error).
+  double clearance_lower_bound_m = std::numeric_limits<double>::quiet_NaN();
+  /// ClearanceTerm bits (clearance_bound.h): which terms the bound subtracted.
+  uint32_t clearance_terms = 0;
 
   bool within_margin() const { return status == DistanceStatus::kWithinMargin; }
 };

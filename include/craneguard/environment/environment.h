@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "craneguard/environment/environment_bound.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/environment/scene.h"
 
@@ -22,6 +23,8 @@ struct EnvironmentModel {
   Aabb bounds;                             ///< of `cloud`
   uint64_t version = 0;                    ///< increases with every merge
   double built_at_s = 0;                   ///< steady-clock seconds when it was built (its age)
+  /// How far the true surface the scanner saw may be from `cloud` (thinning, voxels, noise).
+  EnvironmentBound bound;
 };
 
 /// Point counts through the pipeline, and the time it took.
@@ -43,7 +46,15 @@ struct EnvironmentOptions {
   EnvironmentProcessing processing;
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool build_octomap = true;
+  /// The range noise of scans that do not carry their own (real scans from files); simulated
+  /// scans state theirs (Scan::range_noise).
+  RangeNoise range_noise;
 };
+
+/// The bound of an environment cloud made from `cloud_source` with these options (the voxel
+/// resolution for occupied-voxel clouds) and scans of this range noise.
+EnvironmentBound MakeEnvironmentBound(EnvironmentCloudSource cloud_source, const EnvironmentProcessing& processing,
+                                      double voxel_resolution, const RangeNoise& noise);
 
 /// Crops, self-filters (against `crane_points_W`, may be null), thins, and builds the OctoMap.
 EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& options, const PointCloud* crane_points_W,

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "craneguard/environment/environment_bound.h"
 #include "craneguard/environment/scene.h"
 #include "craneguard/geometry/point_cloud.h"
 
@@ -21,6 +22,8 @@ struct Scan {
   /// their scan line. The map may take them as free space up to a chosen range.
   std::vector<Eigen::Vector3f> no_return_dir_W;
   std::vector<int32_t> no_return_line;
+  /// The range error of these returns (from the scanner's configuration; unknown when NaN).
+  RangeNoise range_noise;
 
   /// Appends another scan (its lines after this one's).
   void Append(const Scan& other);

@@ -18,16 +18,20 @@ struct SamplerOptions {
   /// Candidates drawn per output point before farthest-point selection; more gives a smaller
   /// covering radius at a linear cost.
   int candidates_per_point = 24;
-  /// Points in the dense check sample that estimates the covering radius.
-  int check_points = 200000;
+  /// m; the proven covering radius is at most this above the exact one (covering_radius.h).
+  double covering_tolerance_m = 2e-4;
 };
 
 struct SampledSurface {
   PointCloud cloud;                ///< in the mesh's frame
-  /// Largest distance from any surface point to its nearest sample (meters), estimated over a
-  /// dense check sample plus every vertex. A cloud-to-cloud distance is within this (per side)
-  /// of the mesh-to-mesh distance.
+  /// Proven upper bound (m) on the distance from ANY surface point to its nearest sample, by
+  /// conservative subdivision of every triangle (BoundCoveringRadius), within
+  /// SamplerOptions::covering_tolerance_m of the exact value. A cloud-to-cloud distance minus
+  /// this (per side) is a lower bound on the mesh-to-mesh distance.
   double covering_radius_m = 0.0;
+  /// m; a distance some surface point really has to its nearest sample (the exact covering
+  /// radius lies in [covering_radius_lower_m, covering_radius_m]).
+  double covering_radius_lower_m = 0.0;
   double surface_area_m2 = 0.0;
 };
 

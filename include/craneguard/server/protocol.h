@@ -13,14 +13,15 @@
 namespace craneguard::protocol {
 
 inline constexpr uint32_t kMagic = 0x44524743;  // the bytes "CGRD"
-inline constexpr uint16_t kVersion = 1;
+/// 2: pair records carry the certified clearance lower bound and its terms (96 bytes, was 88).
+inline constexpr uint16_t kVersion = 2;
 inline constexpr std::size_t kHeaderSize = 32;
 /// The largest datagram either side sends or accepts (a UDP payload over IPv4 is ≤ 65507).
 inline constexpr std::size_t kMaxDatagram = 65000;
 inline constexpr int kMaxPositions = 32;
 inline constexpr int kMaxPairs = 256;
 inline constexpr int kMaxChunkPoints = 4096;
-inline constexpr std::size_t kPairRecordSize = 88;
+inline constexpr std::size_t kPairRecordSize = 96;
 inline constexpr std::size_t kReportFixedSize = 64;
 
 enum class MessageType : uint16_t {
@@ -42,6 +43,7 @@ enum SafetyFlag : uint32_t {
   kBackendError = 1u << 4,      ///< a pair's query failed (see the pair statuses)
   kInvalidJoints = 1u << 5,     ///< the joint vector was rejected (wrong size or not finite)
   kNoJoints = 1u << 6,          ///< no joint state has been received yet
+  kClearanceLow = 1u << 7,      ///< a pair's certified clearance lower bound is below limits.min_clearance
   kLostServer = 1u << 16,       ///< client side only: no reply within the timeout
 };
 /// "stale_joints,deadline_missed", or "ok" for 0. Writes at most `size` bytes including the NUL.
@@ -85,8 +87,10 @@ struct TimeRequest {  ///< kReportRequest and kStatusRequest
 struct PairRecord {
   uint8_t status = 0;  ///< craneguard::DistanceStatus
   uint8_t flags = 0;   ///< bit 0: the monitor disagrees on this pair
+  uint32_t clearance_terms = 0;  ///< craneguard::ClearanceTerm bits of the bound below
   double distance = 0;
   std::array<double, 3> p_WCa{}, p_WCb{}, nhat_BA_W{};
+  double clearance_lower_bound = 0;  ///< m, certified lower bound on the true clearance; NaN: none
 };
 
 struct DistanceReport {

@@ -5,6 +5,7 @@
 /// safety limits, and the optional diverse-redundant monitor.
 
 #include <cstddef>
+#include <limits>
 #include <string>
 
 #include "craneguard/distance/backend_config.h"
@@ -16,6 +17,9 @@ struct ServerLimits {
   double joint_max_age = 0.05;       ///< s: older joint data gives stale_joints
   double environment_max_age = 0.0;  ///< s: an older environment gives stale_environment; 0 = never
   double query_deadline = 0.008;     ///< s: a slower query gives deadline_missed
+  /// m: a pair whose certified clearance lower bound is below this (or has none) gives
+  /// clearance_low; -inf (the default) = off.
+  double min_clearance = -std::numeric_limits<double>::infinity();
 };
 
 /// A second, different backend on the same pairs: each cycle it answers 1/every of the pairs, so

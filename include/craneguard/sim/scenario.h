@@ -3,6 +3,7 @@
 /// Scenarios (scenarios/*.yaml): the crane, its surroundings, the backend, the controller, the
 /// actuators and a sequence of TCP goals; and the closed-loop run of one.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,9 @@ struct Scenario {
   std::string environment;  ///< optional cloud/OctoMap file used instead of scanning the scene
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool conservative_unknown = false;
+  /// For a file environment: the scanner's 1σ range noise (m; `environment: {range_noise: …}`),
+  /// which its clearance bound then includes. NaN: not stated, the bound leaves it out.
+  double range_noise_sigma = std::numeric_limits<double>::quiet_NaN();
   BackendConfig distance;
   CollisionRules collision;
   ApfParams controller;

@@ -40,6 +40,9 @@ struct WatchedPair {
   int link_a = -1;     ///< model link index of A
   int link_b = -1;     ///< model link index of B, or -1 for the environment
   double margin = 0.3;
+  /// What the pair's clearance lower bound subtracts: A's covering radius, and B's (a link) or
+  /// the environment's bound.
+  ClearanceBound bound;
 };
 
 enum class WorldStatus { kOk, kBadJointVector, kBackendError };
@@ -51,15 +54,17 @@ class CollisionWorld {
   CollisionWorld(const RobotModel& model, const CollisionRules& rules, const ObjectGeometry& environment,
                  std::unique_ptr<DistanceBackend> backend);
 
-  /// Poses every link for q (actuated and passive joints) and queries every pair. RT-safe: no
-  /// allocation, no exception, no lock. Results stay valid until the next call.
+  /// Poses every link for q (actuated and passive joints) and queries every pair, each result
+  /// with its certified clearance_lower_bound_m (WatchedPair::bound). RT-safe: no allocation, no
+  /// exception, no lock. Results stay valid until the next call.
   WorldStatus Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept;
 
   /// As Update, but queries only the pairs whose index i has i % stride == offset (the others
   /// keep their last results): a monitor spreads its work over `stride` cycles this way.
   WorldStatus UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>& q, int offset, int stride) noexcept;
 
-  /// Replaces the environment (a new scan). Not real-time; not concurrently with Update.
+  /// Replaces the environment (a new scan, with its own bound). Not real-time; not concurrently
+  /// with Update.
   void ReplaceEnvironment(const ObjectGeometry& environment);
 
   const std::vector<WatchedPair>& pairs() const { return pairs_; }
@@ -71,6 +76,9 @@ class CollisionWorld {
   const LinkCloud* link_cloud(int link) const;
   /// Smallest distance over pairs within their margins (+inf when none is).
   double MinDistance() const noexcept;
+  /// Smallest certified clearance lower bound over all pairs (+inf when there are none; NaN when
+  /// a pair has none, e.g. after an error: treat as unsafe).
+  double MinClearanceLowerBound() const noexcept;
 
  private:
   const RobotModel* model_;
@@ -86,6 +94,9 @@ class CollisionWorld {
 
 /// Smallest distance over the results within their margins (+inf when none is).
 double MinDistanceWithinMargin(const std::vector<PairResult>& results) noexcept;
+
+/// Smallest clearance_lower_bound_m over the results (+inf for none; NaN if any is NaN).
+double MinClearanceLowerBound(const std::vector<PairResult>& results) noexcept;
 
 /// True when links a and b touch through a joint, directly or across links without geometry
 /// (e.g. extension → tcp → swing_link): such pairs are in contact by construction.
