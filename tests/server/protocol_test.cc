@@ -39,7 +39,7 @@ TEST(Protocol, HeaderLayoutIsLittleEndianAsDocumented) {
   const auto d = JointDatagram();
   ASSERT_EQ(d.size(), kHeaderSize + 24 + 6 * 8);
   EXPECT_EQ(std::memcmp(d.data(), "CGRD", 4), 0);  // kMagic as a little-endian u32
-  EXPECT_EQ(d[4], 1);  // version 1, LE
+  EXPECT_EQ(d[4], 2);  // version 2, LE
   EXPECT_EQ(d[5], 0);
   EXPECT_EQ(d[6], 1);  // type kJointState
   EXPECT_EQ(d[8], 24 + 48);  // payload size
@@ -60,7 +60,7 @@ TEST(Protocol, TheDocumentedExampleIsWhatTheEncoderWrites) {
   h.session = 0x1234;
   std::vector<uint8_t> d(kMaxDatagram);
   d.resize(EncodeJointState(h, m, d.data(), d.size()));
-  std::vector<uint8_t> expected = {0x43, 0x47, 0x52, 0x44, 0x01, 0x00, 0x01, 0x00, 0x48, 0x00, 0x00, 0x00, 0x4d, 0xb7, 0x26, 0x28,
+  std::vector<uint8_t> expected = {0x43, 0x47, 0x52, 0x44, 0x02, 0x00, 0x01, 0x00, 0x48, 0x00, 0x00, 0x00, 0xea, 0xfc, 0x86, 0xb6,
                                    0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x34, 0x12, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
                                    0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x50, 0x3f,
                                    0x06, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
@@ -69,6 +69,51 @@ TEST(Protocol, TheDocumentedExampleIsWhatTheEncoderWrites) {
   // The CRC check value of the documented algorithm.
   const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
   EXPECT_EQ(crc32(0L, check, 9), 0xCBF43926u);
+}
+
+// docs/protocol.md's second worked example: a distance report with one pair record and its
+// certified clearance bound (bytes written from the document, independently of the encoder).
+TEST(Protocol, TheDocumentedReportExampleIsWhatTheEncoderWrites) {
+  auto m = std::make_unique<DistanceReport>();
+  m->request_sequence = 1;
+  m->request_send_time_ns = 5;
+  m->environment_version = 1;
+  m->joint_age = 0.001;
+  m->environment_age = 2.0;
+  m->query_time = 0.0005;
+  m->joint_sequence = 1;
+  m->num_pairs = 1;
+  PairRecord& r = m->pairs[0];
+  r.clearance_terms = 0x15;  // covering_a, env_spacing, env_noise
+  r.distance = 0.25;
+  r.p_WCa = {3.3, 0.0, 1.75};
+  r.p_WCb = {3.3, 0.0, 1.5};
+  r.nhat_BA_W = {0.0, 0.0, 1.0};
+  r.clearance_lower_bound = 0.25 - 0.0833;
+  Header h;
+  h.type = MessageType::kDistanceReport;
+  h.sequence = 1;
+  h.session = 0x5678;
+  std::vector<uint8_t> d(kMaxDatagram);
+  d.resize(EncodeDistanceReport(h, *m, d.data(), d.size()));
+  const std::vector<uint8_t> expected = {
+      0x43, 0x47, 0x52, 0x44, 0x02, 0x00, 0x03, 0x00, 0xa0, 0x00, 0x00, 0x00, 0x79, 0xe9, 0x8f, 0xed,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x78, 0x56, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x50, 0x3f,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x40, 0x3f,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x15, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xd0, 0x3f,
+      0x66, 0x66, 0x66, 0x66, 0x66, 0x66, 0x0a, 0x40, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xfc, 0x3f, 0x66, 0x66, 0x66, 0x66, 0x66, 0x66, 0x0a, 0x40,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xf8, 0x3f,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xf0, 0x3f, 0x2e, 0x21, 0x1f, 0xf4, 0x6c, 0x56, 0xc5, 0x3f};
+  EXPECT_EQ(d, expected);
+  auto back = std::make_unique<DistanceReport>();
+  ASSERT_EQ(DecodeDistanceReport(d.data() + kHeaderSize, d.size() - kHeaderSize, back.get()), Reject::kNone);
+  EXPECT_EQ(back->pairs[0].clearance_terms, 0x15u);
+  EXPECT_EQ(back->pairs[0].clearance_lower_bound, 0.25 - 0.0833);
 }
 
 TEST(Protocol, JointStateRoundTrip) {
@@ -102,6 +147,8 @@ TEST(Protocol, DistanceReportRoundTripKeepsEveryBit) {
     r.status = static_cast<uint8_t>(i % 5);
     r.flags = static_cast<uint8_t>(i % 2);
     r.distance = i == 3 ? std::numeric_limits<double>::infinity() : 0.01 * i + 1e-17;
+    r.clearance_terms = static_cast<uint32_t>(i) * 0x01010101u;
+    r.clearance_lower_bound = i == 5 ? std::nan("") : r.distance - 0.083;
     for (int k = 0; k < 3; ++k) {
       r.p_WCa[static_cast<std::size_t>(k)] = std::nextafter(1.0 * i, 2.0 * k);
       r.p_WCb[static_cast<std::size_t>(k)] = i == 4 ? std::nan("") : -0.3 * k;
@@ -123,6 +170,9 @@ TEST(Protocol, DistanceReportRoundTripKeepsEveryBit) {
     const auto& a = m->pairs[static_cast<std::size_t>(i)];
     const auto& b = back->pairs[static_cast<std::size_t>(i)];
     EXPECT_EQ(b.status, a.status);
+    EXPECT_EQ(b.clearance_terms, a.clearance_terms);
+    if (i == 5) EXPECT_TRUE(std::isnan(b.clearance_lower_bound));
+    else EXPECT_EQ(b.clearance_lower_bound, a.clearance_lower_bound);
     EXPECT_EQ(b.flags, a.flags);
     EXPECT_EQ(std::memcmp(&a.distance, &b.distance, 8), 0);
     EXPECT_EQ(std::memcmp(a.p_WCa.data(), b.p_WCa.data(), 24), 0);
@@ -222,7 +272,7 @@ TEST(Protocol, WrongMagicVersionAndTypeAreNamed) {
 
   // A well-formed datagram of another version (its checksum is right): the version is the reason.
   d = JointDatagram();
-  d[4] = 2;
+  d[4] = 1;  // version 1: 88-byte pair records, no clearance bound
   const uint32_t crc = DatagramChecksum(d.data(), d.size());
   for (int i = 0; i < 4; ++i) d[12 + static_cast<std::size_t>(i)] = static_cast<uint8_t>(crc >> (8 * i));
   EXPECT_EQ(DecodeHeader(d.data(), d.size(), &h), Reject::kBadVersion);
