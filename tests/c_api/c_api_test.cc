@@ -47,7 +47,8 @@ TEST(CApi, WorldUpdateEqualsTheCppWorld) {
   const Scenario scenario = Scenario::Load(test::SourcePath("scenarios/paper.yaml"));
   const RobotModel model = LoadUrdf(scenario.model);
   const EnvironmentModel env = BuildScenarioEnvironment(scenario, LoadScene(scenario.scene));
-  CollisionWorld cpp(model, scenario.collision, {"environment", env.cloud, nullptr, env.octree}, CreateBackend(scenario.distance));
+  CollisionWorld cpp(model, scenario.collision, {"environment", env.cloud, nullptr, env.octree, env.bound.Total()},
+                     CreateBackend(scenario.distance));
   const double q[6] = {0, 0.433, -0.756, 0.745, -0.323, 0};
   auto report = std::make_unique<cg_report>();
   ASSERT_EQ(cg_world_update(world.get(), q, 6, report.get()), CG_OK);
@@ -59,6 +60,11 @@ TEST(CApi, WorldUpdateEqualsTheCppWorld) {
   for (int i = 0; i < 26; ++i) {
     EXPECT_EQ(report->pairs[i].status, static_cast<int>(cpp.results()[static_cast<std::size_t>(i)].status));
     EXPECT_EQ(report->pairs[i].distance, cpp.results()[static_cast<std::size_t>(i)].distance);
+    // The certified bound and its terms: the link's covering radius and the scan's own terms.
+    EXPECT_EQ(report->pairs[i].clearance_lower_bound, cpp.results()[static_cast<std::size_t>(i)].clearance_lower_bound_m);
+    EXPECT_EQ(report->pairs[i].clearance_terms, cpp.results()[static_cast<std::size_t>(i)].clearance_terms);
+    EXPECT_LT(report->pairs[i].clearance_lower_bound, report->pairs[i].status == CG_PAIR_WITHIN_MARGIN ? report->pairs[i].distance : 0.3);
+    EXPECT_TRUE(report->pairs[i].clearance_terms & CG_TERM_COVERING_A);
     within += report->pairs[i].status == CG_PAIR_WITHIN_MARGIN;
   }
   EXPECT_GT(within, 0);

@@ -17,6 +17,7 @@
 
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/environment/scene.h"
+#include "craneguard/model/urdf_loader.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -169,8 +170,8 @@ TEST(CollisionService, ReportsEqualTheInProcessWorldBitForBit) {
   // The same scenario built in process.
   const Scene scene = LoadScene(config.scenario.scene);
   const EnvironmentModel env = BuildScenarioEnvironment(config.scenario, scene);
-  CollisionWorld world(service.model(), config.scenario.collision, {"environment", env.cloud, nullptr, env.octree},
-                       CreateBackend(config.scenario.distance));
+  CollisionWorld world(service.model(), config.scenario.collision,
+                       {"environment", env.cloud, nullptr, env.octree, env.bound.Total()}, CreateBackend(config.scenario.distance));
   Sender sender(&service);
   const double now = SteadySeconds();
   int within = 0;
@@ -186,6 +187,9 @@ TEST(CollisionService, ReportsEqualTheInProcessWorldBitForBit) {
       const auto& rec = report.pairs[i];
       EXPECT_EQ(rec.status, static_cast<uint8_t>(r.status)) << world.pairs()[i].name;
       EXPECT_EQ(rec.distance, r.distance) << world.pairs()[i].name;
+      EXPECT_EQ(rec.clearance_lower_bound, r.clearance_lower_bound_m) << world.pairs()[i].name;
+      EXPECT_EQ(rec.clearance_terms, r.clearance_terms) << world.pairs()[i].name;
+      EXPECT_NE(rec.clearance_terms & kTermCoveringA, 0u) << world.pairs()[i].name;
       if (r.within_margin()) {
         ++within;
         for (int k = 0; k < 3; ++k) {
@@ -197,6 +201,33 @@ TEST(CollisionService, ReportsEqualTheInProcessWorldBitForBit) {
     }
   }
   EXPECT_GT(within, 2) << "the near pose must put pairs within their margins";
+}
+
+// clearance_low comes from the certified lower bound, not the point distance: a limit between
+// the two raises it although every point distance is above the limit.
+TEST(CollisionService, ClearanceLowUsesTheCertifiedLowerBound) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  const Scene scene = LoadScene(config.scenario.scene);
+  const EnvironmentModel env = BuildScenarioEnvironment(config.scenario, scene);
+  const RobotModel model = LoadUrdf(config.scenario.model);
+  CollisionWorld world(model, config.scenario.collision, {"environment", env.cloud, nullptr, env.octree, env.bound.Total()},
+                       CreateBackend(config.scenario.distance));
+  world.Update(NearObstacle());
+  const double near_bound = world.MinClearanceLowerBound(), near_distance = world.MinDistance();
+  world.Update(AtStart());
+  const double start_bound = world.MinClearanceLowerBound();
+  ASSERT_LT(near_bound, near_distance);
+  config.limits.min_clearance = 0.5 * (near_bound + near_distance);
+  config.limits.query_deadline = 10.0;  // s: only the clearance flag is under test, even under ASan on a loaded machine
+  ASSERT_LT(config.limits.min_clearance, start_bound);
+  CollisionService service(config);
+  Sender sender(&service);
+  const double now = SteadySeconds();
+  ASSERT_GT(sender.Joints(NearObstacle(), now), 0u);
+  EXPECT_EQ(sender.Report().flags, uint32_t{protocol::kClearanceLow});
+  ASSERT_GT(sender.Joints(AtStart(), now + 0.001), 0u);
+  EXPECT_EQ(sender.Report().flags, 0u);
 }
 
 TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {

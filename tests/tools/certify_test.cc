@@ -114,3 +114,30 @@ TEST(ValidateReport, TheCommittedAccuracyTableIsWhatTheCommandPrints) {
 
 }  // namespace
 }  // namespace craneguard
+
+namespace craneguard {
+namespace {
+
+// query --json: the bound is the distance minus each side's stated radius (a mesh's proven
+// covering radius; a cloud with a stated noise: 4σ + nothing else).
+TEST(QueryCommand, JsonCarriesTheCertifiedLowerBoundAndItsTerms) {
+  const std::string mesh = test::SourcePath("models/hiab_xs033/meshes/grabber.stl");
+  const std::string dir = test::TempDir("query_bound");
+  {
+    std::ofstream cloud(dir + "/wall.xyz");
+    for (int i = 0; i <= 20; ++i)
+      for (int k = 0; k <= 20; ++k) cloud << 1.0 << ' ' << -0.5 + 0.05 * i << ' ' << -0.5 + 0.05 * k << '\n';
+  }
+  const Result r = RunCli("query --backend brute " + mesh + " " + dir + "/wall.xyz --pose-a 0.6 0 0 0 0 0 --margin 2 --repeat 1 --range-noise 0.005 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["status"], "within_margin") << j.dump(2);
+  EXPECT_EQ(j["clearance_terms"], "covering_a,env_noise");
+  EXPECT_NEAR(j["bound_b_m"].get<double>(), 4 * 0.005, 1e-12);
+  EXPECT_GT(j["bound_a_m"].get<double>(), 0.01);
+  EXPECT_DOUBLE_EQ(j["clearance_lower_bound_m"].get<double>(),
+                   j["distance_m"].get<double>() - (j["bound_a_m"].get<double>() + j["bound_b_m"].get<double>()));
+}
+
+}  // namespace
+}  // namespace craneguard
