@@ -58,3 +58,22 @@ craneguard_test(clearance_bound_test world/clearance_bound_test.cc)
 add_dependencies(clearance_bound_test craneguard_backend_brute craneguard_backend_fcl)
 craneguard_test(certify_test tools/certify_test.cc)
 add_dependencies(certify_test craneguard_cli craneguard_backend_eobb craneguard_backend_brute craneguard_backend_fcl)
+# Sweeps sharded through GNU parallel and merged equal the unsharded sweep (scripts/sweep-parallel).
+add_test(NAME sweep.sharded_through_gnu_parallel_equals_unsharded
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/sharded_sweep_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
+set_tests_properties(sweep.sharded_through_gnu_parallel_equals_unsharded PROPERTIES TIMEOUT 600)
+# The run viewer: its writers (a synthetic run folder), the progress line, and the page in a real
+# browser (headless Chromium through chromedriver; skipped when they are not installed).
+craneguard_test(viewer_page_test tools/viewer_page_test.cc)
+target_link_libraries(viewer_page_test PRIVATE craneguard_tools_common)
+craneguard_test(progress_test tools/progress_test.cc)
+target_link_libraries(progress_test PRIVATE craneguard_tools_common)
+find_program(CRANEGUARD_CHROMIUM chromium)
+find_program(CRANEGUARD_CHROMEDRIVER chromedriver)
+if(CRANEGUARD_CHROMIUM AND CRANEGUARD_CHROMEDRIVER AND EXISTS /usr/share/javascript/three/three.min.js)
+  add_test(NAME viewer.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.py
+    --cli $<TARGET_FILE:craneguard_cli> --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viewer_test)
+  set_tests_properties(viewer.browser PROPERTIES TIMEOUT 600)
+else()
+  message(STATUS "viewer.browser test skipped: chromium, chromium-driver or libjs-three missing (scripts/install-deps)")
+endif()
