@@ -2,7 +2,7 @@
  * goal for a few seconds of simulated time; then, given a server address, the same queries over
  * UDP to `craneguard serve`.
  *
- *   c_api_example scenarios/paper.yaml [HOST PORT]
+ *   c_api_example scenarios/paper.yaml [HOST PORT KEY_FILE]   (KEY_FILE: configs/demo_keys/crane.key)
  *
  * Built as C99 (not C++) to prove the header is plain C. */
 #include <math.h>
@@ -21,6 +21,16 @@ static double MinDistance(const cg_report* r) {
   return d;
 }
 
+/* The certified lower bound on the true clearance over every pair (beyond its margin: the margin
+ * less the pair's terms). */
+static double MinClearanceBound(const cg_report* r) {
+  double d = INFINITY;
+  int i;
+  for (i = 0; i < r->num_pairs; ++i)
+    if (r->pairs[i].clearance_lower_bound < d) d = r->pairs[i].clearance_lower_bound;
+  return d;
+}
+
 static int InProcess(const char* scenario) {
   cg_world* world = NULL;
   double q[32], q_dot[32];
@@ -28,6 +38,7 @@ static int InProcess(const char* scenario) {
   const double dt = 0.01;
   char flags[128];
   int n, m, cycle, i;
+  double nearest = INFINITY, bound = INFINITY; /* over the last second */
   if (cg_world_create(scenario, &world) != CG_OK) {
     fprintf(stderr, "c_api_example: %s\n", cg_last_error());
     return 1;
@@ -37,7 +48,7 @@ static int InProcess(const char* scenario) {
   printf("in process: %s backend, %d pairs, %d joint positions (%d actuated)\n", cg_world_backend(world), cg_world_num_pairs(world), n,
          m);
   cg_world_start_configuration(world, q, n);
-  for (cycle = 0; cycle <= 500; ++cycle) {
+  for (cycle = 0; cycle <= 2000; ++cycle) { /* 20 s towards the goal behind the obstacle */
     if (cg_world_step(world, q, n, goal_W, q_dot, m, &report) != CG_OK) {
       fprintf(stderr, "c_api_example: %s\n", cg_last_error());
       cg_world_destroy(world);
@@ -45,10 +56,13 @@ static int InProcess(const char* scenario) {
     }
     /* An ideal actuator: integrate the commanded velocities (the passive swing joints stay put). */
     for (i = 0; i < m; ++i) q[cg_world_actuated_position(world, i)] += q_dot[i] * dt;
+    if (MinDistance(&report) < nearest) nearest = MinDistance(&report);
+    if (MinClearanceBound(&report) < bound) bound = MinClearanceBound(&report);
     if (cycle % 100 == 0) {
       cg_flags_string(report.flags, flags, sizeof flags);
-      printf("  t = %4.2f s: nearest pair %.3f m, status %s, query %.3f ms\n", cycle * dt, MinDistance(&report), flags,
-             report.query_time * 1e3);
+      printf("  t = %4.2f s: nearest pair %.3f m (certified clearance >= %.3f m) over the last second, status %s, query %.3f ms\n",
+             cycle * dt, nearest, bound, flags, report.query_time * 1e3);
+      nearest = bound = INFINITY;
     }
   }
   /* Bad input is an error code and a message, never a crash. */
@@ -59,7 +73,7 @@ static int InProcess(const char* scenario) {
   return 0;
 }
 
-static int OverUdp(const char* scenario, const char* host, int port) {
+static int OverUdp(const char* scenario, const char* host, int port, const char* key_file) {
   cg_world* world = NULL;
   cg_client* client = NULL;
   cg_server_status status;
@@ -68,7 +82,7 @@ static int OverUdp(const char* scenario, const char* host, int port) {
   int n, i;
   cg_result r;
   /* The start configuration comes from the in-process model; the distances from the server. */
-  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, 0.1, &client) != CG_OK) {
+  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, 0.1, key_file, &client) != CG_OK) {
     fprintf(stderr, "c_api_example: %s\n", cg_last_error());
     cg_world_destroy(world);
     return 1;
@@ -97,11 +111,11 @@ static int OverUdp(const char* scenario, const char* host, int port) {
 }
 
 int main(int argc, char** argv) {
-  if (argc != 2 && argc != 4) {
-    fprintf(stderr, "usage: %s SCENARIO.yaml [HOST PORT]\n", argv[0]);
+  if (argc != 2 && argc != 5) {
+    fprintf(stderr, "usage: %s SCENARIO.yaml [HOST PORT KEY_FILE]\n", argv[0]);
     return 2;
   }
   if (InProcess(argv[1]) != 0) return 1;
-  if (argc == 4) return OverUdp(argv[1], argv[2], atoi(argv[3]));
+  if (argc == 5) return OverUdp(argv[1], argv[2], atoi(argv[3]), argv[4]);
   return 0;
 }

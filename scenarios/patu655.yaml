@@ -37,9 +37,7 @@ controller:
   goal_tolerance: 0.05
   safety_layer: true
   d_safe: 0.10        # m: the longer links' clouds sit within ~5 cm of their surfaces
-  t_stop: 0.40
   p_ddot_max: 0.5
-  swing_length: 0.75
 
 actuators:
   time_constant: 0.15          # a larger crane's slower valves and cylinders

@@ -23,18 +23,26 @@ add_library(craneguard SHARED
   environment/cloud_filters.cc
   environment/occupancy_map.cc
   environment/environment.cc
+  environment/unknown_space.cc
   world/collision_world.cc
   control/apf_controller.cc
+  control/actuator_model.cc
+  control/safety_filter.cc
   sim/crane_sim.cc
   sim/scenario.cc
+  sim/judge.cc
+  sim/failure_reason.cc
   server/protocol.cc
   server/server_config.cc
   server/collision_service.cc
   server/udp_server.cc
+  server/message_auth.cc
   client/server_client.cc
   client/remote_world.cc
   client/load_probe.cc
   c_api/c_api.cc
+  io/atomic_output.cc
+  common/input_file.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -43,6 +51,14 @@ target_include_directories(craneguard PUBLIC
   ${OCTOMAP_INCLUDE_DIRS}
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(craneguard PRIVATE -Wall -Wextra)
+# The ABI must not depend on the consumer's flags. Eigen's alignment follows -march (16 bytes
+# with SSE2, 64 with AVX-512), and with it the layout of public structs holding fixed-size
+# matrices, the alignment code assumes of dynamic storage, and the allocator: plain malloc at 16
+# bytes, a hand-made one (the real pointer stored before the block) above, so a PointCloud from
+# ReadPointCloud crashed in free() in a -march=native consumer. Every user of the exported target
+# gets the library's 16 bytes and the hand-made allocator, which frees and reallocates blocks of
+# any alignment correctly (tests/abi builds such a consumer).
+target_compile_definitions(craneguard PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=0)
 target_link_libraries(craneguard
   PUBLIC Eigen3::Eigen ${OCTOMAP_LIBRARIES}
   PRIVATE ZLIB::ZLIB Threads::Threads urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
@@ -51,5 +67,10 @@ set_source_files_properties(distance/backend_registry.cc PROPERTIES COMPILE_DEFI
 set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 install(TARGETS craneguard EXPORT craneguardTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# libsodium: the MAC of the server's datagrams (HMAC-SHA-512-256) and random keys (keygen).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(craneguard PRIVATE PkgConfig::SODIUM)
 
 add_subdirectory(tools)

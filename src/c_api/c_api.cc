@@ -178,7 +178,7 @@ cg_result cg_world_create(const char* scenario_yaml, cg_world** world) {
     w->world = std::make_unique<CollisionWorld>(w->model, w->scenario.collision,
                                                 ObjectGeometry{"environment", w->environment.cloud, nullptr, w->environment.octree, w->environment.bound.Total()},
                                                 CreateBackend(w->scenario.distance));
-    w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller);
+    w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller, w->scenario.actuators);
     w->q_start = ScenarioStartConfiguration(w->scenario, w->model);
     w->u = Eigen::VectorXd::Zero(w->model.num_actuated());
     w->backend = w->world->backend().name();
@@ -215,6 +215,7 @@ cg_result cg_world_update(cg_world* world, const double* q, int num_positions, c
   const WorldStatus status = world->world->Update(Eigen::Map<const Eigen::VectorXd>(q, num_positions));
   uint32_t flags = 0;
   if (status == WorldStatus::kBadJointVector) flags = CG_FLAG_INVALID_JOINTS;
+  else if (status == WorldStatus::kBudgetExhausted) flags = CG_FLAG_BUDGET_EXHAUSTED;
   else if (status != WorldStatus::kOk) flags = CG_FLAG_BACKEND_ERROR;
   FillReport(world->world->results(), flags, Now() - t0, report);
   if (status == WorldStatus::kBadJointVector)
@@ -250,23 +251,60 @@ cg_result cg_world_start_configuration(const cg_world* world, double* q, int num
   return Ok();
 }
 
-cg_result cg_client_create(const char* host, int port, double timeout_s, cg_client** client) {
-  if (!client) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create: client is NULL");
-  *client = nullptr;
-  if (!host) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create: host is NULL");
-  if (port < 1 || port > 65535) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create: port %d is not in [1, 65535]", port);
-  if (!(timeout_s > 0)) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create: the timeout must be > 0 s");
+namespace {
+// The client for a key that is already checked; the ServerClient's LoadErrors are about the address.
+cg_result CreateClient(const char* what, const char* host, int port, double timeout_s, const ClientKey& key, cg_client** client) {
   const cg_result r = Guard([&] {
     auto c = std::make_unique<cg_client>();
     ClientOptions o;
     o.address = host;
     o.port = port;
     o.timeout = timeout_s;
+    o.key = key;
     c->client = std::make_unique<ServerClient>(o);
     *client = c.release();
     return Ok();
   });
-  return r == CG_ERROR_LOAD ? CG_ERROR_NETWORK : r;  // the client's LoadErrors are about the address
+  (void)what;
+  return r == CG_ERROR_LOAD ? CG_ERROR_NETWORK : r;
+}
+
+cg_result CheckClientArguments(const char* what, const char* host, int port, double timeout_s, cg_client** client) {
+  if (!client) return Fail(CG_ERROR_INVALID_ARGUMENT, "%s: client is NULL", what);
+  *client = nullptr;
+  if (!host) return Fail(CG_ERROR_INVALID_ARGUMENT, "%s: host is NULL", what);
+  if (port < 1 || port > 65535) return Fail(CG_ERROR_INVALID_ARGUMENT, "%s: port %d is not in [1, 65535]", what, port);
+  if (!(timeout_s > 0)) return Fail(CG_ERROR_INVALID_ARGUMENT, "%s: the timeout must be > 0 s", what);
+  return CG_OK;
+}
+}  // namespace
+
+cg_result cg_client_create(const char* host, int port, double timeout_s, const char* key_file, cg_client** client) {
+  if (const cg_result r = CheckClientArguments("cg_client_create", host, port, timeout_s, client); r != CG_OK) return r;
+  if (!key_file) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create: key_file is NULL");
+  ClientKey key;
+  if (const cg_result r = Guard([&] {
+        key = LoadKeyFile(key_file);
+        return Ok();
+      });
+      r != CG_OK)
+    return r;
+  return CreateClient("cg_client_create", host, port, timeout_s, key, client);
+}
+
+cg_result cg_client_create_with_key(const char* host, int port, double timeout_s, uint32_t client_id, const uint8_t* key,
+                                    size_t key_size, cg_client** client) {
+  if (const cg_result r = CheckClientArguments("cg_client_create_with_key", host, port, timeout_s, client); r != CG_OK) return r;
+  if (!key || key_size != kKeySize || client_id == 0)
+    return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_create_with_key: needs client_id >= 1 and a %zu-byte key", kKeySize);
+  ClientKey k;
+  if (const cg_result r = Guard([&] {
+        k = MakeClientKey(client_id, key, key_size);
+        return Ok();
+      });
+      r != CG_OK)
+    return r;
+  return CreateClient("cg_client_create_with_key", host, port, timeout_s, k, client);
 }
 
 void cg_client_destroy(cg_client* client) { delete client; }

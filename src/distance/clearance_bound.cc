@@ -24,6 +24,9 @@ void ApplyClearanceBound(const ClearanceBound& bound, double margin, PairResult*
   switch (result->status) {
     case DistanceStatus::kWithinMargin: result->clearance_lower_bound_m = result->distance - bound.radius_m; return;
     case DistanceStatus::kBeyondMargin: result->clearance_lower_bound_m = margin - bound.radius_m; return;
+    // The budget ran out: its distance is still a lower bound on the geometry's, so the
+    // difference is still certified (only looser).
+    case DistanceStatus::kBudgetExhausted: result->clearance_lower_bound_m = result->distance - bound.radius_m; return;
     default: result->clearance_lower_bound_m = std::numeric_limits<double>::quiet_NaN(); return;
   }
 }

@@ -9,12 +9,15 @@ add_executable(craneguard_cli
   sweep.cc
   sweep_records.cc
   merge_sweep_command.cc
+  hydraulics_sweep.cc
   bench_command.cc
+  nanoflann_baseline.cc
   serve_command.cc
   client_commands.cc
   run_output.cc
   time_stats.cc
   object_loading.cc
+  error_format.cc
   certify.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)

@@ -16,5 +16,6 @@ void AddServeCommand(CLI::App* app);
 void AddClientCommands(CLI::App* app);  // status, load, send-scan
 void AddMergeSweepCommand(CLI::App* app);
 void AddViewCommand(CLI::App* app);
+void AddHydraulicsCommand(CLI::App* app);  // the hydraulics proof sweep
 
 }  // namespace craneguard::tools

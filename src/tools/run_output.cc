@@ -11,6 +11,7 @@
 
 #include "object_loading.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
 
 namespace craneguard::tools {
@@ -34,6 +35,27 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
   j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};
   j["failure"] = run.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.failure);
+  j["failure_reason"] = ShortName(run.reason);
+  j["judge"] = {{"min_clearance_m", run.judge.min_clearance},
+                {"min_clearance_time_s", run.judge.min_clearance_time},
+                {"min_clearance_pair", run.judge.min_clearance_pair},
+                {"deepest_penetration_m", run.judge.deepest_penetration},
+                {"deepest_penetration_time_s", run.judge.deepest_penetration_pair.empty() ? nlohmann::json(nullptr) : nlohmann::json(run.judge.deepest_penetration_time)},
+                {"deepest_penetration_pair", run.judge.deepest_penetration_pair},
+                {"steps", run.judge.steps},
+                {"steps_in_contact", run.judge.steps_in_contact},
+                {"peak_tcp_acceleration_m_s2", run.judge.peak_tcp_acceleration},
+                {"peak_swing_rad", run.judge.peak_swing}};
+  j["safety_filter"] = {{"changed_cycles", run.filter_cycles},
+                        {"task_altered_cycles", run.task_altered_cycles},
+                        {"hard_brake_cycles", run.hard_brake_cycles},
+                        {"safety_stop_cycles", run.safety_stop_cycles},
+                        {"accel_limit_breaks", run.accel_limit_breaks},
+                        {"peak_commanded_tcp_acceleration_m_s2", run.peak_commanded_tcp_acceleration},
+                        {"min_clearance_m", std::isfinite(run.min_backend_clearance) ? nlohmann::json(run.min_backend_clearance) : nlohmann::json(nullptr)},
+                        {"min_point_distance_m", std::isfinite(run.min_point_distance) ? nlohmann::json(run.min_point_distance) : nlohmann::json(nullptr)}};
+  j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
+                        {"never_observed_cells", run.environment.unknown.never_observed_cells}};
   j["stop_cycles"] = run.stop_cycles;
   {
     char flags[160];
@@ -44,19 +66,20 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
 }
 
 void WriteLogs(const RunResult& run, const std::string& dir) {
-  std::ofstream traj(dir + "/trajectory.csv");
-  if (!traj) throw LoadError(dir, "cannot write trajectory.csv");
+  // Three files written side by side, each renamed into place only when all of it is written.
+  AtomicOutput traj_file(dir + "/trajectory.csv"), pairs_file(dir + "/pairs.csv"), timing_file(dir + "/timing.csv");
+  std::ostream& traj = traj_file.stream();
+  std::ostream& pairs = pairs_file.stream();
+  std::ostream& timing = timing_file.stream();
   traj << "t,goal";
   if (!run.log.empty()) {
     for (Eigen::Index i = 0; i < run.log[0].q.size(); ++i) traj << ",q" << i;
     for (Eigen::Index i = 0; i < run.log[0].q_dot.size(); ++i) traj << ",qd" << i;
   }
   traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points\n";
-  std::ofstream pairs(dir + "/pairs.csv");
   pairs << "t";
   for (const auto& n : run.pair_names) pairs << "," << n;
   pairs << "\n";
-  std::ofstream timing(dir + "/timing.csv");
   timing << "t,query_us,controller_us\n";
   traj << std::setprecision(9);
   pairs << std::setprecision(6);
@@ -72,6 +95,9 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
     pairs << "\n";
     timing << c.t << "," << c.query_us << "," << c.controller_us << "\n";
   }
+  traj_file.Commit();
+  pairs_file.Commit();
+  timing_file.Commit();
   WritePly(dir + "/environment.ply", run.environment.cloud);
 }
 

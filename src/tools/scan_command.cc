@@ -1,10 +1,12 @@
 // craneguard scan SCENE.yaml -o env.ply --octomap env.bt: the simulated tilting laser scan of a
 // scene, filtered into the environment cloud; or, with --input, the same filters on a real scan.
 
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 
 #include "commands.h"
+#include "option_ranges.h"
 #include "json_util.h"
 #include "progress.h"
 #include "craneguard/environment/scan_progress.h"
@@ -57,6 +59,11 @@ void AddCrane(const ScanArgs& args, TriangleMesh* world_W, PointCloud* crane_poi
 
 void Run(const ScanArgs& args) {
   const double start = SteadySeconds();
+  // Every output is checked before any is written: a bad --octomap must not leave -o replaced.
+  if (!args.octomap.empty()) {
+    const std::string ext = std::filesystem::path(args.octomap).extension().string();
+    if (ext != ".bt" && ext != ".ot") throw LoadError(args.octomap, "unknown OctoMap extension '" + ext + "' (expected .bt or .ot)");
+  }
   EnvironmentOptions options;
   Scene scene;
   if (!args.scene.empty()) {
@@ -68,7 +75,7 @@ void Run(const ScanArgs& args) {
     options.processing.octomap_resolution = args.resolution;
   }
   if (args.spacing >= 0) options.processing.min_spacing = args.spacing;
-  if (args.conservative) options.processing.conservative_unknown = true;
+  if (args.conservative) options.processing.unknown_space = UnknownSpace::kAll;
   options.cloud_source = args.voxels ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan;
   options.build_octomap = !args.octomap.empty() || args.voxels;
 
@@ -108,6 +115,8 @@ void Run(const ScanArgs& args) {
     j["in_working_area"] = report.in_working_area;
     j["after_self_filter"] = report.after_self_filter;
     j["points"] = report.points;
+    j["shadow_points"] = report.shadow_points;
+    j["never_observed_cells"] = report.never_observed_cells;
     j["bounds_min"] = Vec3(lo);
     j["bounds_max"] = Vec3(hi);
     j["octomap_resolution"] = options.processing.octomap_resolution;
@@ -121,6 +130,8 @@ void Run(const ScanArgs& args) {
   if (rays) std::cout << "rays " << rays << " in " << lines << " scan lines\n";
   std::cout << "raw points " << report.raw_points << ", in working area " << report.in_working_area << ", after self-filter "
             << report.after_self_filter << ", environment points " << report.points << "\n"
+            << "unknown space: " << report.shadow_points << " shadow cells filled, " << report.never_observed_cells
+            << " never-observed frontier cells left free\n"
             << "bounds [" << lo.transpose() << "] .. [" << hi.transpose() << "] m\n";
   if (env.octree) std::cout << "octomap " << env.octree->getNumLeafNodes() << " leaves at " << options.processing.octomap_resolution << " m\n";
   std::cout << "time " << seconds << " s (filtering and map " << report.seconds << " s)\n";
@@ -135,13 +146,13 @@ void AddScanCommand(CLI::App* app) {
   cmd->add_option("--input", args->input, "A real scan instead: PLY, PCD, XYZ or an OctoMap .bt/.ot");
   cmd->add_option("-o,--output", args->output, "Environment cloud (.ply)");
   cmd->add_option("--octomap", args->octomap, "OctoMap to write (.bt or .ot)");
-  cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)");
-  cmd->add_option("--spacing", args->spacing, "Minimum point spacing, m (overrides the scene)");
+  cmd->add_option("--resolution", args->resolution, "OctoMap resolution, m (overrides the scene)")->check(Within(0.005, 10));
+  cmd->add_option("--spacing", args->spacing, "Minimum point spacing, m (overrides the scene)")->check(Within(0, 10));
   cmd->add_flag("--voxels", args->voxels, "Use occupied voxel centres as the environment cloud");
   cmd->add_flag("--conservative", args->conservative, "Treat unknown voxels bordering free space as occupied");
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->add_option("--crane", args->crane, "Put this crane (URDF) in the scene and filter its own points out");
-  cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4");
+  cmd->add_option("--q", args->q, "The crane's actuated joint values, e.g. --q 0.9 0.6 -1.2 0.4")->check(Within(-1e3, 1e3));
   cmd->callback([args] { Run(*args); });
 }
 

@@ -76,6 +76,43 @@ TEST(ClearanceBound, EveryResultIsDistanceMinusItsPairsTerms) {
   EXPECT_TRUE(std::isnan(world.MinClearanceLowerBound()));
 }
 
+// Every point backend's world results carry the bound the same way (the world applies it, so a
+// backend added later, such as dualtree, gets it too): the same bounds and terms as brute force.
+TEST(ClearanceBound, EveryPointBackendCarriesTheSameBound) {
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  const Scene scene = BoxScene({3.0, 0.0, 0.6}, {0.8, 0.8, 1.2});
+  CollisionRules rules;
+  rules.points_per_link = 500;
+  const ObjectGeometry box{"box", scene.cloud_W, nullptr, nullptr, {scene.spacing, kTermEnvSpacing}};
+  CollisionWorld reference(crane, rules, box, Backend("brute", 0.5));
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> slew(-0.5, 0.5), lift(0.0, 0.9), fold(-1.8, -0.4), tele(0.0, 1.2);
+  std::vector<Eigen::VectorXd> poses;
+  for (int k = 0; k < 12; ++k) {
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(crane.num_positions());
+    q << slew(rng), lift(rng), fold(rng), tele(rng), 0, 0;
+    SetPlumbPassiveAngles(crane, &q);
+    poses.push_back(q);
+  }
+  for (const std::string name : {"eobb", "dualtree"}) {
+    CollisionWorld world(crane, rules, box, Backend(name, 0.5));
+    int within = 0;
+    for (const Eigen::VectorXd& q : poses) {
+      ASSERT_EQ(reference.Update(q), WorldStatus::kOk);
+      ASSERT_EQ(world.Update(q), WorldStatus::kOk) << name;
+      for (std::size_t i = 0; i < world.pairs().size(); ++i) {
+        const PairResult &r = world.results()[i], &b = reference.results()[i];
+        ASSERT_EQ(r.status, b.status) << name << " " << world.pairs()[i].name;
+        EXPECT_EQ(r.clearance_terms, b.clearance_terms) << name << " " << world.pairs()[i].name;
+        EXPECT_NEAR(r.clearance_lower_bound_m, b.clearance_lower_bound_m, 1e-9) << name << " " << world.pairs()[i].name;
+        EXPECT_LT(r.clearance_lower_bound_m, r.within_margin() ? r.distance : world.pairs()[i].margin) << name;
+        within += r.within_margin();
+      }
+    }
+    EXPECT_GT(within, 5) << name;
+  }
+}
+
 // Over random crane poses, the bound never exceeds the true clearance between the link meshes
 // and the box (FCL on the meshes, as the judge measures it).
 TEST(ClearanceBound, NeverExceedsTheTrueMeshClearance) {
@@ -86,7 +123,7 @@ TEST(ClearanceBound, NeverExceedsTheTrueMeshClearance) {
   rules.self_collision = false;
   CollisionWorld world(crane, rules, {"box", scene.cloud_W, nullptr, nullptr, {scene.spacing, kTermEnvSpacing}},
                        Backend("brute", 0.5));
-  auto judge = Backend("fcl", 1e3);
+  auto judge = Backend("fcl", 10.0);  // m: the largest margin a config may state; every link is nearer
   const ObjectId box = judge->AddObject({"box", {}, std::make_shared<TriangleMesh>(scene.box_W), nullptr, {}});
   std::vector<PairId> judged;
   for (const auto& p : world.pairs())
@@ -102,7 +139,7 @@ TEST(ClearanceBound, NeverExceedsTheTrueMeshClearance) {
     for (std::size_t i = 0; i < world.pairs().size(); ++i) {
       PairResult truth;
       judge->ComputeDistance(judged[i], world.kinematics().X_WL[static_cast<std::size_t>(world.pairs()[i].link_a)],
-                             Eigen::Isometry3d::Identity(), 1e3, &truth);
+                             Eigen::Isometry3d::Identity(), 10.0, &truth);
       ASSERT_TRUE(truth.within_margin());
       const PairResult& r = world.results()[i];
       EXPECT_LE(r.clearance_lower_bound_m, std::max(0.0, truth.distance) + 1e-9) << world.pairs()[i].name << " pose " << k;

@@ -32,8 +32,9 @@ std::string ClearanceTermsToString(uint32_t terms);
 
 struct PairResult;
 /// Fills result->clearance_lower_bound_m and clearance_terms from its status and distance:
-/// within the margin, distance − bound.radius_m; beyond it, margin − bound.radius_m (nothing of
-/// the geometry is nearer than the margin); otherwise NaN. RT-safe.
+/// within the margin or budget exhausted (its distance a lower bound), distance − bound.radius_m;
+/// beyond it, margin − bound.radius_m (nothing of the geometry is nearer than the margin);
+/// otherwise NaN. RT-safe.
 void ApplyClearanceBound(const ClearanceBound& bound, double margin, PairResult* result) noexcept;
 
 }  // namespace craneguard
