@@ -21,6 +21,16 @@ static double MinDistance(const cg_report* r) {
   return d;
 }
 
+/* The certified lower bound on the true clearance over every pair (beyond its margin: the margin
+ * less the pair's terms). */
+static double MinClearanceBound(const cg_report* r) {
+  double d = INFINITY;
+  int i;
+  for (i = 0; i < r->num_pairs; ++i)
+    if (r->pairs[i].clearance_lower_bound < d) d = r->pairs[i].clearance_lower_bound;
+  return d;
+}
+
 static int InProcess(const char* scenario) {
   cg_world* world = NULL;
   double q[32], q_dot[32];
@@ -28,6 +38,7 @@ static int InProcess(const char* scenario) {
   const double dt = 0.01;
   char flags[128];
   int n, m, cycle, i;
+  double nearest = INFINITY, bound = INFINITY; /* over the last second */
   if (cg_world_create(scenario, &world) != CG_OK) {
     fprintf(stderr, "c_api_example: %s\n", cg_last_error());
     return 1;
@@ -37,7 +48,7 @@ static int InProcess(const char* scenario) {
   printf("in process: %s backend, %d pairs, %d joint positions (%d actuated)\n", cg_world_backend(world), cg_world_num_pairs(world), n,
          m);
   cg_world_start_configuration(world, q, n);
-  for (cycle = 0; cycle <= 1000; ++cycle) { /* 10 s: the grabber reaches the obstacle's margin */
+  for (cycle = 0; cycle <= 2000; ++cycle) { /* 20 s towards the goal behind the obstacle */
     if (cg_world_step(world, q, n, goal_W, q_dot, m, &report) != CG_OK) {
       fprintf(stderr, "c_api_example: %s\n", cg_last_error());
       cg_world_destroy(world);
@@ -45,10 +56,13 @@ static int InProcess(const char* scenario) {
     }
     /* An ideal actuator: integrate the commanded velocities (the passive swing joints stay put). */
     for (i = 0; i < m; ++i) q[cg_world_actuated_position(world, i)] += q_dot[i] * dt;
+    if (MinDistance(&report) < nearest) nearest = MinDistance(&report);
+    if (MinClearanceBound(&report) < bound) bound = MinClearanceBound(&report);
     if (cycle % 100 == 0) {
       cg_flags_string(report.flags, flags, sizeof flags);
-      printf("  t = %4.2f s: nearest pair %.3f m, status %s, query %.3f ms\n", cycle * dt, MinDistance(&report), flags,
-             report.query_time * 1e3);
+      printf("  t = %4.2f s: nearest pair %.3f m (certified clearance >= %.3f m) over the last second, status %s, query %.3f ms\n",
+             cycle * dt, nearest, bound, flags, report.query_time * 1e3);
+      nearest = bound = INFINITY;
     }
   }
   /* Bad input is an error code and a message, never a crash. */

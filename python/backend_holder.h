@@ -3,6 +3,8 @@
 // the backend over (it owns its backend in C++), after which this holder is empty.
 
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include <pybind11/pybind11.h>
 
@@ -16,6 +18,18 @@ struct Backend {
   BackendConfig config;
   int num_objects = 0;
   int num_pairs = 0;
+  std::vector<ClearanceBound> bounds;                 // per object (ObjectGeometry::bound)
+  std::vector<std::pair<ObjectId, ObjectId>> pair_objects;  // per pair
+
+  /// The pair's certified-bound terms as `craneguard query` forms them: A's own bound plus B's,
+  /// B's covering radius counted as covering_b.
+  ClearanceBound PairBound(PairId pair) const {
+    const auto [a, b] = pair_objects[static_cast<std::size_t>(pair)];
+    const ClearanceBound& A = bounds[static_cast<std::size_t>(a)];
+    ClearanceBound B = bounds[static_cast<std::size_t>(b)];
+    if (B.terms & kTermCoveringA) B.terms = (B.terms & ~kTermCoveringA) | kTermCoveringB;
+    return {A.radius_m + B.radius_m, A.terms | B.terms};
+  }
 
   /// @throws ArgumentError once a CollisionWorld has taken the backend.
   DistanceBackend& get() const {

@@ -34,13 +34,6 @@ BackendConfig BackendConfigFromPython(const py::handle& config) {
 
 namespace {
 
-// Fields some versions of PairResult have: bound when the library has them.
-template <typename R>
-void BindOptionalPairFields(py::class_<R>& c) {
-  if constexpr (requires(const R& r) { r.clearance_lower_bound_m; })
-    c.def_readonly("clearance_lower_bound_m", &R::clearance_lower_bound_m, "A lower bound of the clearance, m (pair_result.h).");
-}
-
 void BindPairResult(py::module_& m) {
   // Every status the library names, under its own name (ToString), so a status added to the
   // library appears here without a change to the bindings.
@@ -65,10 +58,16 @@ void BindPairResult(py::module_& m) {
       .def_readonly("examined_a", &PairResult::examined_a, "Points of A the query examined.")
       .def_readonly("examined_b", &PairResult::examined_b)
       .def_property_readonly("within_margin", &PairResult::within_margin)
+      .def_readonly("clearance_lower_bound_m", &PairResult::clearance_lower_bound_m,
+                    "Certified lower bound on the true clearance, m: the distance (beyond the margin: the margin) minus every\n"
+                    "term in clearance_terms. May be negative (contact not ruled out); NaN when nothing was computed.")
+      .def_readonly("clearance_terms", &PairResult::clearance_terms, "ClearanceTerm bits: what the bound subtracted.")
+      .def_property_readonly("clearance_terms_names", [](const PairResult& r) { return ClearanceTermsToString(r.clearance_terms); },
+                             "'covering_a,env_spacing,env_noise', or 'none' (as the CLI's query --json prints it).")
       .def("__repr__", [](const PairResult& r) {
-        return std::string("<craneguard.PairResult ") + ToString(r.status) + ", distance " + std::to_string(r.distance) + " m>";
+        return std::string("<craneguard.PairResult ") + ToString(r.status) + ", distance " + std::to_string(r.distance) +
+               " m, clearance lower bound " + std::to_string(r.clearance_lower_bound_m) + " m>";
       });
-  BindOptionalPairFields(result);
 }
 
 ObjectGeometry GeometryFromPython(const py::handle& object, std::optional<TriangleMesh> mesh, std::shared_ptr<octomap::OcTree> octree,
@@ -124,29 +123,36 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
       .def_property_readonly("margin", [](const Backend& b) { return b.config.margin; }, "Default margin of queries, m.")
       .def("add_object", [](Backend& b, const py::handle& points, std::optional<TriangleMesh> mesh, std::shared_ptr<octomap::OcTree> octree,
                             const std::string& name) {
-             const ObjectId id = b.get().AddObject(GeometryFromPython(points, std::move(mesh), std::move(octree), name));
+             const ObjectGeometry g = GeometryFromPython(points, std::move(mesh), std::move(octree), name);
+             const ObjectId id = b.get().AddObject(g);
              ++b.num_objects;
+             b.bounds.push_back(g.bound);
              return id;
            }, py::arg("geometry"), py::arg("mesh") = std::nullopt, py::arg("octree") = nullptr, py::arg("name") = "",
            "Adds an object (in its own frame): an ObjectGeometry, an Environment, a PointCloud or an (N, 3) array, optionally with a TriangleMesh and/or OcTree for mesh backends. Returns its id.")
       .def("update_object", [](Backend& b, ObjectId id, const py::handle& points, std::optional<TriangleMesh> mesh,
                                std::shared_ptr<octomap::OcTree> octree, const std::string& name) {
              CG_THROW_UNLESS(id >= 0 && id < b.num_objects, "object id ", id, " of ", b.num_objects);
-             b.get().UpdateObject(id, GeometryFromPython(points, std::move(mesh), std::move(octree), name));
+             const ObjectGeometry g = GeometryFromPython(points, std::move(mesh), std::move(octree), name);
+             b.get().UpdateObject(id, g);
+             b.bounds[static_cast<std::size_t>(id)] = g.bound;
            }, py::arg("id"), py::arg("geometry"), py::arg("mesh") = std::nullopt, py::arg("octree") = nullptr, py::arg("name") = "",
            "Rebuilds object `id` from new geometry (a new scan).")
       .def("add_pair", [](Backend& b, ObjectId a, ObjectId o) {
              const PairId id = b.get().AddPair(a, o);
              ++b.num_pairs;
+             b.pair_objects.emplace_back(a, o);
              return id;
            }, py::arg("a"), py::arg("b"), "Declares the pair (a, b) of object ids and returns its id. Raises ArgumentError for unknown ids.")
       .def("query", [](Backend& b, PairId pair, const py::handle& pose_a, const py::handle& pose_b, std::optional<double> margin) {
              CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
              PairResult r;
-             b.get().ComputeDistance(pair, PoseFromPython(pose_a, "pose_a"), PoseFromPython(pose_b, "pose_b"), margin.value_or(b.config.margin), &r);
+             const double mg = margin.value_or(b.config.margin);
+             b.get().ComputeDistance(pair, PoseFromPython(pose_a, "pose_a"), PoseFromPython(pose_b, "pose_b"), mg, &r);
+             ApplyClearanceBound(b.PairBound(pair), mg, &r);
              return r;
            }, py::arg("pair"), py::arg("pose_a"), py::arg("pose_b"), py::arg("margin") = std::nullopt,
-           "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers): a PairResult. margin defaults to the config's.")
+           "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers): a PairResult, with its clearance lower bound from both objects' bounds (ObjectGeometry.bound; as `craneguard query`). margin defaults to the config's.")
       .def("query_many", [](Backend& b, PairId pair, const py::handle& poses_a, const py::handle& poses_b, std::optional<double> margin) {
              CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
              const auto A = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(poses_a);
@@ -156,15 +162,18 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              const bool one_b = B && B.ndim() == 2;
              if (!B || !(one_b || (B.ndim() == 3 && B.shape(0) == k)) || B.shape(B.ndim() - 1) != 4 || B.shape(B.ndim() - 2) != 4)
                throw ArgumentError("poses_b: expected one 4×4 pose or a (K, 4, 4) array matching poses_a");
-             py::array_t<double> distance(k), p_a({k, py::ssize_t{3}}), p_b({k, py::ssize_t{3}});
+             py::array_t<double> distance(k), bound(k), p_a({k, py::ssize_t{3}}), p_b({k, py::ssize_t{3}});
              py::array_t<uint8_t> status(k);
              const double mg = margin.value_or(b.config.margin);
+             const ClearanceBound pair_bound = b.PairBound(pair);
              for (py::ssize_t i = 0; i < k; ++i) {
                const Eigen::Isometry3d X_WA = PoseFromRowMajor(A.data(i), "poses_a[i]");
                const Eigen::Isometry3d X_WB = PoseFromRowMajor(one_b ? B.data() : B.data(i), one_b ? "poses_b" : "poses_b[i]");
                PairResult r;
                b.get().ComputeDistance(pair, X_WA, X_WB, mg, &r);
+               ApplyClearanceBound(pair_bound, mg, &r);
                distance.mutable_at(i) = r.distance;
+               bound.mutable_at(i) = r.clearance_lower_bound_m;
                status.mutable_at(i) = static_cast<uint8_t>(r.status);
                for (int c = 0; c < 3; ++c) {
                  p_a.mutable_at(i, c) = r.p_WCa[c];
@@ -173,12 +182,14 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              }
              py::dict out;
              out["distance"] = distance;
+             out["clearance_lower_bound_m"] = bound;
+             out["clearance_terms"] = pair_bound.terms;
              out["status"] = status;
              out["p_WCa"] = p_a;
              out["p_WCb"] = p_b;
              return out;
            }, py::arg("pair"), py::arg("poses_a"), py::arg("poses_b"), py::arg("margin") = std::nullopt,
-           "K queries of one pair: poses_a (K, 4, 4), poses_b one 4×4 or (K, 4, 4). Returns a dict of arrays: distance (K,), status (K,) uint8 (DistanceStatus values), p_WCa and p_WCb (K, 3).")
+           "K queries of one pair: poses_a (K, 4, 4), poses_b one 4×4 or (K, 4, 4). Returns a dict of arrays: distance (K,), clearance_lower_bound_m (K,) (and clearance_terms, one int), status (K,) uint8 (DistanceStatus values), p_WCa and p_WCb (K, 3).")
       .def("__repr__", [](const Backend& b) {
         return b.backend ? "<craneguard.Backend " + b.backend->name() + ": " + std::to_string(b.num_objects) + " objects, " +
                                std::to_string(b.num_pairs) + " pairs>"

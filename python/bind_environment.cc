@@ -135,8 +135,18 @@ void BindEnvironment(py::module_& m) {
         return py::make_tuple(Vector3ToNumpy(e.model.bounds.min), Vector3ToNumpy(e.model.bounds.max));
       }, "(min, max) of the cloud.")
       .def_property_readonly("version", [](const Environment& e) { return e.model.version; })
+      .def_property_readonly("clearance_bound", [](const Environment& e) { return e.model.bound.Total(); },
+                             "Its ClearanceBound: thinning spacing + voxel half-diagonal + range noise at 4σ (the terms it has).")
+      .def_property_readonly("bound_terms_m", [](const Environment& e) {
+        py::dict d;
+        d["spacing_m"] = e.model.bound.spacing_m;
+        d["voxel_m"] = e.model.bound.voxel_m;
+        d["noise_m"] = e.model.bound.noise.term_m();
+        d["noise_sigma_m"] = e.model.bound.noise.sigma_m;
+        return d;
+      }, "The bound's terms, m (noise_sigma_m NaN: the noise is not stated and left out).")
       .def_readonly("report", &Environment::report)
-      .def("geometry", [](const Environment& e) { return e.Geometry(); }, "The ObjectGeometry a backend or CollisionWorld takes ('environment': cloud + OcTree).")
+      .def("geometry", [](const Environment& e) { return e.Geometry(); }, "The ObjectGeometry a backend or CollisionWorld takes ('environment': cloud + OcTree + its clearance bound).")
       .def("__repr__", [](const Environment& e) {
         return "<craneguard.Environment " + std::to_string(e.model.cloud.size()) + " points" + (e.model.octree ? " + OcTree" : "") + ">";
       });

@@ -1,10 +1,12 @@
 // Point clouds, meshes, their files, and OctoMaps.
 
+#include <cmath>
 #include <memory>
 
 #include "bindings.h"
 #include "conversions.h"
 #include "craneguard/common/error.h"
+#include "craneguard/distance/clearance_bound.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/io/mesh_io.h"
@@ -133,19 +135,44 @@ Raises LoadError naming the file (and line) when it is missing or malformed.)doc
           return OctoMapFromPoints(CloudFromPython(cloud, "cloud"), resolution);
         }, py::arg("cloud"), py::arg("resolution"), "Marks every point occupied (no free-space carving) in a new map of the given leaf size (m).");
 
+  py::class_<ClearanceBound>(m, "ClearanceBound", R"doc(
+One object's own bound: every point of the true surface the object stands for lies within radius_m
+of its geometry (a link's proven covering radius; a scan's spacing, voxel and noise terms).)doc")
+      .def(py::init([](double radius_m, uint32_t terms) {
+             if (!(radius_m >= 0) || !std::isfinite(radius_m)) throw ArgumentError("radius_m: must be a finite number ≥ 0 m");
+             return ClearanceBound{radius_m, terms};
+           }), py::arg("radius_m") = 0.0, py::arg("terms") = 0u)
+      .def_readonly("radius_m", &ClearanceBound::radius_m, "m.")
+      .def_readonly("terms", &ClearanceBound::terms, "ClearanceTerm bits.")
+      .def_property_readonly("terms_names", [](const ClearanceBound& b) { return ClearanceTermsToString(b.terms); },
+                             "'covering_a,env_spacing', or 'none'.")
+      .def("__repr__", [](const ClearanceBound& b) {
+        return "<craneguard.ClearanceBound " + std::to_string(b.radius_m) + " m: " + ClearanceTermsToString(b.terms) + ">";
+      });
+  m.attr("TERM_COVERING_A") = static_cast<uint32_t>(kTermCoveringA);
+  m.attr("TERM_COVERING_B") = static_cast<uint32_t>(kTermCoveringB);
+  m.attr("TERM_ENV_SPACING") = static_cast<uint32_t>(kTermEnvSpacing);
+  m.attr("TERM_ENV_VOXEL") = static_cast<uint32_t>(kTermEnvVoxel);
+  m.attr("TERM_ENV_NOISE") = static_cast<uint32_t>(kTermEnvNoise);
+
   py::class_<ObjectGeometry>(m, "ObjectGeometry", R"doc(
 What a backend builds an object from, in the object's own frame: points (every backend), and
 optionally a mesh (mesh backends) or an OctoMap (scanned environments).)doc")
-      .def(py::init([](const py::handle& points, std::optional<TriangleMesh> mesh, std::shared_ptr<octomap::OcTree> octree, std::string name) {
+      .def(py::init([](const py::handle& points, std::optional<TriangleMesh> mesh, std::shared_ptr<octomap::OcTree> octree, std::string name,
+                       std::optional<ClearanceBound> bound) {
              ObjectGeometry g;
              g.name = std::move(name);
              g.points = CloudFromPython(points, "points");
              if (mesh) g.mesh = std::make_shared<const TriangleMesh>(std::move(*mesh));
              g.octree = std::move(octree);
+             if (bound) g.bound = *bound;
              return g;
            }), py::arg("points"), py::arg("mesh") = std::nullopt, py::arg("octree") = nullptr, py::arg("name") = "",
-           "points: PointCloud or (N, 3) array; mesh: TriangleMesh; octree: OcTree.")
+           py::arg("bound") = std::nullopt,
+           "points: PointCloud or (N, 3) array; mesh: TriangleMesh; octree: OcTree; bound: ClearanceBound (how far the true surface may be from the points).")
       .def_readonly("name", &ObjectGeometry::name, "The object's name (in errors).")
+      .def_readonly("bound", &ObjectGeometry::bound,
+                    "Its ClearanceBound (a mesh's proven covering radius, a map's voxel half-diagonal, an environment's terms).")
       .def_property_readonly("points", [](const ObjectGeometry& g) { return g.points; }, "Its points (a copy of the PointCloud).")
       .def_property_readonly("mesh", [](const ObjectGeometry& g) { return g.mesh ? py::cast(*g.mesh) : py::none(); }, "Its mesh (a copy) or None.")
       .def_property_readonly("octree", [](const ObjectGeometry& g) { return std::const_pointer_cast<octomap::OcTree>(g.octree); },

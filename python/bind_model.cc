@@ -13,12 +13,12 @@ namespace craneguard::python {
 
 namespace {
 
-SamplerOptions MakeSamplerOptions(int num_points, uint64_t seed, int candidates_per_point, int check_points) {
+SamplerOptions MakeSamplerOptions(int num_points, uint64_t seed, int candidates_per_point, double covering_tolerance_m) {
   SamplerOptions o;
   o.num_points = num_points;
   o.seed = seed;
   o.candidates_per_point = candidates_per_point;
-  o.check_points = check_points;
+  o.covering_tolerance_m = covering_tolerance_m;
   return o;
 }
 
@@ -156,7 +156,10 @@ package_paths, ROS_PACKAGE_PATH and the URDF's own package. tcp_link overrides t
   py::class_<SampledSurface>(m, "SampledSurface", "A mesh surface sampled into exactly N points.")
       .def_readonly("cloud", &SampledSurface::cloud, "The points, in the mesh's frame.")
       .def_readonly("covering_radius_m", &SampledSurface::covering_radius_m,
-                    "Largest distance from any surface point to its nearest sample, m (estimated).")
+                    "Proven upper bound on the distance from any surface point to its nearest sample, m (conservative\n"
+                    "subdivision of every triangle, within covering_tolerance_m of the exact value).")
+      .def_readonly("covering_radius_lower_m", &SampledSurface::covering_radius_lower_m,
+                    "A distance some surface point really has to its nearest sample, m (the exact radius lies between).")
       .def_readonly("surface_area_m2", &SampledSurface::surface_area_m2);
   py::class_<LinkCloud>(m, "LinkCloud", "One link's sample, in the link frame L.")
       .def_readonly("link", &LinkCloud::link, "Model link index.")
@@ -169,15 +172,15 @@ package_paths, ROS_PACKAGE_PATH and the URDF's own package. tcp_link overrides t
                std::to_string(l.surface.covering_radius_m) + " m>";
       });
 
-  m.def("sample_surface", [](const TriangleMesh& mesh, int num_points, uint64_t seed, int candidates_per_point, int check_points) {
-          return SampleSurface(mesh, MakeSamplerOptions(num_points, seed, candidates_per_point, check_points));
+  m.def("sample_surface", [](const TriangleMesh& mesh, int num_points, uint64_t seed, int candidates_per_point, double covering_tolerance_m) {
+          return SampleSurface(mesh, MakeSamplerOptions(num_points, seed, candidates_per_point, covering_tolerance_m));
         }, py::arg("mesh"), py::arg("num_points") = 1000, py::arg("seed") = 1, py::arg("candidates_per_point") = 24,
-        py::arg("check_points") = 200000,
+        py::arg("covering_tolerance_m") = 2e-4,
         "Samples exactly num_points on the mesh surface (area-weighted candidates, farthest-point selection), seeded; with its covering radius.");
-  m.def("sample_robot", [](const RobotModel& model, int num_points, uint64_t seed, int candidates_per_point, int check_points) {
-          return SampleRobot(model, MakeSamplerOptions(num_points, seed, candidates_per_point, check_points));
+  m.def("sample_robot", [](const RobotModel& model, int num_points, uint64_t seed, int candidates_per_point, double covering_tolerance_m) {
+          return SampleRobot(model, MakeSamplerOptions(num_points, seed, candidates_per_point, covering_tolerance_m));
         }, py::arg("model"), py::arg("num_points") = 1000, py::arg("seed") = 1, py::arg("candidates_per_point") = 24,
-        py::arg("check_points") = 200000,
+        py::arg("covering_tolerance_m") = 2e-4,
         "Samples every link with collision geometry (as `craneguard sample` does): a list of LinkCloud, each in its link frame.");
 }
 

@@ -30,19 +30,10 @@ struct WorldReport {
   py::array_t<uint8_t> pair_status;
   py::array_t<double> distance, margin, p_WCa, p_WCb, nhat_BA_W;
   double min_distance = 0;
-  py::object clearance_lower_bound_m = py::none();  // (P,) when PairResult has the field
+  double min_clearance_lower_bound = 0;
+  py::array_t<double> clearance_lower_bound_m;
+  py::array_t<uint32_t> clearance_terms;
 };
-
-template <typename R>
-py::object ClearanceLowerBounds(const std::vector<R>& results) {
-  if constexpr (requires(const R& r) { r.clearance_lower_bound_m; }) {
-    py::array_t<double> a(static_cast<py::ssize_t>(results.size()));
-    for (std::size_t i = 0; i < results.size(); ++i) a.mutable_at(static_cast<py::ssize_t>(i)) = results[i].clearance_lower_bound_m;
-    return std::move(a);
-  } else {
-    return py::none();
-  }
-}
 
 struct Controller {
   std::shared_ptr<const RobotModel> model;
@@ -100,7 +91,13 @@ WorldReport MakeReport(const World& w, WorldStatus status) {
   r.p_WCb = PairRows(results, [](const PairResult& p) { return p.p_WCb; });
   r.nhat_BA_W = PairRows(results, [](const PairResult& p) { return p.nhat_BA_W; });
   r.min_distance = w.world->MinDistance();
-  r.clearance_lower_bound_m = ClearanceLowerBounds(results);
+  r.min_clearance_lower_bound = w.world->MinClearanceLowerBound();
+  r.clearance_lower_bound_m = py::array_t<double>(n);
+  r.clearance_terms = py::array_t<uint32_t>(n);
+  for (py::ssize_t i = 0; i < n; ++i) {
+    r.clearance_lower_bound_m.mutable_at(i) = results[static_cast<std::size_t>(i)].clearance_lower_bound_m;
+    r.clearance_terms.mutable_at(i) = results[static_cast<std::size_t>(i)].clearance_terms;
+  }
   return r;
 }
 
@@ -289,7 +286,10 @@ void BindCollisionWorld(py::module_& m) {
       .def_readonly("nhat_BA_W", &WorldReport::nhat_BA_W, "(P, 3) unit vectors from Cb to Ca.")
       .def_readonly("min_distance", &WorldReport::min_distance, "Smallest distance within a margin (+inf when none).")
       .def_readonly("clearance_lower_bound_m", &WorldReport::clearance_lower_bound_m,
-                    "(P,) each pair's PairResult.clearance_lower_bound_m, m (None when the library's PairResult has no such field).");
+                    "(P,) each pair's certified lower bound on the true clearance, m (PairResult.clearance_lower_bound_m).")
+      .def_readonly("clearance_terms", &WorldReport::clearance_terms, "(P,) uint32 ClearanceTerm bits of each pair's bound.")
+      .def_readonly("min_clearance_lower_bound_m", &WorldReport::min_clearance_lower_bound,
+                    "Smallest clearance lower bound over the pairs (+inf when none; NaN when some pair has none).");
 
   py::class_<World>(m, "CollisionWorld", R"doc(
 The crane's link clouds and the environment, every watched pair, and one update per control

@@ -180,7 +180,10 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
     const PairResult& r = results[i];
     if (pair.link_b < 0 && pair.link_a >= 0 && pair.link_a < 64) {
       link_watched[static_cast<std::size_t>(pair.link_a)] = true;
-      link_margin[static_cast<std::size_t>(pair.link_a)] = pair.margin;
+      // Beyond the margin the certified clearance is margin − the pair's terms (the steel may be
+      // nearer than the points by them); without a bound, the margin.
+      const bool bounded = r.status == DistanceStatus::kBeyondMargin && std::isfinite(r.clearance_lower_bound_m);
+      link_margin[static_cast<std::size_t>(pair.link_a)] = bounded ? std::min(pair.margin, r.clearance_lower_bound_m) : pair.margin;
     }
     if (!r.within_margin() || !r.nhat_BA_W.allFinite() || r.nhat_BA_W.isZero() || m_ >= kMaxConstraints) continue;
     if (pair.link_b < 0 && pair.link_a >= 0 && pair.link_a < 64) link_seen[static_cast<std::size_t>(pair.link_a)] = true;
@@ -210,7 +213,8 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
   }
   info->constraints = m_;
   // Links watched against the environment but beyond their margin: whatever is out there is at
-  // least the margin away, so no corner may travel farther than margin − d_safe before it stops.
+  // least the margin (less the bound's terms) away, so no corner may travel farther than that
+  // less d_safe before it stops.
   for (int l = 0; l < model.num_links() && l < 64; ++l) {
     if (!link_watched[static_cast<std::size_t>(l)] || link_seen[static_cast<std::size_t>(l)]) continue;
     const auto& corners = link_corners_[static_cast<std::size_t>(l)];

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <filesystem>
 
@@ -65,6 +66,20 @@ void AddUnknownSpace(EnvironmentModel* m, const EnvironmentOptions& o, Environme
 
 }  // namespace
 
+EnvironmentBound MakeEnvironmentBound(EnvironmentCloudSource cloud_source, const EnvironmentProcessing& processing,
+                                      double voxel_resolution, const RangeNoise& noise) {
+  EnvironmentBound b;
+  b.noise = noise;
+  if (cloud_source == EnvironmentCloudSource::kOccupiedVoxels) {
+    // A return lies inside its occupied voxel: within the half-diagonal of the centre.
+    b.voxel_m = 0.5 * std::sqrt(3.0) * voxel_resolution;
+  } else {
+    // ThinToMinSpacing drops a return only when a kept point is closer than the spacing.
+    b.spacing_m = std::max(0.0, processing.min_spacing);
+  }
+  return b;
+}
+
 double SteadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -89,6 +104,8 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
                 : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
   AddUnknownSpace(&m, options, r);
   m.bounds = BoundsInW(m.cloud);
+  m.bound = MakeEnvironmentBound(options.cloud_source, options.processing, m.octree ? m.octree->getResolution() : 0.0,
+                                 scan.range_noise);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
   r->voxelized = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels;
@@ -161,6 +178,9 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
                               std::to_string(r->self_filtered) + " self-filtered");
   }
   m.bounds = BoundsInW(m.cloud);
+  // A file states no noise: the user's value (options.range_noise), unknown by default.
+  m.bound = MakeEnvironmentBound(is_map || r->voxelized ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan,
+                                 options.processing, m.octree ? m.octree->getResolution() : 0.0, options.range_noise);
   m.built_at_s = SteadySeconds();
   r->points = m.cloud.size();
   r->map_resolution = m.octree ? m.octree->getResolution() : 0.0;
@@ -216,6 +236,17 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   next->cloud.X_W_local = X_W_local;
   AddUnknownSpace(next.get(), options_, nullptr);
   next->bounds = BoundsInW(next->cloud);
+  {
+    // The merged cloud is as noisy as the noisiest scan in it.
+    RangeNoise noise = old->bound.noise;
+    if (!scan.points.empty()) {
+      noise.sigma_m = std::isnan(scan.range_noise.sigma_m) ? scan.range_noise.sigma_m : std::max(noise.sigma_m, scan.range_noise.sigma_m);
+      noise.resolution_m = std::max(noise.resolution_m, scan.range_noise.resolution_m);
+    }
+    const bool voxels = options_.cloud_source == EnvironmentCloudSource::kOccupiedVoxels && next->octree;
+    next->bound = MakeEnvironmentBound(voxels ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan,
+                                       options_.processing, next->octree ? next->octree->getResolution() : 0.0, noise);
+  }
   next->version = old->version + 1;
   next->built_at_s = SteadySeconds();
   std::atomic_store(&current_, std::shared_ptr<const EnvironmentModel>(std::move(next)));

@@ -115,7 +115,7 @@ CollisionService::~CollisionService() {
 
 std::unique_ptr<CollisionService::WorldSet> CollisionService::BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const {
   auto set = std::make_unique<WorldSet>();
-  const ObjectGeometry geometry{"environment", environment->cloud, nullptr, environment->octree};
+  const ObjectGeometry geometry{"environment", environment->cloud, nullptr, environment->octree, environment->bound.Total()};
   set->world = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.scenario.distance));
   if (config_.monitor.enabled)
     set->monitor = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.monitor.distance));
@@ -236,8 +236,12 @@ std::size_t CollisionService::Handle(const uint8_t* data, std::size_t size, uint
   protocol::Header h;
   const protocol::Reject r = protocol::DecodeHeader(data, size, &h);
   if (r != Reject::kNone) {
-    char detail[64];
-    std::snprintf(detail, sizeof detail, "%zu bytes", size);
+    char detail[96];
+    if (r == Reject::kBadVersion)  // an old client (1: no MAC trailer; 2: no clearance bound) says which it is
+      std::snprintf(detail, sizeof detail, "%zu bytes of protocol version %u, this server speaks version %u", size,
+                    static_cast<unsigned>(data[4] | (data[5] << 8)), static_cast<unsigned>(protocol::kVersion));
+    else
+      std::snprintf(detail, sizeof detail, "%zu bytes", size);
     Reject(r, sender, detail);
     return 0;
   }
@@ -396,6 +400,9 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   if (world_status == WorldStatus::kBudgetExhausted) flags |= protocol::kBudgetExhausted;
   else if (world_status != WorldStatus::kOk) flags |= protocol::kBackendError;
   const auto& results = set.world->results();
+  // The certified bound, not the point distance: the steel may be nearer than the points.
+  if (std::isfinite(config_.limits.min_clearance) && !(MinClearanceLowerBound(results) >= config_.limits.min_clearance))
+    flags |= protocol::kClearanceLow;
   const auto& pairs = set.world->pairs();
   if (set.monitor) {
     const int every = config_.monitor.every;
@@ -443,6 +450,8 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
     rec.status = static_cast<uint8_t>(r.status);
     rec.flags = disagreeing_[i] ? 1 : 0;
     rec.distance = r.distance;
+    rec.clearance_terms = r.clearance_terms;
+    rec.clearance_lower_bound = r.clearance_lower_bound_m;
     for (int k = 0; k < 3; ++k) {
       rec.p_WCa[static_cast<std::size_t>(k)] = r.p_WCa[k];
       rec.p_WCb[static_cast<std::size_t>(k)] = r.p_WCb[k];

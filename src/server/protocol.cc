@@ -68,6 +68,7 @@ void FlagsToString(uint32_t flags, char* out, std::size_t size) {
                 {kDeadlineMissed, "deadline_missed"}, {kDisagreement, "disagreement"},
                 {kBackendError, "backend_error"}, {kInvalidJoints, "invalid_joints"},
                 {kNoJoints, "no_joints"},         {kBudgetExhausted, "budget_exhausted"},
+                {kClearanceLow, "clearance_low"},
                 {kLostServer, "lost_server"}};
   std::size_t used = 0;
   out[0] = '\0';
@@ -190,7 +191,9 @@ Reject DecodeDistanceReport(const uint8_t* p, std::size_t size, DistanceReport* 
     PairRecord& pr = out->pairs[i];
     pr.status = r[0];
     pr.flags = r[1];
+    pr.clearance_terms = GetUint<uint32_t>(r + 4);
     pr.distance = GetF64(r + 8);
+    pr.clearance_lower_bound = GetF64(r + 88);
     for (int k = 0; k < 3; ++k) {
       pr.p_WCa[k] = GetF64(r + 16 + 8 * k);
       pr.p_WCb[k] = GetF64(r + 40 + 8 * k);
@@ -219,7 +222,9 @@ std::size_t EncodeDistanceReport(const Header& h, const DistanceReport& m, uint8
     const PairRecord& pr = m.pairs[i];
     r[0] = pr.status;
     r[1] = pr.flags;
+    PutUint<uint32_t>(r + 4, pr.clearance_terms);
     PutF64(r + 8, pr.distance);
+    PutF64(r + 88, pr.clearance_lower_bound);
     for (int k = 0; k < 3; ++k) {
       PutF64(r + 16 + 8 * k, pr.p_WCa[k]);
       PutF64(r + 40 + 8 * k, pr.p_WCb[k]);

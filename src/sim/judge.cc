@@ -93,11 +93,10 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
     b.box = MeshBox(mesh);
     SamplerOptions o;
     o.num_points = 1500;
-    o.check_points = 1000;
     const Eigen::Matrix3Xf sampled = SampleSurface(mesh, o).cloud.points;
     b.samples.resize(3, mesh.vertices.cols() + sampled.cols());
     b.samples << mesh.vertices, sampled.cast<double>();
-    b.object = fcl_->AddObject({name, {}, b.mesh, nullptr});
+    b.object = fcl_->AddObject({name, {}, b.mesh, nullptr, {}});
     bodies_.push_back(std::move(b));
     return static_cast<int>(bodies_.size()) - 1;
   };

@@ -1,6 +1,7 @@
 #include "craneguard/sim/scenario.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -29,7 +30,7 @@ Scenario Scenario::Load(const std::string& path) {
   if (!std::filesystem::exists(s.scene)) throw LoadError(r.Where("scene"), "no such file " + s.scene);
   if (r.Has("environment")) {
     const auto e = r.Child("environment");
-    e.CheckKeys({"file", "cloud", "conservative_unknown", "unknown_space"});
+    e.CheckKeys({"file", "cloud", "conservative_unknown", "unknown_space", "range_noise"});
     if (e.Has("file")) s.environment = e.ResolvePath(e.String("file"));
     const std::string cloud = e.String("cloud", "scan");
     if (cloud != "scan" && cloud != "voxels") throw LoadError(e.Where("cloud"), "must be scan or voxels, got '" + cloud + "'");
@@ -41,6 +42,9 @@ Scenario Scenario::Load(const std::string& path) {
     if (e.Has("unknown_space")) {
       s.unknown_space = ParseUnknownSpace(e.String("unknown_space"), e.Where("unknown_space"));
       s.unknown_space_set = true;
+    }
+    if (e.Has("range_noise")) {
+      s.range_noise_sigma = e.Double("range_noise", 0, 0, 1, "m");
     }
   }
   const auto start = r.Child("start");
@@ -102,6 +106,7 @@ EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Sc
   options.processing = scene.processing;
   if (scenario.unknown_space_set) options.processing.unknown_space = scenario.unknown_space;
   options.cloud_source = scenario.cloud_source;
+  options.range_noise.sigma_m = scenario.range_noise_sigma;
   return options;
 }
 
@@ -140,7 +145,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       distance.options.clear();  // the scenario's options belong to its own backend
     }
     world = std::make_unique<CollisionWorld>(model, scenario.collision,
-                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree},
+                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree, run.environment.bound.Total()},
                                              CreateBackend(distance));
     run.backend = world->backend().name();
   } else {
@@ -209,7 +214,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       // The judge saw every simulation step since the last cycle.
       ComputeForwardKinematics(model, q, &judge_kin);
       const double clearance = judge.TakeCycleMin();
-      run.min_backend_clearance = std::min(run.min_backend_clearance, MinDistanceWithinMargin(results));
+      run.min_point_distance = std::min(run.min_point_distance, MinDistanceWithinMargin(results));
+      for (const PairResult& r : results)
+        if (r.within_margin()) run.min_backend_clearance = std::min(run.min_backend_clearance, FilterClearance(r));
       if (flags == 0) {
         run.filter_cycles += info.filter.changed;
         run.task_altered_cycles += info.filter.task_altered;

@@ -19,6 +19,7 @@ add_executable(craneguard_cli
   object_loading.cc
   data_paths.cc
   error_format.cc
+  certify.cc
 )
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)

@@ -150,9 +150,9 @@ nlohmann::json RunQueries(const BenchArgs& args, const BackendConfig& scenario_c
     BackendConfig config = MethodConfig(scenario_config, method);
     config.margin = margin;
     auto backend = CreateBackend(config);
-    backend->AddObject({"grabber", link, nullptr, nullptr});
+    backend->AddObject({"grabber", link, nullptr, nullptr, {}});
     const auto b0 = std::chrono::steady_clock::now();
-    backend->AddObject({"environment", env, nullptr, nullptr});
+    backend->AddObject({"environment", env, nullptr, nullptr, {}});
     const double build_ms = 1e3 * Seconds(b0);
     backend->AddPair(0, 1);
     std::vector<double> all, close, far;
@@ -224,7 +224,7 @@ void Run(const BenchArgs& args) {
   nlohmann::json query_results = nlohmann::json::array();
   // The grabber's cloud exactly as the world samples it.
   const PointCloud grabber = [&] {
-    const CollisionWorld world(model, scenario.collision, {"environment", reference.environment.cloud, nullptr, nullptr},
+    const CollisionWorld world(model, scenario.collision, {"environment", reference.environment.cloud, nullptr, nullptr, reference.environment.bound.Total()},
                                CreateBackend(MethodConfig(scenario.distance, "brute")));
     const LinkCloud* c = world.link_cloud(model.FindLink("grabber"));
     if (c == nullptr) throw LoadError(scenario.model, "the per-query table needs a link named 'grabber'");
@@ -252,7 +252,7 @@ void Run(const BenchArgs& args) {
     double ref_median = 0, ref_p99 = 0;
     for (const auto& name : SplitList<std::string>(cycle_list)) {
       const BackendConfig config = MethodConfig(scenario.distance, name);
-      CollisionWorld world(model, scenario.collision, {"environment", env, nullptr, reference.environment.octree}, CreateBackend(config));
+      CollisionWorld world(model, scenario.collision, {"environment", env, nullptr, reference.environment.octree, reference.environment.bound.Total()}, CreateBackend(config));
       std::vector<double> us;
       const auto started = std::chrono::steady_clock::now();
       for (int w = 0; w < args.warmup && Seconds(started) < 0.25 * args.budget; ++w)

@@ -55,7 +55,8 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"accel_limit_breaks", run.accel_limit_breaks},
                         {"accel_governed_cycles", run.accel_governed_cycles},
                         {"peak_commanded_tcp_acceleration_m_s2", run.peak_commanded_tcp_acceleration},
-                        {"min_clearance_m", std::isfinite(run.min_backend_clearance) ? nlohmann::json(run.min_backend_clearance) : nlohmann::json(nullptr)}};
+                        {"min_clearance_m", std::isfinite(run.min_backend_clearance) ? nlohmann::json(run.min_backend_clearance) : nlohmann::json(nullptr)},
+                        {"min_point_distance_m", std::isfinite(run.min_point_distance) ? nlohmann::json(run.min_point_distance) : nlohmann::json(nullptr)}};
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
                         {"never_observed_cells", run.environment.unknown.never_observed_cells}};
   j["stop_cycles"] = run.stop_cycles;

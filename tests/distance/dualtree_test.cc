@@ -31,7 +31,6 @@ std::unique_ptr<DistanceBackend> Make(const std::string& spec, double margin) {
 
 PointCloud Grabber() {
   SamplerOptions o;
-  o.check_points = 1000;
   return SampleSurface(LoadMesh(test::SourcePath("models/hiab_xs033/meshes/grabber.stl")), o).cloud;
 }
 

@@ -3,7 +3,8 @@
 // the tests compare the bindings' numbers with the library's own.
 //
 //   python_reference SCENARIO.yaml GX GY GZ Q0 Q1 ... [-- Q0 Q1 ...]...
-// prints {"pairs": [...], "updates": [{"status", "distance", "p_WCa", "p_WCb", "X_WL", "q_dot"}]}
+// prints {"pairs": [...], "updates": [{"status", "distance", "p_WCa", "p_WCb", "clearance_lower_bound_m",
+// "clearance_terms", "X_WL", "q_dot"}]}
 // for each joint vector (q_dot: one controller step towards goal (GX, GY, GZ), with avoidance).
 
 #include <cstdlib>
@@ -47,7 +48,7 @@ int main(int argc, char** argv) {
     }
     const RobotModel model = LoadUrdf(scenario.model);
     const EnvironmentModel environment = BuildScenarioEnvironment(scenario, LoadScene(scenario.scene));
-    CollisionWorld world(model, scenario.collision, ObjectGeometry{"environment", environment.cloud, nullptr, environment.octree},
+    CollisionWorld world(model, scenario.collision, ObjectGeometry{"environment", environment.cloud, nullptr, environment.octree, environment.bound.Total()},
                          CreateBackend(scenario.distance));
     ApfController controller(model, scenario.controller);
     nlohmann::json out;
@@ -61,6 +62,9 @@ int main(int argc, char** argv) {
         u["distance"].push_back(std::isfinite(r.distance) ? nlohmann::json(r.distance) : nlohmann::json(nullptr));
         u["p_WCa"].push_back(Vec(r.p_WCa));
         u["p_WCb"].push_back(Vec(r.p_WCb));
+        u["clearance_lower_bound_m"].push_back(std::isfinite(r.clearance_lower_bound_m) ? nlohmann::json(r.clearance_lower_bound_m)
+                                                                                        : nlohmann::json(nullptr));
+        u["clearance_terms"].push_back(r.clearance_terms);
       }
       for (const auto& X : world.kinematics().X_WL) {
         nlohmann::json m;

@@ -42,6 +42,10 @@ def test_query_equals_the_command(environment_ply, backend):
         r = b.query(pair, pose, np.eye(4))
         j = cli_json("query", "--backend", backend, GRABBER, environment_ply, "--pose-a", *pose, "--repeat", 1)
         assert r.status_name == j["status"]
+        # The certified bound: the grabber's proven covering radius (a PLY states no spacing or noise).
+        assert r.clearance_terms_names == j["clearance_terms"] == "covering_a"
+        assert abs(r.clearance_lower_bound_m - j["clearance_lower_bound_m"]) <= 1e-12
+        assert r.clearance_lower_bound_m == pytest.approx((min(r.distance, 0.3)) - j["bound_a_m"], abs=1e-12)
         if j["distance_m"] is None:
             assert r.distance == np.inf
             continue

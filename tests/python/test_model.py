@@ -78,9 +78,9 @@ def test_bad_joint_vectors_raise(robot):
 
 def test_sample_surface_is_seeded(robot):
     mesh = robot.link("grabber").collision_mesh
-    a = cg.sample_surface(mesh, num_points=200, seed=7, check_points=2000)
-    b = cg.sample_surface(mesh, num_points=200, seed=7, check_points=2000)
-    c = cg.sample_surface(mesh, num_points=200, seed=8, check_points=2000)
+    a = cg.sample_surface(mesh, num_points=200, seed=7, covering_tolerance_m=1e-3)
+    b = cg.sample_surface(mesh, num_points=200, seed=7, covering_tolerance_m=1e-3)
+    c = cg.sample_surface(mesh, num_points=200, seed=8, covering_tolerance_m=1e-3)
     np.testing.assert_array_equal(a.cloud.points, b.cloud.points)
     assert not np.array_equal(a.cloud.points, c.cloud.points)
     assert a.surface_area_m2 == pytest.approx(mesh.area())

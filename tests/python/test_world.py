@@ -43,6 +43,21 @@ def test_world_and_controller_equal_the_cpp_ones(robot, paper_scenario, paper_wo
             assert (mine is None) == (theirs is None)
             if mine is not None:
                 assert abs(mine - theirs) <= 1e-12
+        # The certified bound and its terms, as the C++ world gives them.
+        assert list(report.clearance_terms) == expected["clearance_terms"]
+        for mine, theirs in zip(report.clearance_lower_bound_m, expected["clearance_lower_bound_m"]):
+            assert theirs is not None and abs(mine - theirs) <= 1e-12
+        for i, r in enumerate(world.results):
+            assert r.clearance_lower_bound_m == report.clearance_lower_bound_m[i]
+            assert r.clearance_terms == report.clearance_terms[i]
+            assert r.clearance_lower_bound_m < r.distance  # a real bound: the terms are > 0
+            # Every link pair subtracts the link's covering radius; environment pairs the scan's terms.
+            assert r.clearance_terms & cg.TERM_COVERING_A
+            if world.pair_names[i].endswith("/environment"):
+                assert "env_spacing" in r.clearance_terms_names and "env_noise" in r.clearance_terms_names
+            else:
+                assert r.clearance_terms & cg.TERM_COVERING_B
+        assert report.min_clearance_lower_bound_m == pytest.approx(min(report.clearance_lower_bound_m), abs=0)
         for mine, theirs in zip(_nan_to_none(report.p_WCa), expected["p_WCa"]):
             assert (mine is None) == (theirs is None)
             if mine is not None:
@@ -127,8 +142,9 @@ def test_every_library_status_and_field_is_exposed(paper_world, joint_vectors):
     report = paper_world.update(joint_vectors[-1])
     for i, r in enumerate(paper_world.results):
         assert r.status_name == r.status.name
-    if hasattr(cg.PairResult, "clearance_lower_bound_m"):
-        bounds = [r.clearance_lower_bound_m for r in paper_world.results]
-        np.testing.assert_array_equal(report.clearance_lower_bound_m, bounds)
-    else:
-        assert report.clearance_lower_bound_m is None
+    bounds = [r.clearance_lower_bound_m for r in paper_world.results]
+    np.testing.assert_array_equal(report.clearance_lower_bound_m, bounds)
+    bound = paper_world.environment.clearance_bound
+    terms = paper_world.environment.bound_terms_m
+    assert bound.radius_m == pytest.approx(terms["spacing_m"] + terms["voxel_m"] + terms["noise_m"], abs=1e-15)
+    assert bound.terms_names == "env_spacing,env_noise"  # the paper's scan: thinned, with its scanner's noise

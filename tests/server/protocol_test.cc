@@ -42,7 +42,7 @@ TEST(Protocol, HeaderLayoutIsLittleEndianAsDocumented) {
   const auto d = JointDatagram();
   ASSERT_EQ(d.size(), kHeaderSize + 24 + 6 * 8 + kTrailerSize);
   EXPECT_EQ(std::memcmp(d.data(), "CGRD", 4), 0);  // kMagic as a little-endian u32
-  EXPECT_EQ(d[4], 2);  // version 2, LE
+  EXPECT_EQ(d[4], 3);  // version 3, LE
   EXPECT_EQ(d[5], 0);
   EXPECT_EQ(d[6], 1);  // type kJointState
   EXPECT_EQ(d[8], 24 + 48);  // payload size
@@ -70,19 +70,78 @@ TEST(Protocol, TheDocumentedExampleIsWhatTheEncoderWrites) {
   std::array<uint8_t, kKeySize> key{};
   for (std::size_t i = 0; i < key.size(); ++i) key[i] = static_cast<uint8_t>(i);
   ASSERT_TRUE(auth::Seal(MakeClientKey(1, key.data(), key.size()), d.data(), d.size()));
-  std::vector<uint8_t> expected = {0x43, 0x47, 0x52, 0x44, 0x02, 0x00, 0x01, 0x00, 0x48, 0x00, 0x00, 0x00, 0xd8, 0x38, 0x22, 0x1e,
+  std::vector<uint8_t> expected = {0x43, 0x47, 0x52, 0x44, 0x03, 0x00, 0x01, 0x00, 0x48, 0x00, 0x00, 0x00, 0x60, 0xf8, 0x68, 0xd8,
                                    0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x34, 0x12, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
                                    0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x50, 0x3f,
                                    0x06, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
   expected.resize(104, 0x00);  // q = 0
-  const std::vector<uint8_t> trailer = {0x01, 0x00, 0x00, 0x00, 0xcd, 0xab, 0x00, 0x00, 0x98, 0x49, 0xe4, 0x17, 0x03, 0x36,
-                                        0x31, 0xe1, 0xac, 0x7d, 0x6b, 0x27, 0x15, 0x13, 0xc2, 0x3d, 0x23, 0xc4, 0x10, 0xe1,
-                                        0xb4, 0x51, 0xba, 0x38, 0xe6, 0xa8, 0xf9, 0x79, 0xc8, 0xcd, 0xbc, 0x40};
+  const std::vector<uint8_t> trailer = {0x01, 0x00, 0x00, 0x00, 0xcd, 0xab, 0x00, 0x00, 0xcf, 0x14, 0x7d, 0xa3, 0xea, 0x6f,
+                                        0x7f, 0xd2, 0x75, 0xa6, 0x38, 0xfe, 0x13, 0x57, 0x77, 0xf7, 0x10, 0x94, 0xfa, 0xc9,
+                                        0xf2, 0x29, 0xe8, 0x4b, 0x2c, 0x12, 0xb2, 0x65, 0xb5, 0x6e, 0xc9, 0x6a};
   expected.insert(expected.end(), trailer.begin(), trailer.end());
   EXPECT_EQ(d, expected);
   // The CRC check value of the documented algorithm.
   const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
   EXPECT_EQ(crc32(0L, check, 9), 0xCBF43926u);
+}
+
+// docs/protocol.md's second worked example: the server's distance report with one pair record
+// and its certified clearance bound, MACed under the example key (bytes written from the
+// document, independently of the encoder).
+TEST(Protocol, TheDocumentedReportExampleIsWhatTheEncoderWrites) {
+  auto m = std::make_unique<DistanceReport>();
+  m->request_sequence = 1;
+  m->request_send_time_ns = 5;
+  m->environment_version = 1;
+  m->joint_age = 0.001;
+  m->environment_age = 2.0;
+  m->query_time = 0.0005;
+  m->joint_sequence = 1;
+  m->num_pairs = 1;
+  PairRecord& r = m->pairs[0];
+  r.clearance_terms = 0x15;  // covering_a, env_spacing, env_noise
+  r.distance = 0.25;
+  r.p_WCa = {3.3, 0.0, 1.75};
+  r.p_WCb = {3.3, 0.0, 1.5};
+  r.nhat_BA_W = {0.0, 0.0, 1.0};
+  r.clearance_lower_bound = 0.25 - 0.0833;
+  Header h;
+  h.type = MessageType::kDistanceReport;
+  h.sequence = 1;
+  h.session = 0x5678;
+  h.key_id = 1;
+  h.peer_session = 0x1234;
+  std::vector<uint8_t> d(kMaxDatagram);
+  d.resize(EncodeDistanceReport(h, *m, d.data(), d.size()));
+  std::array<uint8_t, kKeySize> key{};
+  for (std::size_t i = 0; i < key.size(); ++i) key[i] = static_cast<uint8_t>(i);
+  const ClientKey client = MakeClientKey(1, key.data(), key.size());
+  ASSERT_TRUE(auth::Seal(client, d.data(), d.size()));
+  const std::vector<uint8_t> expected = {
+      0x43, 0x47, 0x52, 0x44, 0x03, 0x00, 0x03, 0x00, 0xa0, 0x00, 0x00, 0x00, 0x75, 0x9f, 0x11, 0xb4,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x78, 0x56, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x50, 0x3f,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0xfc, 0xa9, 0xf1, 0xd2, 0x4d, 0x62, 0x40, 0x3f,
+      0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x15, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xd0, 0x3f,
+      0x66, 0x66, 0x66, 0x66, 0x66, 0x66, 0x0a, 0x40, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xfc, 0x3f, 0x66, 0x66, 0x66, 0x66, 0x66, 0x66, 0x0a, 0x40,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xf8, 0x3f,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xf0, 0x3f, 0x2e, 0x21, 0x1f, 0xf4, 0x6c, 0x56, 0xc5, 0x3f,
+      // trailer: key_id 1, peer_session 0x1234, MAC
+      0x01, 0x00, 0x00, 0x00, 0x34, 0x12, 0x00, 0x00, 0xef, 0x2c, 0x62, 0x3f, 0x33, 0x18, 0xd1, 0xd0,
+      0x26, 0xe6, 0x32, 0xa4, 0x6f, 0x42, 0xfe, 0x3a, 0x17, 0x84, 0xcb, 0x9d, 0x58, 0x4a, 0x94, 0x7c,
+      0x19, 0xf4, 0x40, 0x65, 0x72, 0x44, 0x8c, 0x2a};
+  EXPECT_EQ(d, expected);
+  EXPECT_TRUE(auth::Verify(client, expected.data(), expected.size()));
+  Header back_header;
+  ASSERT_EQ(DecodeHeader(expected.data(), expected.size(), &back_header), Reject::kNone);
+  auto back = std::make_unique<DistanceReport>();
+  ASSERT_EQ(DecodeDistanceReport(expected.data() + kHeaderSize, back_header.payload_size, back.get()), Reject::kNone);
+  EXPECT_EQ(back->pairs[0].clearance_terms, 0x15u);
+  EXPECT_EQ(back->pairs[0].clearance_lower_bound, 0.25 - 0.0833);
 }
 
 TEST(Protocol, JointStateRoundTrip) {
@@ -116,6 +175,8 @@ TEST(Protocol, DistanceReportRoundTripKeepsEveryBit) {
     r.status = static_cast<uint8_t>(i % 5);
     r.flags = static_cast<uint8_t>(i % 2);
     r.distance = i == 3 ? std::numeric_limits<double>::infinity() : 0.01 * i + 1e-17;
+    r.clearance_terms = static_cast<uint32_t>(i) * 0x01010101u;
+    r.clearance_lower_bound = i == 5 ? std::nan("") : r.distance - 0.083;
     for (int k = 0; k < 3; ++k) {
       r.p_WCa[static_cast<std::size_t>(k)] = std::nextafter(1.0 * i, 2.0 * k);
       r.p_WCb[static_cast<std::size_t>(k)] = i == 4 ? std::nan("") : -0.3 * k;
@@ -137,6 +198,9 @@ TEST(Protocol, DistanceReportRoundTripKeepsEveryBit) {
     const auto& a = m->pairs[static_cast<std::size_t>(i)];
     const auto& b = back->pairs[static_cast<std::size_t>(i)];
     EXPECT_EQ(b.status, a.status);
+    EXPECT_EQ(b.clearance_terms, a.clearance_terms);
+    if (i == 5) EXPECT_TRUE(std::isnan(b.clearance_lower_bound));
+    else EXPECT_EQ(b.clearance_lower_bound, a.clearance_lower_bound);
     EXPECT_EQ(b.flags, a.flags);
     EXPECT_EQ(std::memcmp(&a.distance, &b.distance, 8), 0);
     EXPECT_EQ(std::memcmp(a.p_WCa.data(), b.p_WCa.data(), 24), 0);
@@ -263,11 +327,14 @@ TEST(Protocol, WrongMagicVersionAndTypeAreNamed) {
   EXPECT_EQ(DecodeHeader(d.data(), d.size(), &h), Reject::kBadMagic);
 
   // A well-formed datagram of another version (its checksum is right): the version is the reason.
-  d = JointDatagram();
-  d[4] = 3;
-  const uint32_t crc = DatagramChecksum(d.data(), d.size() - kMacSize);
-  for (int i = 0; i < 4; ++i) d[12 + static_cast<std::size_t>(i)] = static_cast<uint8_t>(crc >> (8 * i));
-  EXPECT_EQ(DecodeHeader(d.data(), d.size(), &h), Reject::kBadVersion);
+  // 1: no trailer; 2: the MAC trailer but 88-byte pair records without the clearance bound.
+  for (const uint8_t version : {1, 2, 4}) {
+    d = JointDatagram();
+    d[4] = version;
+    const uint32_t crc = DatagramChecksum(d.data(), d.size() - kMacSize);
+    for (int i = 0; i < 4; ++i) d[12 + static_cast<std::size_t>(i)] = static_cast<uint8_t>(crc >> (8 * i));
+    EXPECT_EQ(DecodeHeader(d.data(), d.size(), &h), Reject::kBadVersion) << int{version};
+  }
 
   d = JointDatagram();
   d[6] = 42;

@@ -11,13 +11,14 @@
 /// point with clearance d, direction n̂ and separation gradient g = J_Oᵀn̂ approaches by
 /// max_t(−g·Δq(t)); that plus the hanging grabber's possible swing must stay ≤ d − d_safe.
 /// Points beyond the margin are bounded by the margin itself: no corner of a link may move
-/// farther than margin − d_safe before it stops. Corrections go first through the null space
+/// farther than margin − (the pair's bound terms) − d_safe before it stops. Corrections go first through the null space
 /// of the TCP task; only what the null space cannot do changes the TCP velocity. When the gentle
 /// backup cannot be kept it falls back to braking as hard as the hydraulics allow (the TCP
 /// acceleration limit is then broken: counted), and when even that fails it drops the task and
 /// only backs away (a safety stop).
 
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -32,9 +33,14 @@ using FilterVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxFilterJoint
 using FilterMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFilterJoints, kMaxFilterJoints>;
 using FilterJacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxFilterJoints>;
 
-/// The clearance the filter uses for a pair: the certified lower bound once the backend
-/// provides one (issue 11), the reported distance until then. One line to switch.
-inline double FilterClearance(const PairResult& r) noexcept { return r.distance; }
+/// The clearance the filter uses for a pair: the certified lower bound on the true clearance
+/// (PairResult::clearance_lower_bound_m: the point distance minus the links' covering radii and
+/// the environment's spacing, voxel and noise terms), so that d_safe is kept by the steel, not by
+/// the sample points. A result without a bound (NaN: a bare backend's, never the world's) falls
+/// back to its distance. Beyond the margin the bound is margin − terms (what may lie just beyond).
+inline double FilterClearance(const PairResult& r) noexcept {
+  return std::isnan(r.clearance_lower_bound_m) ? r.distance : r.clearance_lower_bound_m;
+}
 
 struct SafetyFilterParams {
   double d_safe = 0.08;              ///< m: clearance a stop must keep

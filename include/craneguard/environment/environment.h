@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "craneguard/environment/environment_bound.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/environment/scene.h"
 #include "craneguard/io/cloud_io.h"
@@ -27,6 +28,8 @@ struct EnvironmentModel {
   double built_at_s = 0;                   ///< steady-clock seconds when it was built (its age)
   std::vector<Eigen::Vector3d> sensor_origins_W;  ///< where the scans were taken from (for the shadow test)
   UnknownSpaceReport unknown;              ///< the unknown frontier: shadow (filled) and never observed
+  /// How far the true surface the scanner saw may be from `cloud` (thinning, voxels, noise).
+  EnvironmentBound bound;
 };
 
 /// Point counts through the pipeline, and the time it took. Every point that does not reach the
@@ -60,7 +63,15 @@ struct EnvironmentOptions {
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool build_octomap = true;
   CloudReadOptions read;  ///< for file scans: the unit (0: the format's own)
+  /// The range noise of scans that do not carry their own (real scans from files); simulated
+  /// scans state theirs (Scan::range_noise).
+  RangeNoise range_noise;
 };
+
+/// The bound of an environment cloud made from `cloud_source` with these options (the voxel
+/// resolution for occupied-voxel clouds) and scans of this range noise.
+EnvironmentBound MakeEnvironmentBound(EnvironmentCloudSource cloud_source, const EnvironmentProcessing& processing,
+                                      double voxel_resolution, const RangeNoise& noise);
 
 /// Crops, self-filters (against `crane_points_W`, may be null), thins, and builds the OctoMap.
 EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& options, const PointCloud* crane_points_W,

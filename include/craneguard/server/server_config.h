@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,9 @@ struct ServerLimits {
   double joint_limit_tolerance = 0.01;
   double environment_max_age = 0.0;  ///< s: an older environment gives stale_environment; 0 = never
   double query_deadline = 0.008;     ///< s: a slower query gives deadline_missed
+  /// m: a pair whose certified clearance lower bound is below this (or has none) gives
+  /// clearance_low; -inf (the default) = off.
+  double min_clearance = -std::numeric_limits<double>::infinity();
 };
 
 /// A second, different backend on the same pairs: each cycle it answers 1/every of the pairs, so

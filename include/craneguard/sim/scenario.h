@@ -3,6 +3,7 @@
 /// Scenarios (scenarios/*.yaml): the crane, its surroundings, the backend, the controller, the
 /// actuators and a sequence of TCP goals; and the closed-loop run of one.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,9 @@ struct Scenario {
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool unknown_space_set = false;  ///< the scenario chose unknown_space (else the scene's, default shadow)
   UnknownSpace unknown_space = UnknownSpace::kShadow;
+  /// For a file environment: the scanner's 1σ range noise (m; `environment: {range_noise: …}`),
+  /// which its clearance bound then includes. NaN: not stated, the bound leaves it out.
+  double range_noise_sigma = std::numeric_limits<double>::quiet_NaN();
   BackendConfig distance;
   CollisionRules collision;
   ApfParams controller;
@@ -103,7 +107,10 @@ struct RunResult {
   double judge_min_clearance = 0;      ///< m, signed (negative: the deepest penetration)
   JudgeStats judge;                    ///< the strict judge's summary (pairs, times, depth, peaks)
   FailureReason reason = FailureReason::kNone;  ///< why the first missed goal was missed
-  double min_backend_clearance = std::numeric_limits<double>::infinity();  ///< m, the controller's clearance (certified bound once available)
+  /// m, the controller's clearance: the smallest certified clearance lower bound (FilterClearance)
+  /// of a pair within its margin over the run.
+  double min_backend_clearance = std::numeric_limits<double>::infinity();
+  double min_point_distance = std::numeric_limits<double>::infinity();  ///< m, the smallest point distance within a margin
   int filter_cycles = 0;               ///< cycles the safety filter changed the command
   int task_altered_cycles = 0;         ///< of them, cycles it had to change the TCP velocity
   int hard_brake_cycles = 0;           ///< cycles relying on braking at the hydraulic limit (TCP acceleration limit broken)
