@@ -228,17 +228,18 @@ TEST(LiveEnvironment, MergesANewScanWhileReadersKeepTheOldVersion) {
   options.processing = scene.processing;
   LiveEnvironment live(BuildEnvironment(SimulateScan(scene.CombinedMesh(), first), options, nullptr), options);
   const auto before = live.Current();
-  std::atomic<bool> stop{false};
   std::atomic<std::size_t> reads{0};
-  std::thread reader([&] {
-    while (!stop) {
+  // A jthread: asked to stop and joined on every path out of the test (Merge throwing, a failed
+  // ASSERT), so a failure reports itself instead of ending in std::terminate.
+  std::jthread reader([&](std::stop_token stop) {
+    while (!stop.stop_requested()) {
       const auto snapshot = live.Current();
       ASSERT_FALSE(snapshot->cloud.empty());
       ++reads;
     }
   });
   const double seconds = live.Merge(SimulateScan(scene.CombinedMesh(), second), nullptr);
-  stop = true;
+  reader.request_stop();
   reader.join();
   const auto after = live.Current();
   EXPECT_EQ(after->version, before->version + 1);
