@@ -259,7 +259,10 @@ TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
   ServerConfig config = PaperConfig();
   config.monitor.enabled = false;
   config.limits.joint_max_age = 0.05;
-  config.limits.environment_max_age = 30.0;  // s; longer than building the service takes, even under ASan
+  // s: the environment is dated when it was built, inside the constructor; the rest of building
+  // the service took 40 s under TSan on a loaded machine. 600 s is twice the test's CTest timeout,
+  // so no build can use it up while the test runs.
+  config.limits.environment_max_age = 600.0;
   CollisionService service(config);
   Sender sensor(&service, CraneKey(config)), controller(&service, OperatorKey(config), 0x7f000001ull << 16 | 6000, 0x999);
   const double t0 = SteadySeconds();
@@ -286,10 +289,10 @@ TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
   ASSERT_GT(controller.Request(MessageType::kStatusRequest, t0 + 0.11), 0u);
   EXPECT_EQ(controller.Status().flags, uint32_t{protocol::kStaleJoints});
 
-  // The environment (built at start) grows older than its 30 s limit.
-  ASSERT_GT(sensor.Joints(AtStart(), t0 + 40.0), 0u);
+  // The environment (built at start) grows older than its 600 s limit.
+  ASSERT_GT(sensor.Joints(AtStart(), t0 + 610.0), 0u);
   EXPECT_EQ(sensor.Report().flags, uint32_t{protocol::kStaleEnvironment});
-  EXPECT_GT(sensor.Report().environment_age, 40.0);
+  EXPECT_GT(sensor.Report().environment_age, 610.0);
 }
 
 TEST(CollisionService, InvalidJointVectorsAreAnsweredWithTheReason) {
