@@ -103,3 +103,7 @@ else()
   target_compile_definitions(scenario_test PRIVATE CRANEGUARD_SANITIZED=1)
 endif()
 craneguard_test(message_auth_test server/message_auth_test.cc)
+# The hydraulics sweep's --jobs threads give the table one thread gives (the tsan preset runs it).
+add_test(NAME hydraulics_sweep.jobs_2_equals_jobs_1
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/hydraulics_jobs_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
+set_tests_properties(hydraulics_sweep.jobs_2_equals_jobs_1 PROPERTIES TIMEOUT 600)

@@ -170,7 +170,7 @@ void Run(const Args& args) {
             << "," << r.deepest_pair << "," << r.peak_tcp_acceleration << "," << r.peak_swing << "," << r.hard_brake_cycles << ","
             << r.accel_limit_breaks << "," << r.safety_stop_cycles << "\n";
       }
-      if (r.collided || args.levels == "ci")
+      if (!args.json && (r.collided || args.levels == "ci"))  // --json prints one JSON object and nothing else
         std::cout << "  " << r.scenario << " lag " << r.variant.time_constant << " deadband " << r.variant.deadband
                   << (r.variant.compensated ? " (compensated)" : " (not compensated)") << " accel x" << r.variant.acceleration_scale
                   << " damping " << r.variant.pendulum_damping << " delay " << r.variant.delay_periods << ": reached " << r.reached
