@@ -489,15 +489,19 @@ TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
     EXPECT_EQ(scanner.Ack().state, c + 1 < chunks ? protocol::AckState::kReceiving : protocol::AckState::kQueued);
     EXPECT_EQ(scanner.Ack().chunks_received, c + 1);
   }
+  const double completed = now;  // the update's data time: when its last chunk arrived
   // Queries go on while the builder merges; they use version 1 until the new world is adopted.
+  // No wall-clock deadline (a sanitized build on a loaded machine took over 60 s): the loop ends
+  // at the first query that began with the builder idle, which must see the built world.
   int answered_while_building = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   uint32_t version = 1;
-  while (version == 1 && std::chrono::steady_clock::now() < deadline) {
+  for (;;) {
+    const bool was_building = service.building();
     now = SteadySeconds();
     ASSERT_GT(sender.Joints(q, now), 0u);
     version = sender.Report().environment_version;
-    if (version == 1) ++answered_while_building;
+    if (version != 1 || !was_building) break;
+    ++answered_while_building;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   ASSERT_EQ(version, 2u) << "the update was not applied";
@@ -506,7 +510,7 @@ TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
   ASSERT_EQ(r.status, static_cast<uint8_t>(DistanceStatus::kWithinMargin));
   EXPECT_NEAR(r.distance, 0.08, 0.03) << "the grabber must see the new plate";
   EXPECT_NEAR(r.p_WCb[2], plate_z, 1e-4);
-  EXPECT_LT(sender.Report().environment_age, 60.0);
+  EXPECT_NEAR(sender.Report().environment_age, now - completed, 1e-9) << "dated when its last chunk arrived";
   EXPECT_TRUE(log.Contains(service, "environment update 5 (merge"));
   ASSERT_GT(sender.Request(MessageType::kStatusRequest, now), 0u);
   EXPECT_EQ(sender.Status().counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)], 1u);
@@ -681,9 +685,7 @@ TEST(CollisionService, AnUpdateThatWouldGrowTheEnvironmentPastItsBoundIsRejected
                             now),
             0u);
   ASSERT_EQ(scanner.Ack().state, protocol::AckState::kQueued);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (service.building() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_FALSE(service.building());
+  while (service.building()) std::this_thread::sleep_for(std::chrono::milliseconds(10));  // CTest's timeout bounds it
   EXPECT_TRUE(log.Contains(service, "more than server.max_environment_points (" + std::to_string(initial + 50) + ")"));
   Sender crane(&service, CraneKey(config));
   ASSERT_GT(crane.Joints(AtStart(), SteadySeconds()), 0u);
@@ -728,10 +730,11 @@ TEST(CollisionService, UpdatePointsOutsideTheWorkingAreaAreDropped) {
                             SteadySeconds()),
             0u);
   ASSERT_EQ(scanner.Ack().state, protocol::AckState::kQueued);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  // Until a query that began with the builder idle (no wall-clock deadline; CTest's timeout bounds it).
   uint32_t version = 1;
-  while (version == 1 && std::chrono::steady_clock::now() < deadline) {
+  for (bool was_building = true; version == 1 && was_building;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    was_building = service.building();
     ASSERT_GT(crane.Joints(q, SteadySeconds()), 0u);
     version = crane.Report().environment_version;
   }
