@@ -52,7 +52,7 @@ add_test(NAME c_api_example.in_process COMMAND c_api_example ${PROJECT_SOURCE_DI
 set_tests_properties(c_api_example.in_process PROPERTIES PASS_REGULAR_EXPRESSION "t = [0-9.]+ s: nearest pair 0\\.[0-9]+ m, status ok.*NaN joint: cg_world_update: a joint position is not finite" TIMEOUT 120)
 add_test(NAME examples.against_server COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/run_examples_against_server.sh
   $<TARGET_FILE:craneguard_cli> $<TARGET_FILE:c_api_example> $<TARGET_FILE:client_example> ${PROJECT_SOURCE_DIR})
-set_tests_properties(examples.against_server PROPERTIES TIMEOUT 180)
+set_tests_properties(examples.against_server PROPERTIES TIMEOUT 600)
 # The Python module's pytest suites (tests/python/), when the module is built.
 if(TARGET craneguard_python)
   add_subdirectory(python)

@@ -7,7 +7,9 @@ log=$(mktemp)
 "$cli" serve "$source/configs/paper_server.yaml" --port 0 --query-deadline 1 >"$log" 2>&1 &
 server=$!
 trap 'kill $server 2>/dev/null || true; rm -f "$log"' EXIT
-for _ in $(seq 1 600); do
+# Until it listens or dies: no count of tries (a TSan build at load 14 took over the 60 s such a
+# count gave); CTest's timeout bounds the wait.
+while :; do
   port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$log")
   [ -n "$port" ] && break
   kill -0 $server 2>/dev/null || { cat "$log"; exit 1; }
