@@ -40,8 +40,22 @@ an (N, 3) C-ordered float32 array, so `points` (and numpy.asarray(cloud)) is a z
            "A cloud from an (N, 3) array of x y z rows (m). float32 C-ordered input is copied in one block; other dtypes are converted by numpy.")
       .def_property_readonly("points", [](py::object self) { return CloudView(self.cast<const PointCloud&>(), self); },
                              "(N, 3) float32 read-only view of the points (no copy; it keeps the cloud alive).")
+      .def_property_readonly("X_W_local", [](const PointCloud& c) { return PoseToNumpy(c.X_W_local); },
+                             "4×4 float64 pose of the frame `points` are in (identity, or the local origin of a georeferenced cloud).")
+      .def_property_readonly("has_local_origin", &PointCloud::has_local_origin, "True when X_W_local is not identity.")
+      .def("points_W", [](const PointCloud& c) {
+             py::array_t<double> a({static_cast<py::ssize_t>(c.size()), py::ssize_t{3}});
+             auto r = a.mutable_unchecked<2>();
+             for (Eigen::Index i = 0; i < c.points.cols(); ++i) {
+               const Eigen::Vector3d p_W = c.PointInW(i);
+               for (int k = 0; k < 3; ++k) r(i, k) = p_W[k];
+             }
+             return a;
+           }, "(N, 3) float64 copy of the points in world coordinates (X_W_local applied in double).")
       .def("__len__", &PointCloud::size, "Number of points.")
-      .def("__repr__", [](const PointCloud& c) { return "<craneguard.PointCloud with " + std::to_string(c.size()) + " points>"; })
+      .def("__repr__", [](const PointCloud& c) {
+        return "<craneguard.PointCloud with " + std::to_string(c.size()) + " points" + (c.has_local_origin() ? ", local origin" : "") + ">";
+      })
       .def_buffer([](PointCloud& c) {
         return py::buffer_info(c.points.data(), sizeof(float), py::format_descriptor<float>::format(), 2,
                                {c.points.cols(), Eigen::Index{3}}, {sizeof(float) * 3, sizeof(float)}, /*readonly=*/true);
@@ -56,15 +70,19 @@ an (N, 3) C-ordered float32 array, so `points` (and numpy.asarray(cloud)) is a z
                std::to_string(r.dropped_non_finite) + " non-finite dropped>";
       });
 
-  m.def("read_cloud", [](const std::string& path) { return ReadPointCloud(path); }, py::arg("path"),
+  m.def("read_cloud", [](const std::string& path, double unit_m) { return ReadPointCloud(path, nullptr, {.unit_m = unit_m}); },
+        py::arg("path"), py::arg("unit_m") = 0.0,
         R"doc(Reads a point cloud, choosing the format by extension: .ply (ascii/binary), .pcd (ascii, binary,
-binary_compressed, organized), .xyz/.txt/.csv. Non-finite points are dropped.
+binary_compressed, organized), .xyz/.txt/.csv/.pts, 3DTK .3d (with its .pose), OctoMap scan graph .dat.
+Coordinates are read in double; a georeferenced cloud comes back relative to a local origin
+(`X_W_local`; `points_W()` gives world coordinates). unit_m: meters per file unit (0: the format's
+own, 3DTK centimetres, the rest meters). Non-finite points are dropped.
 Raises LoadError naming the file (and line) when it is missing or malformed.)doc");
-  m.def("read_cloud_report", [](const std::string& path) {
+  m.def("read_cloud_report", [](const std::string& path, double unit_m) {
           CloudReadReport report;
-          PointCloud cloud = ReadPointCloud(path, &report);
+          PointCloud cloud = ReadPointCloud(path, &report, {.unit_m = unit_m});
           return py::make_tuple(std::move(cloud), report);
-        }, py::arg("path"), "As read_cloud, and what the reader found: returns (PointCloud, CloudReadReport).");
+        }, py::arg("path"), py::arg("unit_m") = 0.0, "As read_cloud, and what the reader found: returns (PointCloud, CloudReadReport).");
   m.def("write_ply", [](const std::string& path, const py::handle& cloud, bool ascii) { WritePly(path, CloudFromPython(cloud, "cloud"), ascii); },
         py::arg("path"), py::arg("cloud"), py::arg("ascii") = false,
         "Writes a PointCloud or an (N, 3) array as a PLY vertex list (binary little endian unless ascii). Raises LoadError naming the file.");

@@ -21,6 +21,8 @@
 #include "io/cloud_parse.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
+#include "craneguard/io/scan_formats.h"
+#include "io/local_origin.h"
 
 namespace craneguard {
 namespace {
@@ -135,13 +137,13 @@ class PointSink {
   void Add(double x, double y, double z) {
     ++seen_;
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) { ++dropped_; return; }
-    xyz_.push_back(static_cast<float>(x));
-    xyz_.push_back(static_cast<float>(y));
-    xyz_.push_back(static_cast<float>(z));
+    xyz_.push_back(x);
+    xyz_.push_back(y);
+    xyz_.push_back(z);
   }
   PointCloud Finish(CloudReadReport* report, std::string format, std::size_t declared) {
-    PointCloud cloud;
-    cloud.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz_.data(), 3, static_cast<Eigen::Index>(xyz_.size() / 3));
+    // Read in double; stored relative to a local origin when too far out for float (UTM).
+    PointCloud cloud = internal::CloudFromPointsInW(xyz_);
     if (report) {
       report->points_in_file = declared;
       report->dropped_non_finite = dropped_;
@@ -151,7 +153,7 @@ class PointSink {
   }
 
  private:
-  std::vector<float> xyz_;
+  std::vector<double> xyz_;
   std::size_t seen_ = 0, dropped_ = 0;
 };
 
@@ -556,48 +558,78 @@ PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
   return sink.Finish(report, "xyz", n);
 }
 
-PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report) {
+PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report, const CloudReadOptions& options) {
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
-  if (ext == ".ply") return ReadPly(path, report);
-  if (ext == ".pcd") return ReadPcd(path, report);
-  if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") return ReadXyz(path, report);
-  if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
-  throw LoadError(path, "unknown point cloud extension '" + ext + "' (expected .ply, .pcd, .xyz, .txt or .csv)");
+  if (!(options.unit_m >= 0) || !std::isfinite(options.unit_m))
+    throw ArgumentError("the unit must be a positive number of meters, got " + std::to_string(options.unit_m));
+  // The formats' own units: 3DTK scans are in centimetres, everything else in meters.
+  if (ext == ".3d") return Read3dtkScan(path, options.unit_m > 0 ? options.unit_m : 0.01, report);
+  if (ext == ".dat" || ext == ".log") return ReadOctoMapScanGraph(path, options.unit_m > 0 ? options.unit_m : 1.0, report);
+  PointCloud cloud;
+  if (ext == ".ply") cloud = ReadPly(path, report);
+  else if (ext == ".pcd") cloud = ReadPcd(path, report);
+  else if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") cloud = ReadXyz(path, report);
+  else if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
+  else
+    throw LoadError(path, "unknown point cloud extension '" + ext +
+                              "' (expected .ply, .pcd, .xyz, .txt, .csv, .pts, .3d (3DTK) or .dat (OctoMap scan graph))");
+  if (options.unit_m > 0 && options.unit_m != 1.0) {
+    cloud.points *= static_cast<float>(options.unit_m);
+    cloud.X_W_local.translation() *= options.unit_m;
+  }
+  return cloud;
 }
 
-void WritePly(const std::string& path, const PointCloud& cloud, bool ascii) {
-  AtomicOutput file(path);
-  std::ostream& out = file.stream();
-  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\n"
-      << "comment craneguard point cloud, meters\n"
-      << "element vertex " << cloud.size() << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
-  if (ascii) {
+namespace {
+
+// A cloud with a local origin is written in W as doubles: the file stands alone (any reader
+// sees world coordinates) and keeps the millimetres that float would lose. Any other cloud is
+// written as the float points it holds.
+bool WritesDoubles(const PointCloud& cloud) { return cloud.has_local_origin(); }
+
+void WritePointRows(std::ostream& out, const PointCloud& cloud, bool ascii) {
+  static_assert(std::endian::native == std::endian::little, "binary cloud writers assume a little-endian host");
+  if (WritesDoubles(cloud)) {
+    out.precision(17);
+    for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+      const Eigen::Vector3d p_W = cloud.PointInW(i);
+      if (ascii) out << p_W.x() << ' ' << p_W.y() << ' ' << p_W.z() << '\n';
+      else out.write(reinterpret_cast<const char*>(p_W.data()), sizeof(double) * 3);
+    }
+  } else if (ascii) {
     out.precision(9);
     for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
       out << cloud.points(0, i) << ' ' << cloud.points(1, i) << ' ' << cloud.points(2, i) << '\n';
   } else {
-    static_assert(std::endian::native == std::endian::little, "binary PLY writer assumes a little-endian host");
     out.write(reinterpret_cast<const char*>(cloud.points.data()),
               static_cast<std::streamsize>(sizeof(float) * 3 * cloud.size()));
   }
+}
+
+}  // namespace
+
+void WritePly(const std::string& path, const PointCloud& cloud, bool ascii) {
+  AtomicOutput file(path);
+  std::ostream& out = file.stream();
+  const bool doubles = WritesDoubles(cloud);
+  const char* type = doubles ? "double" : "float";
+  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\n"
+      << "comment craneguard point cloud, meters" << (doubles ? ", world coordinates in double" : "") << "\n"
+      << "element vertex " << cloud.size() << "\nproperty " << type << " x\nproperty " << type << " y\nproperty "
+      << type << " z\nend_header\n";
+  WritePointRows(out, cloud, ascii);
   file.Commit();
 }
 
 void WritePcd(const std::string& path, const PointCloud& cloud, bool ascii) {
   AtomicOutput file(path);
   std::ostream& out = file.stream();
-  out << "# .PCD v0.7 - craneguard point cloud, meters\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+  const bool doubles = WritesDoubles(cloud);
+  out << "# .PCD v0.7 - craneguard point cloud, meters" << (doubles ? ", world coordinates in double" : "")
+      << "\nVERSION 0.7\nFIELDS x y z\nSIZE " << (doubles ? "8 8 8" : "4 4 4") << "\nTYPE F F F\nCOUNT 1 1 1\n"
       << "WIDTH " << cloud.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << cloud.size() << "\nDATA "
       << (ascii ? "ascii" : "binary") << "\n";
-  if (ascii) {
-    out.precision(9);
-    for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
-      out << cloud.points(0, i) << ' ' << cloud.points(1, i) << ' ' << cloud.points(2, i) << '\n';
-  } else {
-    static_assert(std::endian::native == std::endian::little, "binary PCD writer assumes a little-endian host");
-    out.write(reinterpret_cast<const char*>(cloud.points.data()),
-              static_cast<std::streamsize>(sizeof(float) * 3 * cloud.size()));
-  }
+  WritePointRows(out, cloud, ascii);
   file.Commit();
 }
 

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "data_paths.h"
 #include "option_ranges.h"
 #include "json_util.h"
 #include "nanoflann_baseline.h"
@@ -28,7 +29,7 @@ namespace craneguard::tools {
 namespace {
 
 struct BenchArgs {
-  std::string scenario = "scenarios/paper.yaml";
+  std::string scenario = DefaultDataPath("scenarios/paper.yaml");
   std::string backends = "dualtree,eobb,eobb_refined,brute,fcl_points,nanoflann";
   std::string cycle_backends = "";  // empty: the same as backends
   std::string densities = "1,10,100";

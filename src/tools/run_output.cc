@@ -1,5 +1,7 @@
 #include "run_output.h"
 
+#include "data_paths.h"
+
 #include "craneguard/server/protocol.h"
 
 #include <cmath>
@@ -51,6 +53,7 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"hard_brake_cycles", run.hard_brake_cycles},
                         {"safety_stop_cycles", run.safety_stop_cycles},
                         {"accel_limit_breaks", run.accel_limit_breaks},
+                        {"accel_governed_cycles", run.accel_governed_cycles},
                         {"peak_commanded_tcp_acceleration_m_s2", run.peak_commanded_tcp_acceleration},
                         {"min_clearance_m", std::isfinite(run.min_backend_clearance) ? nlohmann::json(run.min_backend_clearance) : nlohmann::json(nullptr)}};
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
@@ -101,7 +104,7 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
 }
 
 void PlotRun(const std::string& dir) {
-  const std::string script = (std::filesystem::path(CRANEGUARD_SOURCE_DIR) / "scripts" / "plot_run.py").string();
+  const std::string script = DefaultDataPath("scripts/plot_run.py");
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' > /dev/null";
   if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
 }

@@ -134,3 +134,25 @@ def test_octomap_round_trip(tmp_path, ext):
     # The command reads the same map into the same occupied voxel centres.
     j = cli_json("query", "--backend", "brute", path, path, "--repeat", 1)
     assert j["points_a"] == len(b) and j["distance_m"] == 0.0
+
+
+@pytest.mark.parametrize("ext", ["ply", "pcd"])
+def test_georeferenced_cloud_keeps_millimetres_through_read_and_write(tmp_path, ext):
+    # UTM-sized coordinates: float32 alone would keep only ~0.5 m of them.
+    rng = np.random.default_rng(11)
+    p_W = np.array([512345.6789, 6712345.4321, 87.25]) + rng.uniform(-50, 50, size=(500, 3))
+    src = tmp_path / "utm.xyz"
+    np.savetxt(src, p_W, fmt="%.4f")
+    cloud = cg.read_cloud(str(src))
+    assert cloud.has_local_origin
+    X = cloud.X_W_local
+    assert X.shape == (4, 4) and np.abs(X[:3, 3]).max() > 1e5
+    np.testing.assert_allclose(cloud.points_W(), np.loadtxt(src), rtol=0, atol=1e-3)
+    # The writers put world coordinates in double, so the file stands alone and reads back the same.
+    out = tmp_path / f"utm.{ext}"
+    getattr(cg, f"write_{ext}")(str(out), cloud)
+    again = cg.read_cloud(str(out))
+    np.testing.assert_allclose(again.points_W(), cloud.points_W(), rtol=0, atol=1e-6)
+    # A unit option scales world coordinates, origin included.
+    mm = cg.read_cloud(str(src), unit_m=0.001)
+    np.testing.assert_allclose(mm.points_W(), np.loadtxt(src) * 0.001, rtol=0, atol=1e-6)
