@@ -145,10 +145,12 @@ TEST(CApi, ErrorsNameTheFileOrTheArgument) {
 TEST(CApi, ClientQueriesAServerAndReportsALostOne) {
   cg_client* client = nullptr;
   const int port = test::FreeUdpPort();
-  ASSERT_EQ(cg_client_create("127.0.0.1", port, 0.5, test::SourcePath("configs/demo_keys/crane.key").c_str(), &client), CG_OK);
+  // 5 s: a first query took over 0.5 s under TSan on a loaded machine (the timeouts below are
+  // expected ones and cost 5 s each).
+  ASSERT_EQ(cg_client_create("127.0.0.1", port, 5.0, test::SourcePath("configs/demo_keys/crane.key").c_str(), &client), CG_OK);
   // The scans come from the scanner, under its own key (the crane's may not send them).
   cg_client* scanner = nullptr;
-  ASSERT_EQ(cg_client_create("127.0.0.1", port, 0.5, test::SourcePath("configs/demo_keys/scanner.key").c_str(), &scanner), CG_OK);
+  ASSERT_EQ(cg_client_create("127.0.0.1", port, 5.0, test::SourcePath("configs/demo_keys/scanner.key").c_str(), &scanner), CG_OK);
   // A client whose key the server does not know (another key under the crane's id).
   ServerConfig known = ServerConfig::Load(test::SourcePath("configs/paper_server.yaml"));
   uint8_t wrong[32];
@@ -164,7 +166,7 @@ TEST(CApi, ClientQueriesAServerAndReportsALostOne) {
   EXPECT_NE(std::string(cg_last_error()).find("127.0.0.1:" + std::to_string(port)), std::string::npos);
   {
     ServerConfig config = ServerConfig::Load(test::SourcePath("configs/paper_server.yaml"));
-    config.limits.query_deadline = 1.0;
+    config.limits.query_deadline = 30.0;  // a starved test machine must not turn a slow query into a stop
     CollisionService service(config);
     service.set_log([](void*, const char*) {}, nullptr);
     UdpServer server(&service, "127.0.0.1", port);
