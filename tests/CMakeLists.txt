@@ -52,7 +52,7 @@ add_test(NAME c_api_example.in_process COMMAND c_api_example ${PROJECT_SOURCE_DI
 set_tests_properties(c_api_example.in_process PROPERTIES PASS_REGULAR_EXPRESSION "t = [0-9.]+ s: nearest pair (inf|0\\.[0-9]+) m \\(certified clearance >= 0\\.[0-9]+ m\\) over the last second, status ok.*NaN joint: cg_world_update: a joint position is not finite" TIMEOUT 120)
 add_test(NAME examples.against_server COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/run_examples_against_server.sh
   $<TARGET_FILE:craneguard_cli> $<TARGET_FILE:c_api_example> $<TARGET_FILE:client_example> ${PROJECT_SOURCE_DIR})
-set_tests_properties(examples.against_server PROPERTIES TIMEOUT 180)
+set_tests_properties(examples.against_server PROPERTIES TIMEOUT 600)
 craneguard_test(scan_formats_test io/scan_formats_test.cc)
 craneguard_test(georeferenced_test environment/georeferenced_test.cc)
 add_dependencies(georeferenced_test craneguard_backend_eobb craneguard_backend_brute)
@@ -116,3 +116,7 @@ else()
   target_compile_definitions(scenario_test PRIVATE CRANEGUARD_SANITIZED=1)
 endif()
 craneguard_test(message_auth_test server/message_auth_test.cc)
+# The hydraulics sweep's --jobs threads give the table one thread gives (the tsan preset runs it).
+add_test(NAME hydraulics_sweep.jobs_2_equals_jobs_1
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/hydraulics_jobs_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
+set_tests_properties(hydraulics_sweep.jobs_2_equals_jobs_1 PROPERTIES TIMEOUT 600)

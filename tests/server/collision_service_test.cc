@@ -290,7 +290,10 @@ TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
   ServerConfig config = PaperConfig();
   config.monitor.enabled = false;
   config.limits.joint_max_age = 0.05;
-  config.limits.environment_max_age = 30.0;  // s; longer than building the service takes, even under ASan
+  // s: the environment is dated when it was built, inside the constructor; the rest of building
+  // the service took 40 s under TSan on a loaded machine. 600 s is twice the test's CTest timeout,
+  // so no build can use it up while the test runs.
+  config.limits.environment_max_age = 600.0;
   CollisionService service(config);
   Sender sensor(&service, CraneKey(config)), controller(&service, OperatorKey(config), 0x7f000001ull << 16 | 6000, 0x999);
   const double t0 = SteadySeconds();
@@ -317,10 +320,10 @@ TEST(CollisionService, StaleJointsStaleEnvironmentAndNoJointsAreFlagged) {
   ASSERT_GT(controller.Request(MessageType::kStatusRequest, t0 + 0.11), 0u);
   EXPECT_EQ(controller.Status().flags, uint32_t{protocol::kStaleJoints});
 
-  // The environment (built at start) grows older than its 30 s limit.
-  ASSERT_GT(sensor.Joints(AtStart(), t0 + 40.0), 0u);
+  // The environment (built at start) grows older than its 600 s limit.
+  ASSERT_GT(sensor.Joints(AtStart(), t0 + 610.0), 0u);
   EXPECT_EQ(sensor.Report().flags, uint32_t{protocol::kStaleEnvironment});
-  EXPECT_GT(sensor.Report().environment_age, 40.0);
+  EXPECT_GT(sensor.Report().environment_age, 610.0);
 }
 
 TEST(CollisionService, InvalidJointVectorsAreAnsweredWithTheReason) {
@@ -518,15 +521,19 @@ TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
     EXPECT_EQ(scanner.Ack().state, c + 1 < chunks ? protocol::AckState::kReceiving : protocol::AckState::kQueued);
     EXPECT_EQ(scanner.Ack().chunks_received, c + 1);
   }
+  const double completed = now;  // the update's data time: when its last chunk arrived
   // Queries go on while the builder merges; they use version 1 until the new world is adopted.
+  // No wall-clock deadline (a sanitized build on a loaded machine took over 60 s): the loop ends
+  // at the first query that began with the builder idle, which must see the built world.
   int answered_while_building = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   uint32_t version = 1;
-  while (version == 1 && std::chrono::steady_clock::now() < deadline) {
+  for (;;) {
+    const bool was_building = service.building();
     now = SteadySeconds();
     ASSERT_GT(sender.Joints(q, now), 0u);
     version = sender.Report().environment_version;
-    if (version == 1) ++answered_while_building;
+    if (version != 1 || !was_building) break;
+    ++answered_while_building;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   ASSERT_EQ(version, 2u) << "the update was not applied";
@@ -535,7 +542,7 @@ TEST(CollisionService, ScanChunksAreMergedWhileQueriesContinue) {
   ASSERT_EQ(r.status, static_cast<uint8_t>(DistanceStatus::kWithinMargin));
   EXPECT_NEAR(r.distance, 0.08, 0.03) << "the grabber must see the new plate";
   EXPECT_NEAR(r.p_WCb[2], plate_z, 1e-4);
-  EXPECT_LT(sender.Report().environment_age, 60.0);
+  EXPECT_NEAR(sender.Report().environment_age, now - completed, 1e-9) << "dated when its last chunk arrived";
   EXPECT_TRUE(log.Contains(service, "environment update 5 (merge"));
   ASSERT_GT(sender.Request(MessageType::kStatusRequest, now), 0u);
   EXPECT_EQ(sender.Status().counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)], 1u);
@@ -710,9 +717,7 @@ TEST(CollisionService, AnUpdateThatWouldGrowTheEnvironmentPastItsBoundIsRejected
                             now),
             0u);
   ASSERT_EQ(scanner.Ack().state, protocol::AckState::kQueued);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (service.building() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_FALSE(service.building());
+  while (service.building()) std::this_thread::sleep_for(std::chrono::milliseconds(10));  // CTest's timeout bounds it
   EXPECT_TRUE(log.Contains(service, "more than server.max_environment_points (" + std::to_string(initial + 50) + ")"));
   Sender crane(&service, CraneKey(config));
   ASSERT_GT(crane.Joints(AtStart(), SteadySeconds()), 0u);
@@ -757,10 +762,11 @@ TEST(CollisionService, UpdatePointsOutsideTheWorkingAreaAreDropped) {
                             SteadySeconds()),
             0u);
   ASSERT_EQ(scanner.Ack().state, protocol::AckState::kQueued);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  // Until a query that began with the builder idle (no wall-clock deadline; CTest's timeout bounds it).
   uint32_t version = 1;
-  while (version == 1 && std::chrono::steady_clock::now() < deadline) {
+  for (bool was_building = true; version == 1 && was_building;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    was_building = service.building();
     ASSERT_GT(crane.Joints(q, SteadySeconds()), 0u);
     version = crane.Report().environment_version;
   }
