@@ -123,7 +123,8 @@ of its geometry (a link's proven covering radius; a scan's spacing, voxel and no
       .def(py::init([](double radius_m, uint32_t terms) {
              if (!(radius_m >= 0) || !std::isfinite(radius_m)) throw ArgumentError("radius_m: must be a finite number ≥ 0 m");
              return ClearanceBound{radius_m, terms};
-           }), py::arg("radius_m") = 0.0, py::arg("terms") = 0u)
+           }), py::arg("radius_m") = 0.0, py::arg("terms") = 0u,
+           "radius_m (m, finite, ≥ 0) and the TERM_* bits it is made of.")
       .def_readonly("radius_m", &ClearanceBound::radius_m, "m.")
       .def_readonly("terms", &ClearanceBound::terms, "ClearanceTerm bits.")
       .def_property_readonly("terms_names", [](const ClearanceBound& b) { return ClearanceTermsToString(b.terms); },
