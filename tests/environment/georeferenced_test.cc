@@ -60,7 +60,6 @@ TEST(Georeferenced, UtmTerrainDistancesEqualADoubleBruteForceToTheMillimetre) {
   // A 0.8 m ball hovering over the terrain at several places, posed in UTM.
   SamplerOptions sampling;
   sampling.num_points = 400;
-  sampling.check_points = 2000;
   const PointCloud ball = SampleSurface(MakeSphereMesh(0.4), sampling).cloud;
   for (const std::string backend_name : {"brute", "eobb"}) {
     auto backend = CreateBackend(ParseBackendConfig("distance: {backend: " + backend_name + ", margin: 1.5}", "test"));

@@ -142,7 +142,6 @@ TEST(LoadMesh, ColladaTransformsUnitsAndUpAxisEqualAnIndependentTransform) {
   ASSERT_EQ(plain.num_triangles(), 4u);
   SamplerOptions sampling;
   sampling.num_points = 300;
-  sampling.check_points = 2000;
   const PointCloud plain_cloud = SampleSurface(plain, sampling).cloud;
 
   struct Case {
