@@ -156,8 +156,14 @@ void ApfController::GovernAcceleration(const PointJacobian& J_G, Limit&& limit, 
   const double A = e.squaredNorm(), B = 2.0 * d0.dot(e), C = d0.squaredNorm() - most * most;
   double lambda = 0;
   if (A > 1e-18) lambda = std::clamp((-B + std::sqrt(std::max(0.0, B * B - 4 * A * C))) / (2 * A), 0.0, 1.0);
-  for (const double l : {lambda, 0.0}) {
-    JointVector c = l * *q_dot + (1.0 - l) * b;
+  // Candidates, each checked: the step from the last command straight towards the filter's (it
+  // keeps the speed: blending towards b first made the crane decelerate on every governed cycle
+  // and, with the certified bound's tighter constraints, stall before the paper's first goal),
+  // then the blend with b, then b.
+  const double toward = std::min(1.0, most / d1.norm());
+  for (int k = 0; k < 3; ++k) {
+    JointVector c = k == 0 ? JointVector(q_dot_last_ + toward * (*q_dot - q_dot_last_))
+                           : JointVector((k == 1 ? lambda : 0.0) * *q_dot + (1.0 - (k == 1 ? lambda : 0.0)) * b);
     limit(&c);
     if ((J_G * (c - q_dot_last_)).norm() > 1.01 * most || !filter_.Admissible(c, J_G)) continue;
     *q_dot = c;
