@@ -84,12 +84,17 @@ int BackendRegistry::LoadPluginsFrom(const std::string& dir) {
 }
 
 void BackendRegistry::LoadDefaultPlugins() {
+  // Held for the whole load: a second caller (another sweep thread) must wait until every default
+  // plugin is registered. It used to return as soon as the first caller had started, and then
+  // found a partial registry ("unknown distance backend 'eobb'; found: brute").
+  std::lock_guard<std::mutex> load_lock(default_load_mutex_);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (defaults_loaded_) return;
-    defaults_loaded_ = true;
   }
   for (const auto& dir : DefaultSearchPath()) LoadPluginsFrom(dir);
+  std::lock_guard<std::mutex> lock(mutex_);
+  defaults_loaded_ = true;
 }
 
 std::vector<std::string> BackendRegistry::names() const {

@@ -63,6 +63,7 @@ class BackendRegistry {
   std::vector<std::string> loaded_files_;
   std::vector<std::string> load_errors_;
   bool defaults_loaded_ = false;
+  std::mutex default_load_mutex_;  // serialises LoadDefaultPlugins (never taken with mutex_ held)
 };
 
 /// Creates the backend `config.backend` (loading the default plugins first) and configures it.
