@@ -71,7 +71,11 @@ float LeafMinSq(const float* __restrict lx, const float* __restrict ly, const fl
   return r;
 }
 
-inline bool HeapLess(const OpenPair& a, const OpenPair& b) { return a.bound_sq > b.bound_sq; }  // min-heap
+// A function object, not a function: std::push_heap/pop_heap inline it then (through a function
+// pointer they did not, and the heap was a third of a query's time).
+struct HeapLess {
+  bool operator()(const OpenPair& a, const OpenPair& b) const { return a.bound_sq > b.bound_sq; }  // min-heap
+};
 
 // The float filter for a squared limit: every pair whose exact distance is ≤ √limit has a float
 // squared distance ≤ this.
@@ -133,15 +137,18 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
   double limit = std::min(best, limit0);
   float filter = Filter(limit, eps);
 
+  const float r[3][3] = {{R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
+  const float ra[3][3] = {{R_abs(0, 0), R_abs(0, 1), R_abs(0, 2)},
+                          {R_abs(1, 0), R_abs(1, 1), R_abs(1, 2)},
+                          {R_abs(2, 0), R_abs(2, 1), R_abs(2, 2)}};
+  const float tv[3] = {t.x(), t.y(), t.z()};
   auto box_of = [&](int32_t sn) -> const float* {
     float* b = &ws->box[6 * static_cast<std::size_t>(sn)];
     if (ws->box_stamp[static_cast<std::size_t>(sn)] != epoch) {
       const KdNode& n = s_nodes[static_cast<std::size_t>(sn)];
-      const Eigen::Vector3f c = R * Eigen::Vector3f(n.center[0], n.center[1], n.center[2]) + t;
-      const Eigen::Vector3f h = R_abs * Eigen::Vector3f(n.half[0], n.half[1], n.half[2]);
       for (int i = 0; i < 3; ++i) {
-        b[i] = c[i];
-        b[3 + i] = h[i] + eps;
+        b[i] = r[i][0] * n.center[0] + r[i][1] * n.center[1] + r[i][2] * n.center[2] + tv[i];
+        b[3 + i] = ra[i][0] * n.half[0] + ra[i][1] * n.half[1] + ra[i][2] * n.half[2] + eps;
       }
       ws->box_stamp[static_cast<std::size_t>(sn)] = epoch;
     }
@@ -157,13 +164,76 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
     }
     return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
   };
+  // A moved S point (its slot) against an L node's box; the point's own rounding is within eps.
+  auto point_bound = [&](int32_t slot, int32_t ln) {
+    const KdNode& n = l_nodes[static_cast<std::size_t>(ln)];
+    const std::size_t k = static_cast<std::size_t>(slot);
+    const float p[3] = {ws->sx[k], ws->sy[k], ws->sz[k]};
+    float g[3];
+    for (int i = 0; i < 3; ++i) {
+      const float gap = std::fabs(p[i] - n.center[i]) - eps - n.half[i];
+      g[i] = gap > 0.0f ? gap : 0.0f;
+    }
+    return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  };
+  // Depth-first search of L's subtree under `root` for S's moved point in `slot`; false when the
+  // budget ran out (or the fixed stack would overflow, which a sane tree never makes it).
+  auto point_search = [&](int32_t slot, int32_t root) {
+    constexpr int kStack = 128;
+    struct Entry {
+      float bound_sq;
+      int32_t node;
+    } stack[kStack];
+    int sp = 0;
+    stack[sp++] = {point_bound(slot, root), root};
+    const std::size_t k = static_cast<std::size_t>(slot);
+    const float px = ws->sx[k], py = ws->sy[k], pz = ws->sz[k];
+    while (sp > 0) {
+      const Entry e = stack[--sp];
+      if (e.bound_sq > limit) continue;
+      if (ans.node_pairs >= limits.max_node_pairs) return false;
+      ++ans.node_pairs;
+      const KdNode& n = l_nodes[static_cast<std::size_t>(e.node)];
+      if (n.leaf()) {
+        const float* lx = L.x() + n.begin;
+        const float* ly = L.y() + n.begin;
+        const float* lz = L.z() + n.begin;
+        ans.points_s += 1;
+        ans.points_l += n.end - n.begin;
+        for (int32_t i = 0; i < n.end - n.begin; ++i) {
+          const float dx = lx[i] - px, dy = ly[i] - py, dz = lz[i] - pz;
+          if (dx * dx + dy * dy + dz * dz > filter) continue;
+          const double d = exact(slot, n.begin + i);
+          if (!better(d, slot, n.begin + i)) continue;
+          best = d;
+          best_s = slot;
+          best_l = n.begin + i;
+          limit = std::min(best, limit0);
+          filter = Filter(limit, eps);
+        }
+        continue;
+      }
+      if (sp + 2 > kStack) return false;
+      const float b0 = point_bound(slot, n.left), b1 = point_bound(slot, n.left + 1);
+      // The nearer child on top of the stack.
+      if (b0 <= b1) {
+        stack[sp++] = {b1, n.left + 1};
+        stack[sp++] = {b0, n.left};
+      } else {
+        stack[sp++] = {b0, n.left};
+        stack[sp++] = {b1, n.left + 1};
+      }
+    }
+    return true;
+  };
   auto moved_points = [&](int32_t sn, const KdNode& n) {
     if (ws->point_stamp[static_cast<std::size_t>(sn)] == epoch) return;
     for (int32_t k = n.begin; k < n.end; ++k) {
-      const Eigen::Vector3f p = R * Eigen::Vector3f(S.x()[k], S.y()[k], S.z()[k]) + t;
-      ws->sx[static_cast<std::size_t>(k)] = p.x();
-      ws->sy[static_cast<std::size_t>(k)] = p.y();
-      ws->sz[static_cast<std::size_t>(k)] = p.z();
+      const float p[3] = {S.x()[k], S.y()[k], S.z()[k]};
+      const auto i = static_cast<std::size_t>(k);
+      ws->sx[i] = r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + tv[0];
+      ws->sy[i] = r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + tv[1];
+      ws->sz[i] = r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + tv[2];
     }
     ws->point_stamp[static_cast<std::size_t>(sn)] = epoch;
   };
@@ -188,11 +258,26 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
       frontier = top.bound_sq;
       break;
     }
-    std::pop_heap(heap, heap + open, HeapLess);
+    std::pop_heap(heap, heap + open, HeapLess{});
     --open;
     ++ans.node_pairs;
-    const KdNode& ns = s_nodes[static_cast<std::size_t>(top.s)];
     const KdNode& nl = l_nodes[static_cast<std::size_t>(top.l)];
+    const KdNode& ns = s_nodes[static_cast<std::size_t>(top.s)];
+    if (ns.leaf() && !nl.leaf() && nl.size() <= ns.size()) {
+      // L is finer than this S leaf: its box bound is now the loose one, so go on per S point,
+      // depth first and nearer child first, whose bound against an L box is tight (a dense scan
+      // would otherwise pair every S leaf with every L leaf within a leaf's width of it). The
+      // popped pair's bound covers everything below it, so a budget spent here still leaves a
+      // true lower bound.
+      moved_points(top.s, ns);
+      for (int32_t k = ns.begin; k < ns.end && !exhausted; ++k)
+        if (!point_search(k, top.l)) {
+          exhausted = true;
+          frontier = top.bound_sq;
+        }
+      if (exhausted) break;
+      continue;
+    }
     if (ns.leaf() && nl.leaf()) {
       moved_points(top.s, ns);
       const int32_t count = ns.end - ns.begin;
@@ -234,7 +319,7 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
         break;
       }
       heap[open++] = {lb, cs, cl};
-      std::push_heap(heap, heap + open, HeapLess);
+      std::push_heap(heap, heap + open, HeapLess{});
     }
     if (exhausted) break;
   }

@@ -17,7 +17,8 @@ struct DualTreeLimits {
   double deadline_s = 0.0;          ///< wall-clock limit per query, s; 0 = none
 };
 
-/// One open node pair: its lower bound on the squared distance and the two nodes.
+/// One open pair: its lower bound on the squared distance, an S node (s ≥ 0) or one S point
+/// (s = −1 − its slot), and an L node.
 struct OpenPair {
   float bound_sq;
   int32_t s, l;

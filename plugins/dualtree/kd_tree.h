@@ -26,6 +26,20 @@ struct KdNode {
 
 class KdTree {
  public:
+  /// One point during the build.
+  struct Record {
+    float x, y, z;
+    int32_t index;  // column in the input
+  };
+  /// The box of some records during the build.
+  struct Box {
+    float lo[3], hi[3];
+    static Box Empty() {
+      constexpr float inf = std::numeric_limits<float>::infinity();
+      return {{inf, inf, inf}, {-inf, -inf, -inf}};
+    }
+  };
+
   KdTree() = default;
   /// @pre points are finite, 1 ≤ leaf_size ≤ kLeafSlots.
   KdTree(const Eigen::Matrix3Xf& points, int leaf_size);
@@ -45,7 +59,7 @@ class KdTree {
   float radius() const { return radius_; }
 
  private:
-  void Build(int32_t node, int32_t begin, int32_t end, std::vector<int32_t>* order);
+  void Build(int32_t node, int32_t begin, int32_t end, const Box& box, Record* in, Record* spare);
 
   std::vector<KdNode> nodes_;
   std::vector<float> x_, y_, z_;

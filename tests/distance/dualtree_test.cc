@@ -168,6 +168,59 @@ TEST(DualTree, EqualsBruteForceOnTenToTheFiveNearContactQueries) {
   EXPECT_GE(total, kPaperQueries + kDenseQueries);
 }
 
+// The build splits at a sampled median: clouds where that median cannot split (every point the
+// same, most points the same, every point on one line or one plane) still give brute force's
+// distance, to the bit.
+TEST(DualTree, DegenerateCloudsEqualBruteForce) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  std::vector<std::pair<std::string, PointCloud>> clouds;
+  auto make = [&](const std::string& name, int n, auto point) {
+    PointCloud c;
+    c.points.resize(3, n);
+    for (int i = 0; i < n; ++i) c.points.col(i) = point(i);
+    clouds.emplace_back(name, c);
+  };
+  make("one point 3000 times", 3000, [](int) { return Eigen::Vector3f(0.5f, -0.2f, 0.1f); });
+  make("most points equal", 3000, [&](int i) {
+    return i % 50 == 0 ? Eigen::Vector3f(unit(rng), unit(rng), unit(rng)) : Eigen::Vector3f(0.1f, 0.1f, 0.1f);
+  });
+  make("a line", 3000, [&](int) { return Eigen::Vector3f(unit(rng), 0.0f, 0.0f); });
+  make("a plane with repeated rows", 3000, [&](int i) { return Eigen::Vector3f(0.01f * (i % 7), unit(rng), 0.0f); });
+  const double margin = 0.5;
+  std::uniform_real_distribution<double> offset(-0.3, 0.3);
+  for (const auto& [name, env] : clouds) {
+    SCOPED_TRACE(name);
+    const Truth truth(env);
+    PointCloud piece;
+    piece.points.resize(3, 40);
+    for (int i = 0; i < 40; ++i) piece.points.col(i) = 0.05f * Eigen::Vector3f(unit(rng), unit(rng), unit(rng));
+    auto backend = Make("backend: dualtree", margin);
+    backend->AddObject({"piece", piece, nullptr, nullptr});
+    backend->AddObject({"environment", env, nullptr, nullptr});
+    backend->AddPair(0, 1);
+    PointsSoA scratch;
+    int within = 0;
+    for (int q = 0; q < 300; ++q) {
+      Eigen::Isometry3d X_WA = Eigen::Isometry3d::Identity();
+      X_WA.linear() = RandomRotation(&rng);
+      X_WA.translation() = env.points.col(q % env.points.cols()).cast<double>() +
+                           Eigen::Vector3d(offset(rng), offset(rng), offset(rng));
+      PairResult r;
+      backend->ComputeDistance(0, X_WA, Eigen::Isometry3d::Identity(), margin, &r);
+      const double d = truth.Distance(X_WA, piece.points, &scratch);
+      if (d <= margin) {
+        ++within;
+        ASSERT_TRUE(r.within_margin()) << "query " << q << ": brute " << d;
+        EXPECT_EQ(r.distance, d) << "query " << q;
+      } else {
+        EXPECT_EQ(r.status, DistanceStatus::kBeyondMargin) << "query " << q << ": brute " << d;
+      }
+    }
+    EXPECT_GT(within, 200);
+  }
+}
+
 // A budget of a handful of node pairs cannot finish a near-contact query: the answer says so,
 // and its distance is never more than the true distance.
 TEST(DualTree, ABudgetThatRunsOutGivesALowerBound) {
