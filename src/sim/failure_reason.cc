@@ -38,10 +38,11 @@ FailureReason ClassifyFailure(const std::vector<MotionSample>& samples, const Fa
   const std::size_t n = std::min(samples.size(), static_cast<std::size_t>(std::max(1.0, c.window / c.control_period)));
   const std::size_t first = samples.size() - n;
   double path = 0;
-  int filter = 0, deadband = 0, untrusted = 0;
+  int filter = 0, stops = 0, deadband = 0, untrusted = 0;
   for (std::size_t i = first; i < samples.size(); ++i) {
     if (i > first) path += (samples[i].p_WG - samples[i - 1].p_WG).norm();
     filter += samples[i].filter_changed || samples[i].filter_stop;
+    stops += samples[i].filter_stop;
     deadband += samples[i].in_deadband;
     untrusted += samples[i].untrusted;
   }
@@ -52,9 +53,12 @@ FailureReason ClassifyFailure(const std::vector<MotionSample>& samples, const Fa
   if (untrusted * share > 0.5) return FailureReason::kUntrustedData;
   if (path > 0.2 && displacement < 0.3 * path) return FailureReason::kOscillating;
   if (progress > 0.05) return FailureReason::kTooSlow;
-  // At rest (or creeping without progress): what holds it?
-  if (filter * share > 0.5) return FailureReason::kSafetyFilter;
+  // At rest (or creeping without progress): what holds it? A filter that commands a stop holds
+  // it; a filter that only slows the command does not, when the valves then turn what is left of
+  // the command into nothing: that is the deadband (and compensating it is the cure).
+  if (stops * share > 0.5) return FailureReason::kSafetyFilter;
   if (deadband * share > 0.5) return FailureReason::kDeadband;
+  if (filter * share > 0.5) return FailureReason::kSafetyFilter;
   return FailureReason::kLocalMinimum;
 }
 

@@ -22,11 +22,12 @@ FailureContext Context() {
 }
 
 TEST(FailureReason, ToldApartFromTheMotion) {
-  auto at_rest = [](bool filter, bool deadband) {
+  auto at_rest = [](bool filter, bool deadband, bool filter_stop = false) {
     return Motion([=](double) {
       MotionSample m;
       m.p_WG = Eigen::Vector3d(1, 0, 0);
-      m.filter_changed = filter;
+      m.filter_changed = filter || filter_stop;
+      m.filter_stop = filter_stop;
       m.in_deadband = deadband;
       return m;
     });
@@ -34,6 +35,10 @@ TEST(FailureReason, ToldApartFromTheMotion) {
   EXPECT_EQ(ClassifyFailure(at_rest(false, false), Context()), FailureReason::kLocalMinimum);
   EXPECT_EQ(ClassifyFailure(at_rest(true, false), Context()), FailureReason::kSafetyFilter);
   EXPECT_EQ(ClassifyFailure(at_rest(false, true), Context()), FailureReason::kDeadband);
+  // The filter slows the command and the valves swallow the rest: the deadband holds it. A
+  // filter that commands a stop holds it whatever the valves do.
+  EXPECT_EQ(ClassifyFailure(at_rest(true, true), Context()), FailureReason::kDeadband);
+  EXPECT_EQ(ClassifyFailure(at_rest(true, true, true), Context()), FailureReason::kSafetyFilter);
   const auto creeping = Motion([](double t) {
     MotionSample m;
     m.p_WG = Eigen::Vector3d(1 + 0.05 * t, 0, 0);  // 0.25 m in the last 5 s, towards the goal
