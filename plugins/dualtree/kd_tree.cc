@@ -19,39 +19,30 @@ float Key(const KdTree::Record& r) {
   return kAxis == 0 ? r.x : kAxis == 1 ? r.y : r.z;
 }
 
-// Splits in[begin, end) into spare[begin, mid) (keys below a sampled median of axis kAxis) and
-// spare[mid, end); returns mid and, in the same pass, each side's box. Branch-free: every record
-// is written to both ends and only the cursor of its side advances, so the other write is
-// overwritten later; the boxes take a select per coordinate. One read pass per level is what
-// the build costs: at 550k points it is memory traffic, not arithmetic, that takes the time.
+// Partitions in[begin, end) into spare[begin, mid) (keys below `split` on axis kAxis) and
+// spare[mid, end); returns mid. Branch-free: every record is written to both ends and only the
+// cursor of its side advances, so the other write is overwritten later.
 template <int kAxis>
-int32_t Partition(const KdTree::Record* in, KdTree::Record* spare, int32_t begin, int32_t end, Box* left, Box* right) {
-  const int32_t count = end - begin;
-  float samples[kMedianSamples];
-  const int32_t m = std::min(count, kMedianSamples), stride = count / m;
-  for (int32_t k = 0; k < m; ++k) samples[k] = Key<kAxis>(in[begin + k * stride]);
-  std::nth_element(samples, samples + m / 2, samples + m);
-  const float split = samples[m / 2];
-  Box bl = Box::Empty(), br = Box::Empty();
+int32_t Partition(const KdTree::Record* in, KdTree::Record* spare, int32_t begin, int32_t end, float split) {
   int32_t l = begin, r = end - 1;
   for (int32_t k = begin; k < end; ++k) {
     const KdTree::Record rec = in[k];
-    const bool go_left = Key<kAxis>(rec) < split;
+    const int32_t go_left = Key<kAxis>(rec) < split;
     spare[l] = rec;
     spare[r] = rec;
-    l += go_left ? 1 : 0;
-    r -= go_left ? 0 : 1;
-    const float p[3] = {rec.x, rec.y, rec.z};
-    for (int i = 0; i < 3; ++i) {
-      bl.lo[i] = go_left ? std::min(bl.lo[i], p[i]) : bl.lo[i];
-      bl.hi[i] = go_left ? std::max(bl.hi[i], p[i]) : bl.hi[i];
-      br.lo[i] = go_left ? br.lo[i] : std::min(br.lo[i], p[i]);
-      br.hi[i] = go_left ? br.hi[i] : std::max(br.hi[i], p[i]);
-    }
+    l += go_left;
+    r -= 1 - go_left;
   }
-  *left = bl;
-  *right = br;
   return l;
+}
+
+Box Union(const Box& a, const Box& b) {
+  Box u;
+  for (int i = 0; i < 3; ++i) {
+    u.lo[i] = std::min(a.lo[i], b.lo[i]);
+    u.hi[i] = std::max(a.hi[i], b.hi[i]);
+  }
+  return u;
 }
 
 Box BoxOf(const KdTree::Record* in, int32_t begin, int32_t end) {
@@ -69,11 +60,11 @@ Box BoxOf(const KdTree::Record* in, int32_t begin, int32_t end) {
 }  // namespace
 
 // Why the build looks like this: it has to turn a new 550k-point scan into a query-ready tree in
-// well under 100 ms on one core. The first version ran std::nth_element over an index array into
-// the input matrix: every comparison was a cache miss and a mispredicted branch, and it took
-// ~0.6 s. Now each node makes two sequential, branch-free passes over contiguous point records:
-// one for its box, one that partitions it (at a sampled median of its widest axis) from one
-// buffer into the other. Leaves take their slot blocks in depth-first order, so leaves that are
+// about 100 ms on one core. The first version ran std::nth_element over an index array into the
+// input matrix: every comparison was a cache miss and a mispredicted branch, and it took ~0.6 s.
+// Now each node makes one sequential, branch-free pass over contiguous point records that
+// partitions them (at a sampled median of a sample's widest axis) from one buffer into the other,
+// and boxes are built bottom-up. Leaves take their slot blocks in depth-first order, so leaves that are
 // near in space are near in memory too.
 KdTree::KdTree(const Eigen::Matrix3Xf& points, int leaf_size)
     : points_(points), leaf_size_(std::clamp(leaf_size, 1, kLeafSlots)) {
@@ -90,7 +81,7 @@ KdTree::KdTree(const Eigen::Matrix3Xf& points, int leaf_size)
   z_.reserve(leaves * kLeafSlots);
   original_.reserve(leaves * kLeafSlots);
   nodes_.emplace_back();
-  Build(0, 0, n, BoxOf(a.data(), 0, n), a.data(), b.data());
+  Build(0, 0, n, a.data(), b.data());
   float radius_sq = 0.0f;
   for (std::size_t s = 0; s < original_.size(); ++s)
     if (original_[s] >= 0) radius_sq = std::max(radius_sq, x_[s] * x_[s] + y_[s] * y_[s] + z_[s] * z_[s]);
@@ -98,26 +89,17 @@ KdTree::KdTree(const Eigen::Matrix3Xf& points, int leaf_size)
   radius_ = std::nextafter(std::sqrt(radius_sq), std::numeric_limits<float>::max());
 }
 
-// Fills nodes_[node] for the records in[begin, end); `spare` is scratch of the same size whose
-// [begin, end) this node may overwrite. Children are appended as a pair, so a node needs one child
-// index; the recursion depth is about log2(n / leaf_size) (sampled medians keep it balanced, and
-// a split that would leave a side empty falls back to halving the range).
-void KdTree::Build(int32_t node, int32_t begin, int32_t end, const Box& box, Record* in, Record* spare) {
-  const float* lo = box.lo;
-  const float* hi = box.hi;
-  {
-    KdNode& d = nodes_[static_cast<std::size_t>(node)];
-    for (int i = 0; i < 3; ++i) {
-      // Round the half extent up so the box still holds every point after the centre's rounding
-      // (the query inflates every box by its float error bound as well).
-      d.center[i] = 0.5f * (lo[i] + hi[i]);
-      const float h = std::max(hi[i] - d.center[i], d.center[i] - lo[i]);
-      d.half[i] = std::nextafter(h, std::numeric_limits<float>::max());
-    }
-    d.left = -1;
-  }
+// Fills nodes_[node] for the records in[begin, end) and returns their box; `spare` is scratch of
+// the same size whose [begin, end) this node may overwrite. Children are appended as a pair, so a
+// node needs one child index; the recursion depth is about log2(n / leaf_size) (sampled medians
+// keep it balanced, and a split that would leave a side empty falls back to halving the range).
+// The split axis is the widest of a sample's box, and the node's own box is the union of its
+// children's: one pass over a node's records (the partition) instead of two.
+KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, Record* spare) {
   const int32_t count = end - begin;
+  Box box;
   if (count <= leaf_size_) {
+    box = BoxOf(in, begin, end);
     const int32_t slot = static_cast<int32_t>(original_.size());
     for (int32_t k = 0; k < kLeafSlots; ++k) {
       const bool used = k < count;
@@ -130,29 +112,45 @@ void KdTree::Build(int32_t node, int32_t begin, int32_t end, const Box& box, Rec
     KdNode& d = nodes_[static_cast<std::size_t>(node)];
     d.begin = slot;
     d.end = slot + count;
-    return;
+    d.left = -1;
+  } else {
+    Record samples[kMedianSamples];
+    const int32_t m = std::min(count, kMedianSamples), stride = count / m;
+    for (int32_t k = 0; k < m; ++k) samples[k] = in[begin + k * stride];
+    const Box sampled = BoxOf(samples, 0, m);
+    const float ex = sampled.hi[0] - sampled.lo[0], ey = sampled.hi[1] - sampled.lo[1], ez = sampled.hi[2] - sampled.lo[2];
+    const int axis = ex >= ey ? (ex >= ez ? 0 : 2) : (ey >= ez ? 1 : 2);
+    float keys[kMedianSamples];
+    for (int32_t k = 0; k < m; ++k) keys[k] = axis == 0 ? samples[k].x : axis == 1 ? samples[k].y : samples[k].z;
+    std::nth_element(keys, keys + m / 2, keys + m);
+    const float split = keys[m / 2];
+    int32_t mid = axis == 0   ? Partition<0>(in, spare, begin, end, split)
+                  : axis == 1 ? Partition<1>(in, spare, begin, end, split)
+                              : Partition<2>(in, spare, begin, end, split);
+    if (mid == begin || mid == end) {
+      // Every key on one side of the sample median (many equal keys, or a sample that missed
+      // the spread): halve by position. The boxes may overlap then, which costs speed, never
+      // correctness.
+      std::copy(in + begin, in + end, spare + begin);
+      mid = begin + count / 2;
+    }
+    const int32_t left = static_cast<int32_t>(nodes_.size());
+    nodes_[static_cast<std::size_t>(node)].left = left;
+    nodes_.emplace_back();
+    nodes_.emplace_back();
+    const Box box_left = Build(left, begin, mid, spare, in);
+    const Box box_right = Build(left + 1, mid, end, spare, in);
+    box = Union(box_left, box_right);
   }
-  const int axis = (hi[0] - lo[0] >= hi[1] - lo[1]) ? (hi[0] - lo[0] >= hi[2] - lo[2] ? 0 : 2)
-                                                    : (hi[1] - lo[1] >= hi[2] - lo[2] ? 1 : 2);
-  Box box_left, box_right;
-  const int32_t mid0 = axis == 0   ? Partition<0>(in, spare, begin, end, &box_left, &box_right)
-                       : axis == 1 ? Partition<1>(in, spare, begin, end, &box_left, &box_right)
-                                   : Partition<2>(in, spare, begin, end, &box_left, &box_right);
-  int32_t mid = mid0;
-  if (mid == begin || mid == end) {
-    // Every key on one side of the sample median (many equal keys): halve by position. The
-    // boxes may overlap then, which costs speed, never correctness.
-    std::copy(in + begin, in + end, spare + begin);
-    mid = begin + count / 2;
-    box_left = BoxOf(spare, begin, mid);
-    box_right = BoxOf(spare, mid, end);
+  KdNode& d = nodes_[static_cast<std::size_t>(node)];
+  for (int i = 0; i < 3; ++i) {
+    // Round the half extent up so the box still holds every point after the centre's rounding
+    // (the query inflates every box by its float error bound as well).
+    d.center[i] = 0.5f * (box.lo[i] + box.hi[i]);
+    const float h = std::max(box.hi[i] - d.center[i], d.center[i] - box.lo[i]);
+    d.half[i] = std::nextafter(h, std::numeric_limits<float>::max());
   }
-  const int32_t left = static_cast<int32_t>(nodes_.size());
-  nodes_[static_cast<std::size_t>(node)].left = left;
-  nodes_.emplace_back();
-  nodes_.emplace_back();
-  Build(left, begin, mid, box_left, spare, in);
-  Build(left + 1, mid, end, box_right, spare, in);
+  return box;
 }
 
 }  // namespace craneguard::internal

@@ -59,7 +59,7 @@ class KdTree {
   float radius() const { return radius_; }
 
  private:
-  void Build(int32_t node, int32_t begin, int32_t end, const Box& box, Record* in, Record* spare);
+  Box Build(int32_t node, int32_t begin, int32_t end, Record* in, Record* spare);
 
   std::vector<KdNode> nodes_;
   std::vector<float> x_, y_, z_;
