@@ -195,9 +195,9 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
       ++ans.node_pairs;
       const KdNode& n = l_nodes[static_cast<std::size_t>(e.node)];
       if (n.leaf()) {
-        const float* lx = L.x() + n.begin;
-        const float* ly = L.y() + n.begin;
-        const float* lz = L.z() + n.begin;
+        const float* lx = L.block(n.begin);
+        const float* ly = lx + kLeafSlots;
+        const float* lz = ly + kLeafSlots;
         ans.points_s += 1;
         ans.points_l += n.end - n.begin;
         for (int32_t i = 0; i < n.end - n.begin; ++i) {
@@ -229,7 +229,7 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
   auto moved_points = [&](int32_t sn, const KdNode& n) {
     if (ws->point_stamp[static_cast<std::size_t>(sn)] == epoch) return;
     for (int32_t k = n.begin; k < n.end; ++k) {
-      const float p[3] = {S.x()[k], S.y()[k], S.z()[k]};
+      const float p[3] = {S.coord(k, 0), S.coord(k, 1), S.coord(k, 2)};
       const auto i = static_cast<std::size_t>(k);
       ws->sx[i] = r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + tv[0];
       ws->sy[i] = r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + tv[1];
@@ -284,9 +284,9 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
       const float* mx = &ws->sx[static_cast<std::size_t>(ns.begin)];
       const float* my = &ws->sy[static_cast<std::size_t>(ns.begin)];
       const float* mz = &ws->sz[static_cast<std::size_t>(ns.begin)];
-      const float* lx = L.x() + nl.begin;
-      const float* ly = L.y() + nl.begin;
-      const float* lz = L.z() + nl.begin;
+      const float* lx = L.block(nl.begin);
+      const float* ly = lx + kLeafSlots;
+      const float* lz = ly + kLeafSlots;
       ans.points_s += count;
       ans.points_l += nl.end - nl.begin;
       if (LeafMinSq(lx, ly, lz, mx, my, mz, count) > filter) continue;

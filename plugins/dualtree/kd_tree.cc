@@ -76,15 +76,16 @@ KdTree::KdTree(const Eigen::Matrix3Xf& points, int leaf_size)
   // suffice; the vectors grow if a skewed cloud needs more.
   const std::size_t leaves = static_cast<std::size_t>(2 * (n / leaf_size_) + 2);
   nodes_.reserve(2 * leaves);
-  x_.reserve(leaves * kLeafSlots);
-  y_.reserve(leaves * kLeafSlots);
-  z_.reserve(leaves * kLeafSlots);
+  blocks_.reserve(leaves * 3 * kLeafSlots);
   original_.reserve(leaves * kLeafSlots);
   nodes_.emplace_back();
   Build(0, 0, n, a.data(), b.data());
   float radius_sq = 0.0f;
-  for (std::size_t s = 0; s < original_.size(); ++s)
-    if (original_[s] >= 0) radius_sq = std::max(radius_sq, x_[s] * x_[s] + y_[s] * y_[s] + z_[s] * z_[s]);
+  for (int32_t s = 0; s < num_slots(); ++s) {
+    if (original_[static_cast<std::size_t>(s)] < 0) continue;
+    const float x = coord(s, 0), y = coord(s, 1), z = coord(s, 2);
+    radius_sq = std::max(radius_sq, x * x + y * y + z * z);
+  }
   // Rounded up: radius() scales the float error bound, which must not come out small.
   radius_ = std::nextafter(std::sqrt(radius_sq), std::numeric_limits<float>::max());
 }
@@ -101,14 +102,12 @@ KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, 
   if (count <= leaf_size_) {
     box = BoxOf(in, begin, end);
     const int32_t slot = static_cast<int32_t>(original_.size());
-    for (int32_t k = 0; k < kLeafSlots; ++k) {
-      const bool used = k < count;
-      const Record& r = in[begin + (used ? k : 0)];
-      x_.push_back(used ? r.x : kFarAway);
-      y_.push_back(used ? r.y : kFarAway);
-      z_.push_back(used ? r.z : kFarAway);
-      original_.push_back(used ? r.index : -1);
-    }
+    for (int axis = 0; axis < 3; ++axis)
+      for (int32_t k = 0; k < kLeafSlots; ++k) {
+        const Record& r = in[begin + (k < count ? k : 0)];
+        blocks_.push_back(k < count ? (axis == 0 ? r.x : axis == 1 ? r.y : r.z) : kFarAway);
+      }
+    for (int32_t k = 0; k < kLeafSlots; ++k) original_.push_back(k < count ? in[begin + k].index : -1);
     KdNode& d = nodes_[static_cast<std::size_t>(node)];
     d.begin = slot;
     d.end = slot + count;

@@ -1,8 +1,9 @@
 #pragma once
 // A k-d tree over one object's points, built once per object (or per new scan) off the
 // real-time thread: median splits on the widest axis, leaves of at most `leaf_size` points, each
-// node with the tight box of its points. The points are stored reordered by leaf, as three float
-// arrays, so a leaf is a contiguous run the SIMD kernel streams through.
+// node with the tight box of its points. The points are stored reordered by leaf, each leaf one
+// block of its x, y and z coordinates, so the SIMD kernel streams a leaf from one place (three
+// separate arrays cost three cache misses a leaf on a 550k-point scan).
 
 #include <cstdint>
 #include <limits>
@@ -45,15 +46,19 @@ class KdTree {
   KdTree(const Eigen::Matrix3Xf& points, int leaf_size);
 
   const std::vector<KdNode>& nodes() const { return nodes_; }
-  const float* x() const { return x_.data(); }
-  const float* y() const { return y_.data(); }
-  const float* z() const { return z_.data(); }
+  /// The leaf block that starts at slot `begin` (a multiple of kLeafSlots): its x, then its y,
+  /// then its z coordinates, kLeafSlots each.
+  const float* block(int32_t begin) const { return &blocks_[static_cast<std::size_t>(begin) * 3]; }
+  /// One slot's coordinate (axis 0–2).
+  float coord(int32_t slot, int axis) const {
+    return blocks_[static_cast<std::size_t>(slot / kLeafSlots) * 3 * kLeafSlots + static_cast<std::size_t>(axis * kLeafSlots + slot % kLeafSlots)];
+  }
   /// Input index of the point in slot k; −1 for an unused slot.
   int32_t original(int32_t k) const { return original_[static_cast<std::size_t>(k)]; }
   /// The input points, in input order (the double re-evaluation reads these, as brute does).
   const Eigen::Matrix3Xf& points() const { return points_; }
   int32_t size() const { return static_cast<int32_t>(points_.cols()); }
-  int32_t num_slots() const { return static_cast<int32_t>(x_.size()); }
+  int32_t num_slots() const { return static_cast<int32_t>(original_.size()); }
   int leaf_size() const { return leaf_size_; }
   /// max |p| over the points: scales the float rounding bound.
   float radius() const { return radius_; }
@@ -62,7 +67,7 @@ class KdTree {
   Box Build(int32_t node, int32_t begin, int32_t end, Record* in, Record* spare);
 
   std::vector<KdNode> nodes_;
-  std::vector<float> x_, y_, z_;
+  std::vector<float> blocks_;  // per leaf: x[8], y[8], z[8] (one cache-line pair, not three lines)
   std::vector<int32_t> original_;
   Eigen::Matrix3Xf points_;
   int leaf_size_ = 8;
