@@ -30,6 +30,7 @@ add_library(craneguard SHARED
   control/apf_controller.cc
   control/actuator_model.cc
   control/safety_filter.cc
+  control/guidance.cc
   sim/crane_sim.cc
   sim/scenario.cc
   sim/judge.cc

@@ -18,7 +18,7 @@ namespace craneguard {
 
 Scenario Scenario::Load(const std::string& path) {
   const auto root = internal::YamlReader::LoadFile(path);
-  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators"});
+  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance"});
   const auto r = root.Child("scenario");
   r.CheckKeys({"name", "model", "scene", "environment", "start", "goals", "control_period"});
   Scenario s;
@@ -68,6 +68,7 @@ Scenario Scenario::Load(const std::string& path) {
   s.controller = LoadApfParams(path);
   s.controller.control_period = s.control_period;
   s.actuators = LoadActuatorParams(path);
+  s.guidance = LoadGuidanceParams(path);
   return s;
 }
 
@@ -97,6 +98,34 @@ bool GoalUnreachable(const Scenario& scenario, const RobotModel& model, const Ei
     if (world->pairs()[i].link_b < 0 && r.within_margin() && FilterClearance(r) < scenario.controller.d_safe) return true;
   }
   return false;
+}
+
+// How far the lowest point of the hanging load (every link below a passive joint) is below the
+// TCP at q, m: what guidance must lift over an obstacle besides the TCP itself.
+double LoadDrop(const RobotModel& model, const CollisionWorld& world, const Eigen::VectorXd& q) {
+  std::vector<bool> hanging(model.links().size(), false);
+  for (bool changed = true; changed;) {  // links below a passive joint, and everything below them
+    changed = false;
+    for (const Joint& j : model.joints()) {
+      if (j.child_link < 0 || hanging[static_cast<std::size_t>(j.child_link)]) continue;
+      if (j.passive || (j.parent_link >= 0 && hanging[static_cast<std::size_t>(j.parent_link)])) {
+        hanging[static_cast<std::size_t>(j.child_link)] = true;
+        changed = true;
+      }
+    }
+  }
+  KinematicsData kin(model);
+  if (ComputeForwardKinematics(model, q, &kin) != KinematicsStatus::kOk) return 0.0;
+  const double tcp_z = TcpPosition(model, kin).z();
+  double lowest = tcp_z;
+  for (std::size_t l = 0; l < hanging.size(); ++l) {
+    if (!hanging[l]) continue;
+    const LinkCloud* cloud = world.link_cloud(static_cast<int>(l));
+    if (!cloud) continue;
+    const Eigen::Matrix3Xf& p = cloud->surface.cloud.points;
+    for (Eigen::Index i = 0; i < p.cols(); ++i) lowest = std::min(lowest, (kin.X_WL[l] * p.col(i).cast<double>()).z());
+  }
+  return tcp_z - lowest;
 }
 
 }  // namespace
@@ -176,6 +205,17 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller, scenario.actuators);
+  // Guidance above the APF: in process only, since it reads the environment cloud.
+  std::unique_ptr<Guidance> guidance;
+  if (world && options.avoidance && options.guidance && scenario.guidance.enabled) {
+    Eigen::Matrix3Xd points_W(3, run.environment.cloud.points.cols());
+    for (Eigen::Index i = 0; i < points_W.cols(); ++i) points_W.col(i) = run.environment.cloud.PointInW(i);
+    // The map covers the working area (scans are cropped to it): nothing above its top is known.
+    const double mapped_top_z = scene.processing.working_area.empty() ? std::numeric_limits<double>::infinity()
+                                                                      : scene.processing.working_area.max.z();
+    guidance = std::make_unique<Guidance>(scenario.guidance, std::move(points_W), LoadDrop(model, *world, q0), scenario.control_period,
+                                          mapped_top_z);
+  }
 
   Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_actuated());
   run.judge_min_clearance = std::numeric_limits<double>::infinity();
@@ -192,7 +232,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     failure_context.goal = goal.p_WG;
     failure_context.control_period = scenario.control_period;
     failure_context.goal_unreachable = world && GoalUnreachable(scenario, model, sim.q(), goal.p_WG, world.get());
-    while (sim.time() - goal_start < goal.time_limit) {
+    if (guidance) guidance->Start(goal.p_WG, static_cast<int>(g));
+    // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
+    // knows of its surroundings) is refused at once rather than tried for its time limit.
+    while (!failure_context.goal_unreachable && sim.time() - goal_start < goal.time_limit) {
       const Eigen::VectorXd& q = sim.q();
       if (options.realtime) std::this_thread::sleep_until(wall_start + std::chrono::duration<double>(run.cycles * scenario.control_period));
       const auto t0 = std::chrono::steady_clock::now();
@@ -205,7 +248,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         ++run.stop_cycles;
         run.stop_flags |= flags;
       } else {
-        controller.Step(kinematics, pairs, results, q, goal.p_WG, options.avoidance, u, &info);
+        controller.Step(kinematics, pairs, results, q, guidance ? guidance->target() : goal.p_WG, options.avoidance, u, &info);
       }
       const auto t2 = std::chrono::steady_clock::now();
       run.query_us.push_back(Micros(t0, t1));
@@ -268,6 +311,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         outcome.reached = true;
         break;
       }
+      if (guidance && guidance->Observe(p_WG))
+        guidance->PlanOver(p_WG, sim.time(),
+                           [&](const Eigen::Vector3d& p) { return !GoalUnreachable(scenario, model, sim.q(), p, world.get()); });
       sim.Advance(u, scenario.control_period, &judge);
     }
     outcome.time_s = sim.time() - goal_start;
@@ -279,6 +325,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       break;
     }
   }
+  if (guidance) run.guidance_events = guidance->events();
   run.judge = judge.stats();
   run.judge_min_clearance = run.judge.min_clearance;
   run.collided = run.judge.min_clearance <= 0;

@@ -60,6 +60,12 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
                         {"never_observed_cells", run.environment.unknown.never_observed_cells}};
   j["stop_cycles"] = run.stop_cycles;
+  j["guidance"] = nlohmann::json::array();
+  for (const GuidanceEvent& e : run.guidance_events) {
+    nlohmann::json via = nlohmann::json::array();
+    for (const auto& p : e.via) via.push_back({p.x(), p.y(), p.z()});
+    j["guidance"].push_back({{"t_s", e.t}, {"goal", e.goal}, {"what", e.what}, {"via", via}});
+  }
   {
     char flags[160];
     protocol::FlagsToString(run.stop_flags, flags, sizeof flags);

@@ -32,6 +32,7 @@ struct SimulateArgs {
   std::string output;
   std::string backend;
   bool no_avoidance = false;
+  bool no_guidance = false;
   bool no_safety = false;
   bool no_plots = false;
   bool json = false;
@@ -68,6 +69,7 @@ void Run(const SimulateArgs& args) {
   if (args.no_safety) scenario.controller.safety_layer = false;
   RunOptions options;
   options.avoidance = !args.no_avoidance;
+  options.guidance = !args.no_guidance;
   options.backend = args.backend;
   options.server = args.server;
   options.server_key = args.server_key;
@@ -121,6 +123,8 @@ void Run(const SimulateArgs& args) {
     protocol::FlagsToString(run.stop_flags, flags, sizeof flags);
     std::cout << "  stopped (ramped down) in " << run.stop_cycles << " cycles: " << flags << "\n";
   }
+  for (const GuidanceEvent& e : run.guidance_events)
+    std::cout << "  guidance, goal " << e.goal << " at " << std::setprecision(2) << e.t << " s: " << e.what << "\n";
   if (!run.failure.empty()) std::cout << "  " << run.failure << "\n";
   if (!args.output.empty()) std::cout << "  logs, summary.json and plots in " << args.output << "\n";
   if (!args.output.empty() && !args.no_viewer) std::cout << "  3D viewer: " << args.output << "/viewer.html (craneguard view " << args.output << ")\n";
@@ -135,6 +139,7 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_option("-o,--output", args->output, "Run folder for logs, summary.json and plots");
   cmd->add_option("--backend", args->backend, "Override the scenario's distance backend");
   cmd->add_flag("--no-avoidance", args->no_avoidance, "Disable collision avoidance (the straight run)");
+  cmd->add_flag("--no-guidance", args->no_guidance, "No intermediate targets when the APF stalls (the paper's controller with its safety filter only)");
   cmd->add_flag("--no-safety-layer", args->no_safety, "Run the paper's controller alone");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the PNG plots");
   cmd->add_flag("--no-viewer", args->no_viewer, "Skip viewer.html (the files it is built from are still written)");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "craneguard/control/apf_controller.h"
+#include "craneguard/control/guidance.h"
 #include "craneguard/distance/backend_config.h"
 #include "craneguard/environment/environment.h"
 #include "craneguard/sim/crane_sim.h"
@@ -42,6 +43,7 @@ struct Scenario {
   BackendConfig distance;
   CollisionRules collision;
   ApfParams controller;
+  GuidanceParams guidance;  ///< the optional `guidance:` section
   ActuatorParams actuators;
   Eigen::Vector3d start_tcp = Eigen::Vector3d::Zero();
   std::vector<double> start_seed;  ///< optional actuated joint values to start the IK from
@@ -65,6 +67,7 @@ Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const Robot
 
 struct RunOptions {
   bool avoidance = true;
+  bool guidance = true;      ///< false: no guidance above the APF whatever the scenario says
   std::string backend;       ///< overrides the scenario's backend when set
   bool record = true;        ///< keep the per-cycle log
   const Scene* scene = nullptr;  ///< use this scene instead of loading the scenario's (sweeps)
@@ -129,6 +132,7 @@ struct RunResult {
   bool stalled = false;                ///< a missed goal with the TCP at rest (any reason but too slow / oscillating)
   int stop_cycles = 0;                 ///< cycles the controller ramped down for untrusted data
   uint32_t stop_flags = 0;             ///< protocol::SafetyFlag bits seen in those cycles
+  std::vector<GuidanceEvent> guidance_events;  ///< every plan guidance made or refused, in time order
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs
