@@ -244,7 +244,10 @@ TEST(UdpServer, GarbageOnThePortIsCountedAndDoesNotDisturbARunningClient) {
               static_cast<unsigned long long>(garbage_sent.load()));
   EXPECT_EQ(wrong, 0) << "an answer was disturbed";
   EXPECT_EQ(lost, 0) << "requests waited longer than 5 s behind at most " << kBurst << " garbage datagrams";
-  EXPECT_GT(garbage_sent.load(), 10000u);
+  // Sends that found the socket buffer full are not counted (SendRaw does not block): on a
+  // loaded machine as few as 10272 of the 64000 went out, and a floor of 10000 failed a full
+  // ctest run. What matters is garbage between every request and the next, on average.
+  EXPECT_GT(garbage_sent.load(), static_cast<uint64_t>(kRequests));
   // Every garbage datagram is counted as rejected (the last burst may still be in the socket).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (server.service().counter(Counter::kRejected) < garbage_sent.load() + 2 && std::chrono::steady_clock::now() < deadline)
