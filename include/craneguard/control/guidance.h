@@ -101,12 +101,10 @@ class Guidance {
   int goal_index_ = -1;
   int plans_ = 0;
   std::vector<GuidanceEvent> events_;
-  double last_t_ = 0;
 };
 
 template <typename Reachable>
 bool Guidance::PlanOver(const Eigen::Vector3d& p_WG, double t, Reachable&& reachable) {
-  last_t_ = t;
   GuidanceEvent e;
   e.t = t;
   e.goal = goal_index_;
