@@ -309,6 +309,7 @@ cycle that poses the links from q and answers every pair with the backend.)doc")
                w.environment.model.cloud = env.points;
              }
              w.world = std::make_unique<CollisionWorld>(*w.model, rules ? *rules : CollisionRules{}, env, TakeBackend(backend));
+             w.world->SetMappedVolume(w.environment.model.mapped_volume_W);  // empty unless an Environment was given
              return w;
            }), py::arg("model"), py::arg("rules") = std::nullopt, py::arg("environment"), py::arg("backend") = py::none(),
            "Samples each link, adds the links and the environment (an Environment, ObjectGeometry, PointCloud or (N, 3) array, in W) to the backend (a Backend, which the world then owns, or a config for create_backend).")
@@ -319,6 +320,7 @@ cycle that poses the links from q and answers every pair with the backend.)doc")
              w.environment.model = BuildScenarioEnvironment(s, LoadScene(s.scene));
              std::unique_ptr<DistanceBackend> b = backend.is_none() ? CreateBackend(s.distance) : TakeBackend(backend);
              w.world = std::make_unique<CollisionWorld>(*w.model, s.collision, w.environment.Geometry(), std::move(b));
+             w.world->SetMappedVolume(w.environment.model.mapped_volume_W);
              return w;
            }, py::arg("scenario"), py::arg("backend") = py::none(),
            "The world of a scenario (path or Scenario) as the C API and `simulate` build it: its model, environment, rules and backend (or `backend`).")

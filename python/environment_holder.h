@@ -12,7 +12,7 @@ struct Environment {
   EnvironmentReport report;
 
   /// The object a backend or world takes, as the scenario runner builds it.
-  ObjectGeometry Geometry() const { return ObjectGeometry{"environment", model.cloud, nullptr, model.octree, model.bound.Total()}; }
+  ObjectGeometry Geometry() const { return EnvironmentGeometry(model); }
 };
 
 }  // namespace craneguard::python

@@ -27,6 +27,7 @@ add_library(craneguard SHARED
   environment/environment.cc
   environment/unknown_space.cc
   world/collision_world.cc
+  world/mapped_volume.cc
   control/apf_controller.cc
   control/actuator_model.cc
   control/safety_filter.cc

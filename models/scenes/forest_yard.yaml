@@ -32,7 +32,9 @@ scene:
     range_resolution: 0.001
     seed: 1
   processing:
-    working_area: {min: [2.2, -3.0, -0.04], max: [6.8, 3.0, 2.8]}
+    # Every watched link's reach, floor included: beyond it nothing is mapped, and its faces are a
+    # wall for the links (docs/unknown_space.md).
+    working_area: {min: [-1.0, -3.0, -0.04], max: [6.8, 3.4, 5.0]}
     min_spacing: 0.03
     octomap_resolution: 0.05
     self_filter_radius: 0.08

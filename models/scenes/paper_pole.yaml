@@ -35,8 +35,9 @@ scene:
     range_resolution: 0.001
     seed: 1
   processing:
-    # The part of the workspace the crane moves through, floor surface included.
-    working_area: {min: [2.0, -1.6, -0.04], max: [4.6, 1.2, 2.2]}
+    # Every watched link's reach, floor included: beyond it nothing is mapped, and its faces are a
+    # wall for the links (docs/unknown_space.md).
+    working_area: {min: [-0.8, -2.0, -0.04], max: [5.3, 2.6, 4.0]}
     min_spacing: 0.03              # the paper: no two points within 3 cm
     octomap_resolution: 0.05
     self_filter_radius: 0.08

@@ -176,8 +176,9 @@ cg_result cg_world_create(const char* scenario_yaml, cg_world** world) {
     const Scene scene = LoadScene(w->scenario.scene);
     w->environment = BuildScenarioEnvironment(w->scenario, scene);
     w->world = std::make_unique<CollisionWorld>(w->model, w->scenario.collision,
-                                                ObjectGeometry{"environment", w->environment.cloud, nullptr, w->environment.octree, w->environment.bound.Total()},
+                                                EnvironmentGeometry(w->environment),
                                                 CreateBackend(w->scenario.distance));
+    w->world->SetMappedVolume(w->environment.mapped_volume_W);
     w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller, w->scenario.actuators);
     w->q_start = ScenarioStartConfiguration(w->scenario, w->model);
     w->u = Eigen::VectorXd::Zero(w->model.num_actuated());

@@ -12,7 +12,8 @@ std::string ClearanceTermsToString(uint32_t terms) {
                                                             {kTermCoveringB, "covering_b"},
                                                             {kTermEnvSpacing, "env_spacing"},
                                                             {kTermEnvVoxel, "env_voxel"},
-                                                            {kTermEnvNoise, "env_noise"}};
+                                                            {kTermEnvNoise, "env_noise"},
+                                                            {kTermMappedBoundary, "mapped_boundary"}};
   std::string out;
   for (const auto& [bit, name] : kNames)
     if (terms & bit) out += (out.empty() ? "" : ",") + std::string(name);

@@ -104,6 +104,7 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
                 : ThinToMinSpacing(filtered.in_area.points, options.processing.min_spacing);
   AddUnknownSpace(&m, options, r);
   m.bounds = BoundsInW(m.cloud);
+  m.mapped_volume_W = options.processing.working_area;
   m.bound = MakeEnvironmentBound(options.cloud_source, options.processing, m.octree ? m.octree->getResolution() : 0.0,
                                  scan.range_noise);
   m.built_at_s = SteadySeconds();
@@ -116,6 +117,10 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
 }
 
 Aabb UnboundedArea() { return UnboundedBox(); }
+
+ObjectGeometry EnvironmentGeometry(const EnvironmentModel& m) {
+  return ObjectGeometry{"environment", m.cloud, nullptr, m.octree, m.bound.Total()};
+}
 
 EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report,
                                  const PointCloud* crane_points_W) {
@@ -178,6 +183,7 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
                               std::to_string(r->self_filtered) + " self-filtered");
   }
   m.bounds = BoundsInW(m.cloud);
+  m.mapped_volume_W = options.processing.working_area;
   // A file states no noise: the user's value (options.range_noise), unknown by default.
   m.bound = MakeEnvironmentBound(is_map || r->voxelized ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan,
                                  options.processing, m.octree ? m.octree->getResolution() : 0.0, options.range_noise);
@@ -236,6 +242,7 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   next->cloud.X_W_local = X_W_local;
   AddUnknownSpace(next.get(), options_, nullptr);
   next->bounds = BoundsInW(next->cloud);
+  next->mapped_volume_W = old->mapped_volume_W;
   {
     // The merged cloud is as noisy as the noisiest scan in it.
     RangeNoise noise = old->bound.noise;

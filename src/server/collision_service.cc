@@ -115,16 +115,20 @@ CollisionService::~CollisionService() {
 
 std::unique_ptr<CollisionService::WorldSet> CollisionService::BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const {
   auto set = std::make_unique<WorldSet>();
-  const ObjectGeometry geometry{"environment", environment->cloud, nullptr, environment->octree, environment->bound.Total()};
+  const ObjectGeometry geometry = EnvironmentGeometry(*environment);
   set->world = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.scenario.distance));
-  if (config_.monitor.enabled)
+  set->world->SetMappedVolume(environment->mapped_volume_W);
+  if (config_.monitor.enabled) {
     set->monitor = std::make_unique<CollisionWorld>(*model_, config_.scenario.collision, geometry, CreateBackend(config_.monitor.distance));
+    set->monitor->SetMappedVolume(environment->mapped_volume_W);
+  }
   set->environment = std::move(environment);
   return set;
 }
 
 const CollisionWorld& CollisionService::world() const { return *current_->world; }
 uint32_t CollisionService::environment_version() const { return current_->version; }
+const EnvironmentModel& CollisionService::environment() const { return *current_->environment; }
 
 void CollisionService::Log(const char* format, ...) noexcept {
   // The service thread never writes to the sink itself (stdio locks): the line goes into a

@@ -10,7 +10,7 @@ const char* ToString(FailureReason reason) {
     case FailureReason::kLocalMinimum: return "stalled in a local minimum";
     case FailureReason::kOscillating: return "oscillating";
     case FailureReason::kDeadband: return "held by the deadband";
-    case FailureReason::kGoalUnreachable: return "goal unreachable (inside an obstacle or unknown space)";
+    case FailureReason::kGoalUnreachable: return "goal unreachable (out of reach, inside an obstacle or unknown space, or at the mapped volume's boundary)";
     case FailureReason::kSafetyFilter: return "stopped by the safety filter";
     case FailureReason::kTooSlow: return "too slow";
     case FailureReason::kUntrustedData: return "stopped: distance data untrusted";

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <thread>
 
 #include "craneguard/client/remote_world.h"
@@ -84,20 +86,57 @@ double Micros(std::chrono::steady_clock::time_point a, std::chrono::steady_clock
   return std::chrono::duration<double, std::micro>(b - a).count();
 }
 
+std::string Xyz(const Eigen::Vector3d& v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(2) << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return o.str();
+}
+
 // The goal cannot be reached when the crane cannot put its TCP there, or when the crane there
 // (grabber hanging plumb) would be closer than d_safe to what it knows of its surroundings
-// (obstacles and unknown space alike).
-bool GoalUnreachable(const Scenario& scenario, const RobotModel& model, const Eigen::VectorXd& q_now, const Eigen::Vector3d& goal,
-                     CollisionWorld* world) {
+// (obstacles, unknown space and the mapped volume's boundary alike). Why, or "" when it can.
+std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model, const Eigen::VectorXd& q_now,
+                               const Eigen::Vector3d& goal, const EnvironmentModel& environment, CollisionWorld* world) {
   Eigen::VectorXd q = q_now;
-  if (SolveTcpPosition(model, goal, &q) > 0.02) return true;
+  const double miss = SolveTcpPosition(model, goal, &q);
+  std::ostringstream why;
+  why << std::setprecision(3);
+  if (miss > 0.02) {
+    why << "out of reach: the TCP comes no nearer than " << miss << " m";
+    return why.str();
+  }
   SetPlumbPassiveAngles(model, &q);
-  if (world->Update(q) != WorldStatus::kOk) return false;
+  if (world->Update(q) != WorldStatus::kOk) return "";
+  const std::size_t scanned = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
-    if (world->pairs()[i].link_b < 0 && r.within_margin() && FilterClearance(r) < scenario.controller.d_safe) return true;
+    if (world->pairs()[i].link_b >= 0 || !r.within_margin() || !(FilterClearance(r) < scenario.controller.d_safe)) continue;
+    const char* what = (r.clearance_terms & kTermMappedBoundary) ? "the mapped volume's boundary"
+                       : (r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= scanned) ? "unknown space (a shadow cell)"
+                                                                                           : "a scanned obstacle";
+    why << "there, link '" << model.link(world->pairs()[i].link_a).name << "' would be " << FilterClearance(r) << " m (certified) from "
+        << what << " at " << Xyz(r.p_WCb) << ", less than d_safe " << scenario.controller.d_safe << " m";
+    return why.str();
   }
-  return false;
+  return "";
+}
+
+// A watched link that starts outside the mapped volume has nothing known around it: refuse the
+// run, naming the area to enlarge, rather than start against the wall.
+void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, const Eigen::VectorXd& q0, CollisionWorld* world) {
+  if (world->Update(q0) != WorldStatus::kOk) return;  // the run reports untrusted distances itself
+  for (std::size_t i = 0; i < world->pairs().size(); ++i) {
+    const PairResult& r = world->results()[i];
+    if (!(r.clearance_terms & kTermMappedBoundary) || r.distance > 0) continue;
+    const Aabb& a = world->mapped_volume();
+      std::ostringstream s;
+    const int link = world->pairs()[i].link_a;
+    const double outside = -(r.clearance_lower_bound_m + world->link_cloud(link)->surface.covering_radius_m);
+    s << "link '" << world->model().link(link).name << "' starts " << outside << " m outside the mapped volume, the working area " << Xyz(a.min) << " .. " << Xyz(a.max)
+      << " m (scene '" << scene.name << "', processing.working_area): nothing is known there. Enlarge the working area "
+      << "to cover every watched link's reach";
+    throw LoadError(scenario.scene, s.str());
+  }
 }
 
 // How far the lowest point of the hanging load (every link below a passive joint) is below the
@@ -174,8 +213,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       distance.options.clear();  // the scenario's options belong to its own backend
     }
     world = std::make_unique<CollisionWorld>(model, scenario.collision,
-                                             ObjectGeometry{"environment", run.environment.cloud, nullptr, run.environment.octree, run.environment.bound.Total()},
+                                             EnvironmentGeometry(run.environment),
                                              CreateBackend(distance));
+    world->SetMappedVolume(run.environment.mapped_volume_W);
     run.backend = world->backend().name();
   } else {
     ClientOptions client_options = ParseServerAddress(options.server);
@@ -203,6 +243,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     if (j.actuated_index >= 0) v_max.push_back(std::isfinite(j.max_velocity) ? j.max_velocity : 1.0);
 
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
+  if (world) CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller, scenario.actuators);
   // Guidance above the APF: in process only, since it reads the environment cloud.
@@ -231,7 +272,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     FailureContext failure_context;
     failure_context.goal = goal.p_WG;
     failure_context.control_period = scenario.control_period;
-    failure_context.goal_unreachable = world && GoalUnreachable(scenario, model, sim.q(), goal.p_WG, world.get());
+    const std::string unreachable = world ? WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get()) : "";
+    failure_context.goal_unreachable = !unreachable.empty();
     if (guidance) guidance->Start(goal.p_WG, static_cast<int>(g));
     // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
     // knows of its surroundings) is refused at once rather than tried for its time limit.
@@ -258,8 +300,16 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       ComputeForwardKinematics(model, q, &judge_kin);
       const double clearance = judge.TakeCycleMin();
       run.min_point_distance = std::min(run.min_point_distance, MinDistanceWithinMargin(results));
-      for (const PairResult& r : results)
-        if (r.within_margin()) run.min_backend_clearance = std::min(run.min_backend_clearance, FilterClearance(r));
+      bool at_boundary = false;
+      for (const PairResult& r : results) {
+        if (!r.within_margin()) continue;
+        run.min_backend_clearance = std::min(run.min_backend_clearance, FilterClearance(r));
+        if (r.clearance_terms & kTermMappedBoundary) {
+          at_boundary = true;
+          run.min_mapped_boundary_clearance = std::min(run.min_mapped_boundary_clearance, FilterClearance(r));
+        }
+      }
+      run.mapped_boundary_cycles += at_boundary;
       if (flags == 0) {
         run.filter_cycles += info.filter.changed;
         run.task_altered_cycles += info.filter.task_altered;
@@ -313,7 +363,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       }
       if (guidance && guidance->Observe(p_WG))
         guidance->PlanOver(p_WG, sim.time(),
-                           [&](const Eigen::Vector3d& p) { return !GoalUnreachable(scenario, model, sim.q(), p, world.get()); });
+                           [&](const Eigen::Vector3d& p) { return WhyGoalUnreachable(scenario, model, sim.q(), p, run.environment, world.get()).empty(); });
       sim.Advance(u, scenario.control_period, &judge);
     }
     outcome.time_s = sim.time() - goal_start;
@@ -321,7 +371,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     if (!outcome.reached) {
       run.reason = ClassifyFailure(motion, failure_context);
       run.stalled = run.reason != FailureReason::kTooSlow && run.reason != FailureReason::kOscillating;
-      run.failure = "goal " + std::to_string(g) + " not reached in " + std::to_string(goal.time_limit) + " s: " + ToString(run.reason);
+      std::ostringstream failure;
+      failure << "goal " << g << " not reached in " << goal.time_limit << " s: " << ToString(run.reason);
+      if (run.reason == FailureReason::kGoalUnreachable) failure << ": " << unreachable;
+      run.failure = failure.str();
       break;
     }
   }

@@ -253,6 +253,7 @@ void Run(const BenchArgs& args) {
     for (const auto& name : SplitList<std::string>(cycle_list)) {
       const BackendConfig config = MethodConfig(scenario.distance, name);
       CollisionWorld world(model, scenario.collision, {"environment", env, nullptr, reference.environment.octree, reference.environment.bound.Total()}, CreateBackend(config));
+      world.SetMappedVolume(reference.environment.mapped_volume_W);  // the cycle as the scenario runs it
       std::vector<double> us;
       const auto started = std::chrono::steady_clock::now();
       for (int w = 0; w < args.warmup && Seconds(started) < 0.25 * args.budget; ++w)

@@ -59,6 +59,8 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"min_point_distance_m", std::isfinite(run.min_point_distance) ? nlohmann::json(run.min_point_distance) : nlohmann::json(nullptr)}};
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
                         {"never_observed_cells", run.environment.unknown.never_observed_cells}};
+  j["mapped_volume"] = {{"boundary_cycles", run.mapped_boundary_cycles},
+                        {"min_clearance_m", std::isfinite(run.min_mapped_boundary_clearance) ? nlohmann::json(run.min_mapped_boundary_clearance) : nlohmann::json(nullptr)}};
   j["stop_cycles"] = run.stop_cycles;
   j["guidance"] = nlohmann::json::array();
   for (const GuidanceEvent& e : run.guidance_events) {

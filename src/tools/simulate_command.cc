@@ -113,6 +113,10 @@ void Run(const SimulateArgs& args) {
             << run.accel_governed_cycles << " smoothed to stay within it)\n"
             << "  unknown space: " << run.environment.unknown.shadow_cells << " shadow cells filled, "
             << run.environment.unknown.never_observed_cells << " never-observed frontier cells left free\n"
+            << "  mapped volume (the working area, nothing scanned beyond): a link within its margin of the boundary in "
+            << run.mapped_boundary_cycles << " cycles";
+  if (run.mapped_boundary_cycles > 0) std::cout << ", closest " << run.min_mapped_boundary_clearance << " m certified";
+  std::cout << "\n"
             << "  TCP path " << run.path_length << " m in " << run.cycles << " cycles\n"
             << std::setprecision(1) << "  query us: median " << summary["query_us"]["median"].get<double>() << ", p99 "
             << summary["query_us"]["p99"].get<double>() << ", max " << summary["query_us"]["max"].get<double>() << "\n"

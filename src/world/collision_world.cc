@@ -4,6 +4,7 @@
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
+#include "craneguard/world/mapped_volume.h"
 
 namespace craneguard {
 namespace {
@@ -86,6 +87,15 @@ CollisionWorld::CollisionWorld(const RobotModel& model, const CollisionRules& ru
     throw ArgumentError("the environment '" + environment.name + "' is empty");
   environment_object_ = backend_->AddObject(environment);
   X_WE_ = environment.points.X_W_local;  // a georeferenced cloud's local origin
+  spheres_.resize(static_cast<std::size_t>(model.num_links()));
+  for (const auto& c : clouds_) {
+    LinkSphere& s = spheres_[static_cast<std::size_t>(c.link)];
+    s.cloud = &c;
+    if (c.surface.cloud.empty()) continue;
+    const Aabb box = Aabb::Of(c.surface.cloud.points);
+    s.c_L = box.center();
+    s.r = box.half_size().norm();
+  }
 
   auto find = [&](const std::string& name) {
     const int l = model.FindLink(name);
@@ -192,12 +202,39 @@ WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>
     const Eigen::Isometry3d& X_WB = p.link_b < 0 ? X_WE_ : kinematics_.X_WL[static_cast<std::size_t>(p.link_b)];
     backend_->ComputeDistance(backend_pair_[i], X_WA, X_WB, p.margin, &results_[i]);
     ApplyClearanceBound(p.bound, p.margin, &results_[i]);
+    if (p.link_b < 0 && !mapped_volume_W_.empty()) ApplyMappedBoundary(i);
     if (results_[i].status == DistanceStatus::kError || results_[i].status == DistanceStatus::kInvalidInput)
       status = WorldStatus::kBackendError;
     else if (results_[i].status == DistanceStatus::kBudgetExhausted && status == WorldStatus::kOk)
       status = WorldStatus::kBudgetExhausted;
   }
   return status;
+}
+
+void CollisionWorld::ApplyMappedBoundary(std::size_t i) noexcept {
+  PairResult& r = results_[i];
+  // A query that ran out of budget keeps its status: the caller slows down for it anyway.
+  if (r.status != DistanceStatus::kWithinMargin && r.status != DistanceStatus::kBeyondMargin) return;
+  const WatchedPair& p = pairs_[i];
+  const LinkSphere& s = spheres_[static_cast<std::size_t>(p.link_a)];
+  if (!s.cloud) return;
+  const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
+  BoundaryApproach b;
+  if (!NearestBoundaryApproach(s.cloud->surface.cloud.points, X_WA, s.c_L, s.r, mapped_volume_W_,
+                               r.within_margin() ? r.distance : p.margin, &b))
+    return;
+  r.status = DistanceStatus::kWithinMargin;
+  r.distance = std::max(b.signed_distance, 0.0);  // distances are ≥ 0; the bound below keeps the sign
+  r.p_WCa = b.p_WCa;
+  r.p_WCb = b.p_WCb;
+  r.p_ACa = s.cloud->surface.cloud.points.col(b.index).cast<double>();
+  r.p_BCb = X_WE_.inverse() * b.p_WCb;
+  r.nhat_BA_W = b.nhat_W;
+  r.index_a = b.index;
+  r.index_b = -1;
+  // The wall is exact: only A's sampling stands between the points and the link's surface.
+  r.clearance_lower_bound_m = b.signed_distance - s.cloud->surface.covering_radius_m;
+  r.clearance_terms = kTermCoveringA | kTermMappedBoundary;
 }
 
 double MinDistanceWithinMargin(const std::vector<PairResult>& results) noexcept {

@@ -48,8 +48,8 @@ TEST(CApi, WorldUpdateEqualsTheCppWorld) {
   const Scenario scenario = Scenario::Load(test::SourcePath("scenarios/paper.yaml"));
   const RobotModel model = LoadUrdf(scenario.model);
   const EnvironmentModel env = BuildScenarioEnvironment(scenario, LoadScene(scenario.scene));
-  CollisionWorld cpp(model, scenario.collision, {"environment", env.cloud, nullptr, env.octree, env.bound.Total()},
-                     CreateBackend(scenario.distance));
+  CollisionWorld cpp(model, scenario.collision, EnvironmentGeometry(env), CreateBackend(scenario.distance));
+  cpp.SetMappedVolume(env.mapped_volume_W);
   const double q[6] = {0, 0.433, -0.756, 0.745, -0.323, 0};
   auto report = std::make_unique<cg_report>();
   ASSERT_EQ(cg_world_update(world.get(), q, 6, report.get()), CG_OK);

@@ -55,9 +55,16 @@ Scan* PaperSceneTest::scan_ = nullptr;
 EnvironmentModel* PaperSceneTest::env_ = nullptr;
 EnvironmentReport PaperSceneTest::report_;
 
+// The paper's ~5500 points are its working area's; the bundled scene maps every link's reach
+// (the mapped volume), so the paper's box is counted on its own.
 TEST_F(PaperSceneTest, GivesAboutThePapersPointCountWithMinimumSpacing) {
-  EXPECT_GE(env_->cloud.size(), 5000u);
-  EXPECT_LE(env_->cloud.size(), 6000u);
+  const Aabb papers_area{Eigen::Vector3d(2.0, -1.6, -0.04), Eigen::Vector3d(4.6, 1.2, 2.2)};
+  ASSERT_TRUE(scene_->processing.working_area.Contains(papers_area.min) && scene_->processing.working_area.Contains(papers_area.max));
+  std::size_t in_papers_area = 0;
+  for (Eigen::Index i = 0; i + static_cast<Eigen::Index>(env_->unknown.shadow_cells) < env_->cloud.points.cols(); ++i)
+    in_papers_area += papers_area.Contains(env_->cloud.PointInW(i));
+  EXPECT_GE(in_papers_area, 5000u);
+  EXPECT_LE(in_papers_area, 6000u);
   EXPECT_GT(report_.raw_points, env_->cloud.size());
   // No two points closer than 3 cm: every pair.
   const auto& p = env_->cloud.points;
@@ -170,6 +177,7 @@ TEST(SelfFilter, RemovesEveryReturnFromTheCraneInView) {
   EnvironmentOptions options;
   options.processing = scene.processing;
   options.processing.min_spacing = 0;  // keep every return: check each one
+  options.processing.unknown_space = UnknownSpace::kOff;  // returns only: shadow cells are no returns
   const EnvironmentModel unfiltered = BuildEnvironment(scan, options, nullptr);
   const EnvironmentModel filtered = BuildEnvironment(scan, options, &crane_W);
   auto near_crane = [&](const PointCloud& cloud) {

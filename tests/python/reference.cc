@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
     }
     const RobotModel model = LoadUrdf(scenario.model);
     const EnvironmentModel environment = BuildScenarioEnvironment(scenario, LoadScene(scenario.scene));
-    CollisionWorld world(model, scenario.collision, ObjectGeometry{"environment", environment.cloud, nullptr, environment.octree, environment.bound.Total()},
-                         CreateBackend(scenario.distance));
+    CollisionWorld world(model, scenario.collision, EnvironmentGeometry(environment), CreateBackend(scenario.distance));
+    world.SetMappedVolume(environment.mapped_volume_W);
     ApfController controller(model, scenario.controller);
     nlohmann::json out;
     for (const auto& p : world.pairs()) out["pairs"].push_back(p.name);

@@ -771,9 +771,15 @@ TEST(CollisionService, UpdatePointsOutsideTheWorkingAreaAreDropped) {
     version = crane.Report().environment_version;
   }
   ASSERT_EQ(version, 2u) << "the update was not applied";
+  // Nothing of the plate reached the cloud (the distances cannot tell: the area's floor is a wall
+  // for the links, nearer than anything beyond it).
+  const PointCloud& cloud = service.environment().cloud;
+  ASSERT_GT(cloud.size(), 0u);
+  std::size_t below = 0;
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) below += cloud.PointInW(i).z() < plate_z + 0.01;
+  EXPECT_EQ(below, 0u) << "points of the plate outside the working area are in the environment";
   const auto& g = crane.Report().pairs[0];
-  EXPECT_FALSE(g.status == static_cast<uint8_t>(DistanceStatus::kWithinMargin) && g.distance < 0.12)
-      << "the grabber sees the plate outside the working area: " << g.distance << " m";
+  EXPECT_TRUE(g.clearance_terms & kTermMappedBoundary) << "the area's floor, 0.06 m under the grabber, is its nearest obstacle";
 }
 
 TEST(CollisionService, LogLinesOfAbandonedUpdatesAreRateLimited) {

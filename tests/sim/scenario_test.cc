@@ -72,6 +72,44 @@ void ExpectSafeAndHonest(const std::string& file) {
   }
 }
 
+// The working area is the mapped volume: the area the paper scene had before (x from 2.0 m, up to
+// 2.2 m) leaves the boom near the column and the grabber at the start unmapped, and the run is
+// refused with the link and the key to change, instead of running blind there.
+TEST(MappedVolume, ARunWhoseLinksStartOutsideTheWorkingAreaIsRefused) {
+  const Scenario s = Scenario::Load(PaperScenario());
+  Scene scene = LoadScene(s.scene);
+  scene.processing.working_area = {Eigen::Vector3d(2.0, -1.6, -0.04), Eigen::Vector3d(4.6, 1.2, 2.2)};
+  RunOptions options;
+  options.record = false;
+  options.scene = &scene;
+  try {
+    RunScenario(s, options);
+    FAIL() << "the run must be refused";
+  } catch (const LoadError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("outside the mapped volume"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("processing.working_area"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("scene 'paper'"));
+    EXPECT_THAT(e.what(), ::testing::ContainsRegex("link '(grabber|rotator|swing_link|boom)'"));
+  }
+}
+
+// A goal whose crane pose would put the grabber within d_safe of the area's +x face is refused at
+// once, and the failure says what refused it.
+TEST(MappedVolume, AGoalAtTheBoundaryIsUnreachableAndSaysWhy) {
+  const Scenario s = Scenario::Load(PaperScenario());
+  Scene scene = LoadScene(s.scene);
+  scene.processing.working_area.max.x() = s.goals[0].p_WG.x() + 0.1;
+  RunOptions options;
+  options.record = false;
+  options.scene = &scene;
+  const RunResult run = RunScenario(s, options);
+  ASSERT_EQ(run.goals.size(), 1u);
+  EXPECT_FALSE(run.goals[0].reached);
+  EXPECT_EQ(run.reason, FailureReason::kGoalUnreachable) << run.failure;
+  EXPECT_THAT(run.failure, ::testing::HasSubstr("from the mapped volume's boundary"));
+  EXPECT_EQ(run.cycles, 0) << "refused before the first cycle";
+}
+
 #ifndef CRANEGUARD_SANITIZED
 TEST(IssueTenScenes, PoleBesideTheBox) { ExpectSafeAndHonest("scenarios/pole.yaml"); }
 TEST(IssueTenScenes, ThirdGoalPastTheFarCorner) { ExpectSafeAndHonest("scenarios/three_goals.yaml"); }

@@ -98,8 +98,9 @@ TEST(SampleCommand, SamplesAMeshFileDirectly) {
 
 TEST(ScanCommand, SimulatesThePaperSceneAndWritesCloudAndMap) {
   const std::string dir = test::TempDir("cli_scan");
-  const auto j = RunJson("scan " + test::SourcePath("models/scenes/paper.yaml") + " -o " + dir + "/env.ply --octomap " +
-                         dir + "/env.bt --json");
+  // The paper's own working area (the bundled scene's maps every link's reach, a larger volume).
+  const auto j = RunJson("scan " + test::SourcePath("models/scenes/paper.yaml") + " --area 2.0 -1.6 -0.04 4.6 1.2 2.2 -o " + dir +
+                         "/env.ply --octomap " + dir + "/env.bt --json");
   EXPECT_GT(j["raw_points"].get<int>(), j["points"].get<int>());
   // The thinned scan is the paper's ~5500 points; the default shadow mode adds the unseen cells.
   const int shadow = j["shadow_points"].get<int>();

@@ -16,6 +16,9 @@ enum ClearanceTerm : uint32_t {
   kTermEnvSpacing = 1u << 2,   ///< the scan's thinning spacing: every dropped return is within it of a kept point
   kTermEnvVoxel = 1u << 3,     ///< the voxel half-diagonal (OctoMap-derived clouds): a return lies in its voxel
   kTermEnvNoise = 1u << 4,     ///< the scanner's range noise at a stated confidence (plus half the range quantum)
+  /// Not a term but what B was: the environment's mapped-volume boundary (nothing beyond it was
+  /// scanned), nearer than any scanned point. The bound is A's covering radius alone (the wall is exact).
+  kTermMappedBoundary = 1u << 5,
 };
 
 /// One object's own bound: a radius (m) such that every point of the true surface the object

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "craneguard/distance/distance_backend.h"
 #include "craneguard/environment/environment_bound.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/environment/scene.h"
@@ -30,6 +31,10 @@ struct EnvironmentModel {
   UnknownSpaceReport unknown;              ///< the unknown frontier: shadow (filled) and never observed
   /// How far the true surface the scanner saw may be from `cloud` (thinning, voxels, noise).
   EnvironmentBound bound;
+  /// The working area the scans were cropped to, in W: outside it nothing is known, and the
+  /// collision world makes its faces a wall (world/mapped_volume.h). Unbounded for files loaded
+  /// without an area.
+  Aabb mapped_volume_W;
 };
 
 /// Point counts through the pipeline, and the time it took. Every point that does not reach the
@@ -50,6 +55,10 @@ struct EnvironmentReport {
   std::size_t never_observed_cells = 0;   ///< unknown frontier cells nothing seen hides: left free, counted
   double seconds = 0;
 };
+
+/// The environment as the backends and the collision world take it: its cloud, map and bound,
+/// under the name "environment" (its mapped volume goes to CollisionWorld::SetMappedVolume).
+ObjectGeometry EnvironmentGeometry(const EnvironmentModel& m);
 
 /// Which cloud the environment offers the backends.
 enum class EnvironmentCloudSource {

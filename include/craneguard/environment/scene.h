@@ -46,7 +46,7 @@ enum class UnknownSpace {
 
 /// Processing of a scan into the environment cloud and map.
 struct EnvironmentProcessing {
-  Aabb working_area{Eigen::Vector3d(-10, -10, -1), Eigen::Vector3d(10, 10, 10)};  ///< W; points outside are cropped
+  Aabb working_area{Eigen::Vector3d(-10, -10, -1), Eigen::Vector3d(10, 10, 10)};  ///< W; points outside are cropped, and its faces are a wall for the links (docs/unknown_space.md)
   double min_spacing = 0.03;      ///< m; downsample so no two points are closer
   double octomap_resolution = 0.05;  ///< m, leaf size of the OctoMap
   double octomap_max_range = 12.0;   ///< m; farther returns only carve free space up to this range

@@ -62,6 +62,8 @@ class CollisionService {
   /// environment_version(), only for the thread that calls Handle, or while nobody does; the
   /// counters may be read from any thread.
   const CollisionWorld& world() const;
+  /// The environment version that world() was built from (the same threading rule).
+  const EnvironmentModel& environment() const;
   uint64_t counter(protocol::Counter c) const { return counters_[static_cast<std::size_t>(c)].load(std::memory_order_relaxed); }
   uint64_t rejected(protocol::Reject r) const { return rejected_[static_cast<std::size_t>(r)].load(std::memory_order_relaxed); }
   uint32_t environment_version() const;

@@ -16,14 +16,14 @@ enum class FailureReason {
   kLocalMinimum,     ///< at rest away from the goal, nothing holding it but the potential field
   kOscillating,      ///< moving back and forth without net progress
   kDeadband,         ///< the commands stay inside the valves' uncompensated deadband
-  kGoalUnreachable,  ///< the goal lies inside an obstacle or unknown space, or out of reach
+  kGoalUnreachable,  ///< the goal lies inside an obstacle or unknown space, at the mapped volume's boundary, or out of reach
   kSafetyFilter,     ///< held by the safety filter (it would not let the crane approach further)
   kTooSlow,          ///< still making progress when the time ran out
   kUntrustedData,    ///< stopped (ramped down) because the distance data could not be trusted
 };
 
-/// "stalled in a local minimum", "oscillating", "held by the deadband", "goal unreachable
-/// (inside an obstacle or unknown space)", "stopped by the safety filter", "too slow",
+/// "stalled in a local minimum", "oscillating", "held by the deadband", "goal unreachable (out
+/// of reach, inside an obstacle or unknown space, or at the mapped volume's boundary)", "stopped by the safety filter", "too slow",
 /// "stopped: distance data untrusted", or "" for kNone.
 const char* ToString(FailureReason reason);
 /// A short identifier for tables and CSV: "local_minimum", "oscillating", "deadband", …

@@ -114,6 +114,10 @@ struct RunResult {
   /// of a pair within its margin over the run.
   double min_backend_clearance = std::numeric_limits<double>::infinity();
   double min_point_distance = std::numeric_limits<double>::infinity();  ///< m, the smallest point distance within a margin
+  /// Cycles some link was within its margin of the mapped volume's boundary (the working area's
+  /// faces, beyond which nothing was scanned), and the smallest certified clearance to it, m.
+  int mapped_boundary_cycles = 0;
+  double min_mapped_boundary_clearance = std::numeric_limits<double>::infinity();
   int filter_cycles = 0;               ///< cycles the safety filter changed the command
   int task_altered_cycles = 0;         ///< of them, cycles it had to change the TCP velocity
   int hard_brake_cycles = 0;           ///< cycles relying on braking at the hydraulic limit (TCP acceleration limit broken)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "craneguard/distance/distance_backend.h"
+#include "craneguard/geometry/box.h"
 #include "craneguard/kinematics/kinematics.h"
 #include "craneguard/model/surface_sampler.h"
 
@@ -60,13 +61,21 @@ class CollisionWorld {
                  std::unique_ptr<DistanceBackend> backend);
 
   /// Poses every link for q (actuated and passive joints) and queries every pair, each result
-  /// with its certified clearance_lower_bound_m (WatchedPair::bound). RT-safe: no allocation, no
+  /// with its certified clearance_lower_bound_m (WatchedPair::bound). A link/environment pair
+  /// nearer the environment's mapped-volume boundary than any scanned point answers with the
+  /// boundary instead (clearance term kTermMappedBoundary; world/mapped_volume.h). RT-safe: no allocation, no
   /// exception, no lock. Results stay valid until the next call.
   WorldStatus Update(const Eigen::Ref<const Eigen::VectorXd>& q) noexcept;
 
   /// As Update, but queries only the pairs whose index i has i % stride == offset (the others
   /// keep their last results): a monitor spreads its work over `stride` cycles this way.
   WorldStatus UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>& q, int offset, int stride) noexcept;
+
+  /// The environment's mapped volume in W (EnvironmentModel::mapped_volume_W): outside it nothing
+  /// was scanned, so its faces are a wall for every link the environment is watched for
+  /// (world/mapped_volume.h). Empty (the default): no wall. Not real-time; not concurrently with
+  /// Update.
+  void SetMappedVolume(const Aabb& box_W) { mapped_volume_W_ = box_W; }
 
   /// Replaces the environment (a new scan, with its own bound). Not real-time; not concurrently
   /// with Update.
@@ -77,6 +86,8 @@ class CollisionWorld {
   const KinematicsData& kinematics() const { return kinematics_; }
   const RobotModel& model() const { return *model_; }
   const DistanceBackend& backend() const { return *backend_; }
+  /// The environment's mapped volume (W), whose faces are a wall for the links; empty: none.
+  const Aabb& mapped_volume() const { return mapped_volume_W_; }
   /// The sampled cloud of a link (model link index), or null when it has none.
   const LinkCloud* link_cloud(int link) const;
   /// Smallest distance over pairs within their margins (+inf when none is).
@@ -93,6 +104,16 @@ class CollisionWorld {
   ObjectId environment_object_ = -1;
   // The environment's pose: identity, or the local origin of a georeferenced cloud (X_W_local).
   Eigen::Isometry3d X_WE_ = Eigen::Isometry3d::Identity();
+  Aabb mapped_volume_W_;  // empty: no wall
+  // Per model link: its cloud (null without one) and the cloud's bounding sphere in the link
+  // frame, for the mapped-volume test's early out.
+  struct LinkSphere {
+    const LinkCloud* cloud = nullptr;
+    Eigen::Vector3d c_L = Eigen::Vector3d::Zero();
+    double r = 0;
+  };
+  std::vector<LinkSphere> spheres_;
+  void ApplyMappedBoundary(std::size_t pair) noexcept;
   std::vector<WatchedPair> pairs_;
   std::vector<PairId> backend_pair_;
   std::vector<PairResult> results_;
