@@ -91,6 +91,8 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
   rules.points_per_link = 500;
   CollisionWorld world(crane, rules, {"box", box, nullptr, nullptr},
                        CreateBackend(ParseBackendConfig("distance: {backend: eobb, margin: 0.3}", "test")));
+  // The mapped volume's boundary: its +y face is near the grabber at the start of the slew.
+  world.SetMappedVolume({Eigen::Vector3d(-1.0, -2.0, -0.04), Eigen::Vector3d(5.3, 2.1, 4.0)});
   ApfController controller(crane, ApfParams{});
   // And the safety filter with slow, delayed hydraulics (its hard-brake and stop paths).
   ActuatorParams sluggish;
@@ -103,7 +105,7 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
   Eigen::VectorXd q(6), u(4), u_slow(4);
   int filtered = 0;
   q << 0.6, 0.675, -1.35, 0.1, -0.676, 0.0;
-  int near = 0;
+  int near = 0, walls = 0;
   const std::size_t before = test::AllocationCount();
   for (int cycle = 0; cycle < 300; ++cycle) {
     q[0] = 0.6 - 0.002 * cycle;  // slews the grabber past the box
@@ -114,9 +116,11 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
     filtered += info.filter.changed;
     if (cycle % 50 == 0) slow.StopStep(u_slow);
     near += world.MinDistance() < 0.3;
+    for (const PairResult& r : world.results()) walls += (r.clearance_terms & kTermMappedBoundary) != 0;
   }
   EXPECT_EQ(test::AllocationCount(), before);
   EXPECT_GT(near, 10);
+  EXPECT_GT(walls, 0) << "the mapped-volume path must be exercised";
   EXPECT_GT(filtered, 0) << "the filter's correction path must be exercised";
 }
 
