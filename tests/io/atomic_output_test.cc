@@ -13,6 +13,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
+#include "error_of.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -36,14 +37,7 @@ std::vector<std::string> Files(const std::string& dir) {
   return names;
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const LoadError& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using test::ErrorOf;
 
 TEST(AtomicOutput, CommittedFileAppearsWholeAndNoTemporaryRemains) {
   const std::string dir = test::TempDir("atomic_ok");

@@ -13,6 +13,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
+#include "error_of.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -21,14 +22,7 @@ namespace {
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const LoadError& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using test::ErrorOf;
 
 TEST(Read3dtkScan, AppliesThePoseTheHandednessAndCentimetres) {
   const std::string dir = test::TempDir("3dtk");

@@ -16,6 +16,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "cli_runner.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -23,19 +24,11 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct Result {
-  int exit_code = -1;  // -1: killed by a signal (a crash, or the time limit)
-  std::string out;     // stdout and stderr together
-};
+using Result = test::CliResult;
 
+// Under a 120 s limit: a hang counts as a crash.
 Result Run(const std::string& args, const std::string& prefix = "") {
-  const std::string cmd = prefix + "timeout -s KILL 120 " + std::string(CRANEGUARD_CLI) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  Result r = test::RunShell(prefix + "timeout -s KILL 120 " + std::string(CRANEGUARD_CLI) + " " + args + " 2>&1");
   if (r.exit_code == 137 || r.exit_code == 124) r.exit_code = -1;  // timeout's own codes
   return r;
 }

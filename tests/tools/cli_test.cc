@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_runner.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -17,30 +18,13 @@ namespace {
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
-struct Result {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-Result RunCli(const std::string& args) {
-  const std::string cmd = std::string(CRANEGUARD_CLI) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Result = test::CliResult;
+using test::RunCli;
 
 nlohmann::json RunJson(const std::string& args) {
-  const std::string cmd = std::string(CRANEGUARD_CLI) + " " + args;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  EXPECT_EQ(pclose(pipe), 0) << cmd;
-  return nlohmann::json::parse(out);
+  const Result r = RunCli(args, /*stdout_only=*/true);
+  EXPECT_EQ(r.exit_code, 0) << args;
+  return nlohmann::json::parse(r.out);
 }
 
 TEST(ModelInfoCommand, ListsTheCranesJointsAndLinksAsJson) {
