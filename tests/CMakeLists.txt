@@ -109,11 +109,12 @@ add_dependencies(judge_test craneguard_backend_fcl)
 craneguard_test(failure_reason_test sim/failure_reason_test.cc)
 craneguard_test(unknown_space_test environment/unknown_space_test.cc)
 # A slice of the hydraulics proof sweep (craneguard hydraulics, README): the hardest corner on
-# the pole scene, compensated and not; any collision fails it.
+# the paper scene, compensated and not; any collision fails it. (The pole scene refuses its first
+# goal at once since the working area maps the pole's whole shadow: no motion to judge.)
 # Release build only (each run is a minute of simulated crane; the sanitized build runs the
 # scenario tests instead).
 if(NOT CRANEGUARD_SANITIZE)
-  add_test(NAME hydraulics_sweep.ci_slice COMMAND craneguard_cli hydraulics ${PROJECT_SOURCE_DIR}/scenarios/pole.yaml --levels ci)
+  add_test(NAME hydraulics_sweep.ci_slice COMMAND craneguard_cli hydraulics ${PROJECT_SOURCE_DIR}/scenarios/paper.yaml --levels ci)
   set_tests_properties(hydraulics_sweep.ci_slice PROPERTIES PASS_REGULAR_EXPRESSION "total: 2 runs, 0 collisions" TIMEOUT 900)
 else()
   target_compile_definitions(scenario_test PRIVATE CRANEGUARD_SANITIZED=1)
