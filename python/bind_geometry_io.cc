@@ -155,6 +155,7 @@ of its geometry (a link's proven covering radius; a scan's spacing, voxel and no
   m.attr("TERM_ENV_SPACING") = static_cast<uint32_t>(kTermEnvSpacing);
   m.attr("TERM_ENV_VOXEL") = static_cast<uint32_t>(kTermEnvVoxel);
   m.attr("TERM_ENV_NOISE") = static_cast<uint32_t>(kTermEnvNoise);
+  m.attr("TERM_MAPPED_BOUNDARY") = static_cast<uint32_t>(kTermMappedBoundary);
 
   py::class_<ObjectGeometry>(m, "ObjectGeometry", R"doc(
 What a backend builds an object from, in the object's own frame: points (every backend), and

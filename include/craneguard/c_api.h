@@ -72,6 +72,7 @@ typedef struct cg_pair_result {
 #define CG_TERM_ENV_SPACING 0x4u /* the scan's thinning spacing */
 #define CG_TERM_ENV_VOXEL 0x8u   /* the voxel half-diagonal of an OctoMap-derived cloud */
 #define CG_TERM_ENV_NOISE 0x10u  /* the scanner's range noise at 4 sigma */
+#define CG_TERM_MAPPED_BOUNDARY 0x20u /* not a term: the nearest obstacle is the mapped volume's boundary (the working area's faces) */
 
 typedef struct cg_report {
   uint32_t flags;               /* CG_FLAG_* bits; 0 = the distances are good */

@@ -242,7 +242,7 @@ double LiveEnvironment::Merge(const Scan& scan, const PointCloud* crane_points_W
   next->cloud.X_W_local = X_W_local;
   AddUnknownSpace(next.get(), options_, nullptr);
   next->bounds = BoundsInW(next->cloud);
-  next->mapped_volume_W = old->mapped_volume_W;
+  next->mapped_volume_W = options_.processing.working_area;  // what the new scan was cropped to
   {
     // The merged cloud is as noisy as the noisiest scan in it.
     RangeNoise noise = old->bound.noise;

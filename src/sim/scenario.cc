@@ -107,6 +107,8 @@ std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model
   }
   SetPlumbPassiveAngles(model, &q);
   if (world->Update(q) != WorldStatus::kOk) return "";
+  // Shadow points follow the scanned ones in a built environment (AddUnknownSpace); a merged live
+  // environment does not keep that order, but scenarios use built ones.
   const std::size_t scanned = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
@@ -124,10 +126,12 @@ std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model
 // A watched link that starts outside the mapped volume has nothing known around it: refuse the
 // run, naming the area to enlarge, rather than start against the wall.
 void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, const Eigen::VectorXd& q0, CollisionWorld* world) {
-  if (world->Update(q0) != WorldStatus::kOk) return;  // the run reports untrusted distances itself
+  if (world->Update(q0) == WorldStatus::kBadJointVector) return;  // the run reports it itself
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
-    if (!(r.clearance_terms & kTermMappedBoundary) || r.distance > 0) continue;
+    if (!(r.clearance_terms & kTermMappedBoundary)) continue;
+    // The wall's bound is signed distance − covering radius, also for a pair out of budget.
+    if (!(r.clearance_lower_bound_m + world->link_cloud(world->pairs()[i].link_a)->surface.covering_radius_m < 0)) continue;
     const Aabb& a = world->mapped_volume();
       std::ostringstream s;
     const int link = world->pairs()[i].link_a;

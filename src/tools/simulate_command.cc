@@ -96,8 +96,9 @@ void Run(const SimulateArgs& args) {
             << ", safety layer " << (scenario.controller.safety_layer ? "on" : "off") << "\n";
   for (std::size_t g = 0; g < summary["goals"].size(); ++g) {
     const auto& goal = summary["goals"][g];
-    std::cout << "  goal " << g << ": " << (goal["reached"].get<bool>() ? "reached" : "NOT reached");
-    if (goal["time_s"].is_number()) std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s";
+    const bool tried = goal["time_s"].is_number();
+    std::cout << "  goal " << g << ": " << (goal["reached"].get<bool>() ? "reached" : tried ? "NOT reached" : "not tried (a run stops at its first missed goal)");
+    if (tried) std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s";
     std::cout << "\n";
   }
   std::cout << std::fixed << std::setprecision(3) << "  judge (every " << scenario.actuators.step * 1000 << " ms step, signed, link-link too): "

@@ -177,6 +177,11 @@ void CollisionWorld::ReplaceEnvironment(const ObjectGeometry& environment) {
   }
 }
 
+void CollisionWorld::SetMappedVolume(const Aabb& box_W) {
+  if (box_W.min.hasNaN() || box_W.max.hasNaN()) throw ArgumentError("the mapped volume has a NaN bound");
+  mapped_volume_W_ = box_W;
+}
+
 const LinkCloud* CollisionWorld::link_cloud(int link) const {
   for (const auto& c : clouds_)
     if (c.link == link) return &c;
@@ -213,16 +218,25 @@ WorldStatus CollisionWorld::UpdateSubset(const Eigen::Ref<const Eigen::VectorXd>
 
 void CollisionWorld::ApplyMappedBoundary(std::size_t i) noexcept {
   PairResult& r = results_[i];
-  // A query that ran out of budget keeps its status: the caller slows down for it anyway.
-  if (r.status != DistanceStatus::kWithinMargin && r.status != DistanceStatus::kBeyondMargin) return;
+  if (r.status != DistanceStatus::kWithinMargin && r.status != DistanceStatus::kBeyondMargin &&
+      r.status != DistanceStatus::kBudgetExhausted)
+    return;  // nothing computed: the pair is untrusted already
   const WatchedPair& p = pairs_[i];
   const LinkSphere& s = spheres_[static_cast<std::size_t>(p.link_a)];
   if (!s.cloud) return;
+  const double covering = s.cloud->surface.covering_radius_m;
   const Eigen::Isometry3d& X_WA = kinematics_.X_WL[static_cast<std::size_t>(p.link_a)];
+  // The wall wins where its certified clearance (signed − covering) is below the backend's
+  // (which also subtracts the environment's own bound), and only within the margin.
+  const double wins_below = std::min(r.clearance_lower_bound_m + covering, p.margin);
   BoundaryApproach b;
-  if (!NearestBoundaryApproach(s.cloud->surface.cloud.points, X_WA, s.c_L, s.r, mapped_volume_W_,
-                               r.within_margin() ? r.distance : p.margin, &b))
+  if (!NearestBoundaryApproach(s.cloud->surface.cloud.points, X_WA, s.c_L, s.r, mapped_volume_W_, wins_below, &b)) return;
+  if (r.status == DistanceStatus::kBudgetExhausted) {
+    // Keep the status (the caller slows down for it) but never a bound above the wall's.
+    r.clearance_lower_bound_m = b.signed_distance - covering;
+    r.clearance_terms |= kTermMappedBoundary;
     return;
+  }
   r.status = DistanceStatus::kWithinMargin;
   r.distance = std::max(b.signed_distance, 0.0);  // distances are ≥ 0; the bound below keeps the sign
   r.p_WCa = b.p_WCa;
@@ -233,7 +247,7 @@ void CollisionWorld::ApplyMappedBoundary(std::size_t i) noexcept {
   r.index_a = b.index;
   r.index_b = -1;
   // The wall is exact: only A's sampling stands between the points and the link's surface.
-  r.clearance_lower_bound_m = b.signed_distance - s.cloud->surface.covering_radius_m;
+  r.clearance_lower_bound_m = b.signed_distance - covering;
   r.clearance_terms = kTermCoveringA | kTermMappedBoundary;
 }
 

@@ -226,8 +226,8 @@ TEST(CollisionService, ReportsEqualTheInProcessWorldBitForBit) {
   // The same scenario built in process.
   const Scene scene = LoadScene(config.scenario.scene);
   const EnvironmentModel env = BuildScenarioEnvironment(config.scenario, scene);
-  CollisionWorld world(service.model(), config.scenario.collision,
-                       {"environment", env.cloud, nullptr, env.octree, env.bound.Total()}, CreateBackend(config.scenario.distance));
+  CollisionWorld world(service.model(), config.scenario.collision, EnvironmentGeometry(env), CreateBackend(config.scenario.distance));
+  world.SetMappedVolume(env.mapped_volume_W);
   Sender sender(&service, CraneKey(config));
   const double now = SteadySeconds();
   int within = 0;
@@ -267,8 +267,8 @@ TEST(CollisionService, ClearanceLowUsesTheCertifiedLowerBound) {
   const Scene scene = LoadScene(config.scenario.scene);
   const EnvironmentModel env = BuildScenarioEnvironment(config.scenario, scene);
   const RobotModel model = LoadUrdf(config.scenario.model);
-  CollisionWorld world(model, config.scenario.collision, {"environment", env.cloud, nullptr, env.octree, env.bound.Total()},
-                       CreateBackend(config.scenario.distance));
+  CollisionWorld world(model, config.scenario.collision, EnvironmentGeometry(env), CreateBackend(config.scenario.distance));
+  world.SetMappedVolume(env.mapped_volume_W);
   world.Update(NearObstacle());
   const double near_bound = world.MinClearanceLowerBound(), near_distance = world.MinDistance();
   world.Update(AtStart());

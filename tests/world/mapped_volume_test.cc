@@ -4,10 +4,12 @@
 
 #include "craneguard/world/mapped_volume.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "craneguard/common/error.h"
 #include "craneguard/control/apf_controller.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/kinematics/inverse_kinematics.h"
@@ -128,6 +130,31 @@ TEST(MappedVolume, TheWorldAnswersWithTheWallWhenItIsNearest) {
   ASSERT_EQ(world.Update(q), WorldStatus::kOk);
   EXPECT_LT(world.MinClearanceLowerBound(), -0.1 + 1e-6);
   EXPECT_DOUBLE_EQ(world.MinDistance(), 0.0);
+}
+
+// The wall is one more obstacle: it can lower a pair's certified bound, never raise it, also
+// where the environment's own bound (here 0.05 m) makes the scanned points' bound the lower one.
+TEST(MappedVolume, TheWallNeverRaisesACertifiedBound) {
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  const Eigen::VectorXd q = Start(crane);
+  CollisionWorld world(crane, Rules(), ObjectGeometry{"floor", FarFloor(), nullptr, nullptr, {0.05, kTermEnvSpacing}},
+                       CreateBackend(ParseBackendConfig("distance: {backend: brute, margin: 0.3}", "t")));
+  ASSERT_EQ(world.Update(q), WorldStatus::kOk);
+  const std::vector<PairResult> without = world.results();
+  const double reach = ReachX(world);
+  for (double gap : {0.29, 0.27, 0.2, 0.05, -0.1}) {
+    world.SetMappedVolume({Eigen::Vector3d(-10, -10, -10), Eigen::Vector3d(reach + gap, 10, 10)});
+    ASSERT_EQ(world.Update(q), WorldStatus::kOk);
+    bool wall = false;
+    for (std::size_t i = 0; i < without.size(); ++i) {
+      const PairResult& r = world.results()[i];
+      EXPECT_LE(r.clearance_lower_bound_m, without[i].clearance_lower_bound_m) << gap << " " << world.pairs()[i].name;
+      wall = wall || (r.clearance_terms & kTermMappedBoundary);
+    }
+    // Beyond margin − 0.05 the scanned side's bound (margin − covering − 0.05) is the lower.
+    EXPECT_EQ(wall, gap < 0.25) << gap;
+  }
+  EXPECT_THROW(world.SetMappedVolume({Eigen::Vector3d::Constant(-1), Eigen::Vector3d(1, std::nan(""), 1)}), ArgumentError);
 }
 
 // The goal lies 1.5 m beyond the volume's +x face, hydraulics slow and delayed: with the wall the

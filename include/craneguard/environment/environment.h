@@ -32,8 +32,9 @@ struct EnvironmentModel {
   /// How far the true surface the scanner saw may be from `cloud` (thinning, voxels, noise).
   EnvironmentBound bound;
   /// The working area the scans were cropped to, in W: outside it nothing is known, and the
-  /// collision world makes its faces a wall (world/mapped_volume.h). Unbounded for files loaded
-  /// without an area.
+  /// collision world makes its faces a wall (world/mapped_volume.h). Empty for a default-made
+  /// model (no wall); the processing's working area for built and loaded ones (an unbounded one
+  /// for files loaded with UnboundedArea(), which has no wall).
   Aabb mapped_volume_W;
 };
 

@@ -75,7 +75,8 @@ class CollisionWorld {
   /// was scanned, so its faces are a wall for every link the environment is watched for
   /// (world/mapped_volume.h). Empty (the default): no wall. Not real-time; not concurrently with
   /// Update.
-  void SetMappedVolume(const Aabb& box_W) { mapped_volume_W_ = box_W; }
+  /// @throws ArgumentError for a NaN bound.
+  void SetMappedVolume(const Aabb& box_W);
 
   /// Replaces the environment (a new scan, with its own bound). Not real-time; not concurrently
   /// with Update.

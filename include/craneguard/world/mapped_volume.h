@@ -21,7 +21,9 @@ struct BoundaryApproach {
   int index = -1;          ///< the link point's column in the cloud
   Eigen::Vector3d p_WCa;   ///< the link point
   Eigen::Vector3d p_WCb;   ///< its nearest point on the boundary
-  Eigen::Vector3d nhat_W;  ///< unit, into the box: the direction that moves the point away from the wall
+  /// Unit, into the box: the direction that moves the point away from the wall (for a point
+  /// outside, towards the box: the way back in, not Cb → Ca).
+  Eigen::Vector3d nhat_W;
 };
 
 /// The link points p_AL (3×N, link frame A, posed by X_WA) nearest the boundary of `box_W`.
