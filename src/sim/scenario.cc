@@ -130,12 +130,12 @@ void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, 
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
     if (!(r.clearance_terms & kTermMappedBoundary)) continue;
-    // The wall's bound is signed distance − covering radius, also for a pair out of budget.
-    if (!(r.clearance_lower_bound_m + world->link_cloud(world->pairs()[i].link_a)->surface.covering_radius_m < 0)) continue;
-    const Aabb& a = world->mapped_volume();
-      std::ostringstream s;
     const int link = world->pairs()[i].link_a;
+    // The wall's bound is signed distance − covering radius, also for a pair out of budget.
     const double outside = -(r.clearance_lower_bound_m + world->link_cloud(link)->surface.covering_radius_m);
+    if (!(outside > 0)) continue;
+    const Aabb& a = world->mapped_volume();
+    std::ostringstream s;
     s << "link '" << world->model().link(link).name << "' starts " << outside << " m outside the mapped volume, the working area " << Xyz(a.min) << " .. " << Xyz(a.max)
       << " m (scene '" << scene.name << "', processing.working_area): nothing is known there. Enlarge the working area "
       << "to cover every watched link's reach";
