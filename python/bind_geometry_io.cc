@@ -65,7 +65,7 @@ an (N, 3) C-ordered float32 array, so `points` (and numpy.asarray(cloud)) is a z
 
   py::class_<CloudReadReport>(m, "CloudReadReport", "What a cloud reader found besides the points.")
       .def_readonly("points_in_file", &CloudReadReport::points_in_file, "Every point the header declared (organized: width×height).")
-      .def_readonly("dropped_non_finite", &CloudReadReport::dropped_non_finite, "Points with a NaN or infinite coordinate, dropped.")
+      .def_readonly("dropped_non_finite", &CloudReadReport::dropped_non_finite, "Points with a NaN, infinite or beyond-1e8 (a no-return marker) coordinate, dropped.")
       .def_readonly("format", &CloudReadReport::format, "e.g. 'pcd binary_compressed', 'ply binary_little_endian'.")
       .def("__repr__", [](const CloudReadReport& r) {
         return "<craneguard.CloudReadReport " + r.format + ": " + std::to_string(r.points_in_file) + " in file, " +

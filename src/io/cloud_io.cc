@@ -128,7 +128,7 @@ double DecodeScalar(const char* p, Scalar s, bool big_endian) {
   return 0.0;
 }
 
-// Collects finite points; counts the rest.
+// Collects measured points; counts the rest (non-finite, or beyond kMaxCoordinateMagnitude).
 class PointSink {
  public:
   /// `expected` must already be checked against kMaxCloudPoints and the bytes present.
@@ -136,7 +136,10 @@ class PointSink {
   void Reserve(std::size_t expected) { xyz_.reserve(3 * std::min(expected, kMaxCloudPoints)); }
   void Add(double x, double y, double z) {
     ++seen_;
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) { ++dropped_; return; }
+    if (!internal::IsMeasuredCoordinate(x) || !internal::IsMeasuredCoordinate(y) || !internal::IsMeasuredCoordinate(z)) {
+      ++dropped_;
+      return;
+    }
     xyz_.push_back(x);
     xyz_.push_back(y);
     xyz_.push_back(z);
@@ -199,7 +202,9 @@ struct PlyElement {
 }  // namespace
 
 PointCloud ReadPly(const std::string& path, CloudReadReport* report) {
-  return internal::ParsePly(ReadAll(path), path, report);
+  PointCloud cloud = internal::ParsePly(ReadAll(path), path, report);
+  internal::CheckLocalExtent(path, cloud);
+  return cloud;
 }
 
 PointCloud internal::ParsePly(const std::vector<char>& data, const std::string& path, CloudReadReport* report) {
@@ -361,7 +366,9 @@ struct PcdField {
 }  // namespace
 
 PointCloud ReadPcd(const std::string& path, CloudReadReport* report) {
-  return internal::ParsePcd(ReadAll(path), path, report);
+  PointCloud cloud = internal::ParsePcd(ReadAll(path), path, report);
+  internal::CheckLocalExtent(path, cloud);
+  return cloud;
 }
 
 PointCloud internal::ParsePcd(const std::vector<char>& data, const std::string& path, CloudReadReport* report) {
@@ -515,7 +522,9 @@ PointCloud internal::ParsePcd(const std::vector<char>& data, const std::string& 
 
 // ---------------------------------------------------------------- XYZ
 
-PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
+namespace {
+
+PointCloud ParseXyzFile(const std::string& path, CloudReadReport* report) {
   const std::vector<char> data = ReadAll(path);
   std::size_t pos = 0;
   std::string line;
@@ -558,25 +567,37 @@ PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
   return sink.Finish(report, "xyz", n);
 }
 
+}  // namespace
+
+PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
+  PointCloud cloud = ParseXyzFile(path, report);
+  internal::CheckLocalExtent(path, cloud);
+  return cloud;
+}
+
 PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report, const CloudReadOptions& options) {
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
-  if (!(options.unit_m >= 0) || !std::isfinite(options.unit_m))
-    throw ArgumentError("the unit must be a positive number of meters, got " + std::to_string(options.unit_m));
+  if (!(options.unit_m >= 0 && options.unit_m <= kMaxCloudUnit_m))
+    throw ArgumentError("the unit must be a positive number of meters up to " + std::to_string(kMaxCloudUnit_m) + ", got " +
+                        std::to_string(options.unit_m));
   // The formats' own units: 3DTK scans are in centimetres, everything else in meters.
-  if (ext == ".3d") return Read3dtkScan(path, options.unit_m > 0 ? options.unit_m : 0.01, report);
-  if (ext == ".dat" || ext == ".log") return ReadOctoMapScanGraph(path, options.unit_m > 0 ? options.unit_m : 1.0, report);
   PointCloud cloud;
-  if (ext == ".ply") cloud = ReadPly(path, report);
-  else if (ext == ".pcd") cloud = ReadPcd(path, report);
-  else if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") cloud = ReadXyz(path, report);
+  if (ext == ".3d") cloud = Read3dtkScan(path, options.unit_m > 0 ? options.unit_m : 0.01, report);
+  else if (ext == ".dat" || ext == ".log") cloud = ReadOctoMapScanGraph(path, options.unit_m > 0 ? options.unit_m : 1.0, report);
+  else if (ext == ".ply") cloud = internal::ParsePly(ReadAll(path), path, report);
+  else if (ext == ".pcd") cloud = internal::ParsePcd(ReadAll(path), path, report);
+  else if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") cloud = ParseXyzFile(path, report);
   else if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
   else
     throw LoadError(path, "unknown point cloud extension '" + ext +
                               "' (expected .ply, .pcd, .xyz, .txt, .csv, .pts, .3d (3DTK) or .dat (OctoMap scan graph))");
+  const bool read_in_meters = ext == ".3d" || ext == ".dat" || ext == ".log";  // their readers apply the unit and check
+  if (read_in_meters) return cloud;
   if (options.unit_m > 0 && options.unit_m != 1.0) {
     cloud.points *= static_cast<float>(options.unit_m);
     cloud.X_W_local.translation() *= options.unit_m;
   }
+  internal::CheckLocalExtent(path, cloud);
   return cloud;
 }
 

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
+
+#include "craneguard/common/error.h"
 
 namespace craneguard::internal {
 
@@ -19,6 +22,18 @@ PointCloud CloudFromPointsInW(const std::vector<double>& xyz_W) {
   }
   cloud.points = (p_W.colwise() - origin).cast<float>();
   return cloud;
+}
+
+void CheckLocalExtent(const std::string& path, const PointCloud& cloud) {
+  if (cloud.empty()) return;
+  const double reach_m = static_cast<double>(cloud.points.cwiseAbs().maxCoeff());
+  if (!(reach_m <= kMaxLocalExtent_m)) {
+    std::ostringstream msg;
+    msg << "its points reach " << reach_m << " m from " << (cloud.has_local_origin() ? "their local origin" : "the origin")
+        << "; a float keeps 1 mm only within " << kMaxLocalExtent_m
+        << " m, so crop the cloud to the crane's surroundings (or check the unit)";
+    throw LoadError(path, msg.str());
+  }
 }
 
 }  // namespace craneguard::internal

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/cloud_io.h"
 #include "io/local_origin.h"
 
 namespace craneguard {
@@ -40,7 +41,8 @@ std::ifstream OpenText(const std::string& path) {
 }
 
 void CheckUnit(const std::string& path, double unit_m) {
-  if (!(unit_m > 0) || !std::isfinite(unit_m)) throw LoadError(path, "the unit must be > 0 m, got " + std::to_string(unit_m));
+  if (!(unit_m > 0 && unit_m <= kMaxCloudUnit_m))
+    throw LoadError(path, "the unit must be > 0 m and at most " + std::to_string(kMaxCloudUnit_m) + " m, got " + std::to_string(unit_m));
 }
 
 // Reads `n` numbers from the start of `w`; false when there are fewer or one is not a number.
@@ -51,17 +53,22 @@ bool Numbers(const std::vector<std::string>& w, std::size_t n, double* out) {
   return true;
 }
 
-// Collects points mapped to W in double; drops and counts non-finite ones.
+// Collects points mapped to W in double; drops and counts those that are not measured coordinates.
 struct Collector {
   std::vector<double> xyz_W;
   std::size_t seen = 0, dropped = 0;
   void Add(const Eigen::Vector3d& p_W) {
     ++seen;
-    if (!p_W.allFinite()) { ++dropped; return; }
+    if (!internal::IsMeasuredCoordinate(p_W.x()) || !internal::IsMeasuredCoordinate(p_W.y()) ||
+        !internal::IsMeasuredCoordinate(p_W.z())) {
+      ++dropped;
+      return;
+    }
     xyz_W.insert(xyz_W.end(), {p_W.x(), p_W.y(), p_W.z()});
   }
-  PointCloud Finish(CloudReadReport* report, std::string format) {
+  PointCloud Finish(const std::string& path, CloudReadReport* report, std::string format) {
     PointCloud cloud = internal::CloudFromPointsInW(xyz_W);
+    internal::CheckLocalExtent(path, cloud);
     if (report) {
       report->points_in_file = seen;
       report->dropped_non_finite = dropped;
@@ -125,7 +132,7 @@ PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport*
     first = false;
     points.Add(X_W_scan * Eigen::Vector3d(p[0], p[1], p[2]));
   }
-  return points.Finish(report, std::string("3dtk scan") + (has_pose ? " with pose " + std::filesystem::path(pose_path).filename().string()
+  return points.Finish(path, report, std::string("3dtk scan") + (has_pose ? " with pose " + std::filesystem::path(pose_path).filename().string()
                                                                        : " (no .pose beside it: identity)"));
 }
 
@@ -160,7 +167,7 @@ PointCloud ReadOctoMapScanGraph(const std::string& path, double unit_m, CloudRea
     if (!have_node) throw LoadError(where, "a point before the first NODE line (the scan graph gives each scan's pose first)");
     points.Add(unit_m * (X_W_sensor * Eigen::Vector3d(p[0], p[1], p[2])));
   }
-  return points.Finish(report, "octomap scan graph, " + std::to_string(nodes) + " scans");
+  return points.Finish(path, report, "octomap scan graph, " + std::to_string(nodes) + " scans");
 }
 
 }  // namespace craneguard

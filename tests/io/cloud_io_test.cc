@@ -259,6 +259,53 @@ TEST(ReadPly, AsciiNanIsDroppedAndCountedAndAWordIsABadNumber) {
   EXPECT_THAT(LoadErrorMessage(dir + "/word.ply"), AllOf(HasSubstr("word.ply"), HasSubstr("bad number 'four'")));
 }
 
+// The class the cloud fuzzer found: a finite double too large for float (or whose local origin
+// overflows) became an infinite point. Such values are "no return" markers, not measurements.
+TEST(ReadPointCloud, CoordinatesNoScanCanMeasureAreDroppedAndEveryPointIsFinite) {
+  const std::string dir = test::TempDir("cloud_huge");
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\nend_header\n";
+  WriteFile(dir + "/huge.ply", head + "1e39 0 0\n-5e38 5e38 1\n3.4028235e38 0 0\n1 2 3\n");
+  CloudReadReport report;
+  const PointCloud cloud = ReadPointCloud(dir + "/huge.ply", &report);
+  ASSERT_EQ(cloud.size(), 1u);
+  EXPECT_EQ(report.dropped_non_finite, 3u);
+  EXPECT_TRUE(cloud.points.allFinite());
+  EXPECT_EQ(cloud.PointInW(0), Eigen::Vector3d(1, 2, 3));
+  // The same in a binary PCD with doubles, and in an xyz file.
+  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n";
+  const double rows[6] = {1e300, -1e300, 0, 4, 5, 6};
+  pcd.append(reinterpret_cast<const char*>(rows), sizeof(rows));
+  WriteFile(dir + "/huge.pcd", pcd);
+  const PointCloud from_pcd = ReadPointCloud(dir + "/huge.pcd", &report);
+  ASSERT_EQ(from_pcd.size(), 1u);
+  EXPECT_EQ(from_pcd.PointInW(0), Eigen::Vector3d(4, 5, 6));
+  WriteFile(dir + "/huge.xyz", "0 0 1e200\n7 8 9\n");
+  const PointCloud from_xyz = ReadPointCloud(dir + "/huge.xyz", &report);
+  ASSERT_EQ(from_xyz.size(), 1u);
+  EXPECT_EQ(report.dropped_non_finite, 1u);
+}
+
+TEST(ReadPointCloud, ACloudTooWideForFloatMillimetresIsRefusedNamingTheFile) {
+  const std::string dir = test::TempDir("cloud_wide");
+  // 40 km from end to end: 20 km from its centre, where a float's step is 2 mm.
+  WriteFile(dir + "/wide.xyz", "0 0 0\n40000 0 0\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/wide.xyz"), AllOf(HasSubstr("wide.xyz"), HasSubstr("20000 m"), HasSubstr("crop")));
+  // Far from the origin but narrow (georeferenced) is fine: the local origin takes the offset.
+  WriteFile(dir + "/utm.xyz", "500000 5400000 100\n500030 5400010 102\n");
+  const PointCloud utm = ReadPointCloud(dir + "/utm.xyz");
+  ASSERT_EQ(utm.size(), 2u);
+  EXPECT_NEAR((utm.PointInW(1) - Eigen::Vector3d(500030, 5400010, 102)).norm(), 0.0, 1e-3);
+  // The extent is judged in meters: 30 000 mm is a 30 m cloud.
+  WriteFile(dir + "/mm.xyz", "0 0 0\n30000 0 0\n");
+  CloudReadOptions mm;
+  mm.unit_m = 0.001;
+  EXPECT_NEAR(ReadPointCloud(dir + "/mm.xyz", nullptr, mm).PointInW(1).x(), 30.0, 1e-6);
+  // A unit that would overflow float is an argument error, not an infinite cloud.
+  CloudReadOptions huge;
+  huge.unit_m = 1e30;
+  EXPECT_THROW(ReadPointCloud(dir + "/mm.xyz", nullptr, huge), ArgumentError);
+}
+
 TEST(ReadPointCloud, SpecialFilesAreRefusedNotReadForever) {
   EXPECT_THAT([] { try { ReadPcd("/dev/zero"); } catch (const LoadError& e) { return std::string(e.what()); } return std::string(); }(),
               AllOf(HasSubstr("/dev/zero"), HasSubstr("not a regular file")));

@@ -42,7 +42,7 @@ struct EnvironmentModel {
 /// environment cloud is counted under the one reason it was removed for.
 struct EnvironmentReport {
   std::size_t points_in_file = 0;        ///< file inputs: what the file declared (organized PCD: width×height)
-  std::size_t dropped_non_finite = 0;    ///< file inputs: points with a NaN or infinite coordinate
+  std::size_t dropped_non_finite = 0;    ///< file inputs: points with a NaN, infinite or beyond-±1e8 coordinate
   std::size_t raw_points = 0;            ///< finite points (a map: its occupied voxel centres)
   std::size_t outside_working_area = 0;  ///< cropped: outside the working area
   std::size_t in_working_area = 0;

@@ -33,7 +33,7 @@ struct PointCloud {
 /// What a cloud reader found besides the points.
 struct CloudReadReport {
   std::size_t points_in_file = 0;   ///< every point the header declared (organized: width×height)
-  std::size_t dropped_non_finite = 0;  ///< points with a NaN or infinite coordinate, dropped
+  std::size_t dropped_non_finite = 0;  ///< points with a NaN, infinite or beyond-±1e8 ("no return") coordinate, dropped
   std::string format;               ///< e.g. "pcd binary_compressed", "ply binary_little_endian"
 };
 

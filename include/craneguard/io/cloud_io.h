@@ -15,6 +15,7 @@ namespace craneguard {
 inline constexpr std::size_t kMaxCloudPoints = 100'000'000;                  ///< 2.4 GB of double xyz while reading
 inline constexpr std::size_t kMaxCloudFileBytes = std::size_t{8} << 30;     ///< 8 GiB
 inline constexpr std::size_t kMaxPcdFieldCount = 65'536;                     ///< PCD COUNT per field, and fields
+inline constexpr double kMaxCloudUnit_m = 1000.0;                            ///< the largest unit: a kilometre
 
 struct CloudReadOptions {
   /// Meters per file unit; 0: the format's own (3DTK .3d: centimetres, 0.01; the rest meters).
@@ -24,12 +25,15 @@ struct CloudReadOptions {
 /// Reads a cloud, choosing the format by extension (.ply, .pcd, .xyz/.txt/.csv/.pts, 3DTK .3d
 /// with its .pose, OctoMap scan graph .dat). Coordinates are read in double; a cloud far from
 /// the origin (georeferenced) comes back relative to a local origin (PointCloud::X_W_local).
-/// Points with a non-finite coordinate (organized PCD clouds use NaN for "no return") are
-/// dropped and counted in `report`.
+/// Points with a non-finite coordinate (organized PCD clouds use NaN for "no return") or one
+/// beyond ±1e8 file units (FLT_MAX-like "no return" markers) are dropped and counted in
+/// `report` as non-finite. Coordinates are kept as float relative to the local origin, which
+/// keeps 1 mm within ±16 km: a cloud reaching farther from it is refused.
 /// @throws LoadError naming the file (and line, where it has one) when it is missing, not a
 ///         regular file, has an unknown extension, a malformed header, no x/y/z fields, counts
-///         beyond the limits above or the bytes present, or a truncated body.
-/// @throws ArgumentError for a negative or non-finite unit.
+///         beyond the limits above or the bytes present, a truncated body, or points reaching
+///         farther than 16 km from their local origin (after the unit).
+/// @throws ArgumentError for a negative or non-finite unit, or one above kMaxCloudUnit_m.
 PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report = nullptr, const CloudReadOptions& options = {});
 
 PointCloud ReadPly(const std::string& path, CloudReadReport* report = nullptr);
