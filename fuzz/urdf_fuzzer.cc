@@ -1,9 +1,11 @@
 // libFuzzer target for the URDF loader (src/model/urdf_loader.cc over urdfdom and tinyxml2). The
 // input is the URDF text; meshes it names are resolved relative to the work folder the test
 // gives (CRANEGUARD_FUZZ_WORKDIR), so the bundled crane's meshes load too. A LoadError is the
-// right answer to a bad file; a crash, a sanitizer report or any other exception is a finding.
+// right answer to a bad file; a crash, a sanitizer report, any other exception, or a model that
+// loads with a non-finite or beyond-limit length (which float clouds would turn into inf) is a finding.
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -27,7 +29,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   // without every input paying for mesh loading.
   options.load_geometry = size % 2 == 0;
   try {
-    (void)craneguard::internal::ParseUrdf(xml, g_path, options);
+    const craneguard::RobotModel model = craneguard::internal::ParseUrdf(xml, g_path, options);
+    constexpr double kLimit = craneguard::kMaxModelLength_m;
+    for (const craneguard::Joint& j : model.joints())
+      if (!j.X_PJ.matrix().allFinite() || !(j.X_PJ.translation().norm() <= kLimit)) {
+        std::fprintf(stderr, "urdf_fuzzer: joint '%s' has an origin beyond the model limit\n", j.name.c_str());
+        std::abort();
+      }
+    for (const craneguard::Link& l : model.links())
+      if (l.collision_mesh.vertices.cols() > 0 &&
+          (!l.collision_mesh.vertices.allFinite() || !(l.collision_mesh.vertices.colwise().norm().maxCoeff() <= 3 * kLimit))) {
+        std::fprintf(stderr, "urdf_fuzzer: link '%s' has geometry beyond the model limit\n", l.name.c_str());
+        std::abort();
+      }
   } catch (const craneguard::LoadError&) {
   }
   return 0;

@@ -26,6 +26,7 @@ add_library(craneguard SHARED
   environment/occupancy_map.cc
   environment/environment.cc
   environment/unknown_space.cc
+  environment/octree_keys.cc
   world/collision_world.cc
   world/mapped_volume.cc
   control/apf_controller.cc

@@ -46,14 +46,14 @@ PointCloud CloudFromMap(const EnvironmentModel& m, const EnvironmentOptions& o) 
 // Adds the unknown space the processing counts as occupied to the cloud (every cloud source).
 // The map and the cloud live in the cloud's local frame (W unless georeferenced); the working
 // area and the sensor origins are in W, so they are brought into it first.
-void AddUnknownSpace(EnvironmentModel* m, const EnvironmentOptions& o, EnvironmentReport* r) {
+void AddUnknownSpace(EnvironmentModel* m, const EnvironmentOptions& o, EnvironmentReport* r, const std::string& source = "the scan's OctoMap") {
   if (!m->octree || o.processing.unknown_space == UnknownSpace::kOff) return;
   const Eigen::Isometry3d X_local_W = m->cloud.X_W_local.inverse();
   std::vector<Eigen::Vector3d> origins_local;
   origins_local.reserve(m->sensor_origins_W.size());
   for (const Eigen::Vector3d& p_WO : m->sensor_origins_W) origins_local.push_back(X_local_W * p_WO);
   const PointCloud extra = UnknownSpaceCentres(*m->octree, AreaInLocal(o.processing.working_area, m->cloud.X_W_local),
-                                               origins_local, o.processing.unknown_space, &m->unknown);
+                                               origins_local, o.processing.unknown_space, &m->unknown, source);
   if (r) {
     r->shadow_points = m->unknown.shadow_cells;
     r->never_observed_cells = m->unknown.never_observed_cells;
@@ -138,7 +138,7 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   PointCloud raw;
   if (is_map) {
     m.octree = LoadOctoMap(path);
-    raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), false);
+    raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), false, path);
     r->points_in_file = raw.size();
   } else {
     CloudReadReport read;
@@ -161,14 +161,14 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   if (is_map) {
     m.cloud = kept;  // voxel centres already: nothing to thin
     r->voxelized = true;
-    AddUnknownSpace(&m, options, r);  // a map file has no sensor origins: its whole frontier is shadow
+    AddUnknownSpace(&m, options, r, path);  // a map file has no sensor origins: its whole frontier is shadow
   } else {
     r->voxelized = options.cloud_source == EnvironmentCloudSource::kOccupiedVoxels;
     // The map is built in the cloud's local frame (OctoMap's keys reach only ±2¹⁵ cells, far
     // short of georeferenced coordinates); cloud.X_W_local places both in W.
     if (options.build_octomap || r->voxelized) m.octree = OctoMapFromPoints(kept, p.octomap_resolution);
     if (r->voxelized) {
-      PointCloud centres = OccupiedVoxelCentres(*m.octree, AreaInLocal(p.working_area, kept.X_W_local), false);
+      PointCloud centres = OccupiedVoxelCentres(*m.octree, AreaInLocal(p.working_area, kept.X_W_local), false, path);
       centres.X_W_local = kept.X_W_local;
       m.cloud = SelectPoints(centres, InsideBox(centres, p.working_area));
     } else {

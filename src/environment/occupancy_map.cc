@@ -1,14 +1,19 @@
 #include "craneguard/environment/occupancy_map.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <set>
 
 #include <octomap/AbstractOcTree.h>
 
 #include "common/input_file.h"
+#include "common/number_text.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
+#include "craneguard/io/cloud_io.h"
+#include "environment/octree_keys.h"
 
 namespace craneguard {
 
@@ -105,6 +110,18 @@ void SaveOctoMap(const octomap::OcTree& tree, const std::string& path) {
   file.Commit();
 }
 
+namespace {
+
+// OctoMap takes any resolution a file gives; ours must be one a crane's map can have.
+void CheckResolution(const std::string& path, const octomap::OcTree& tree) {
+  const double res = tree.getResolution();
+  if (!(res >= kMinOctoMapResolution_m && res <= kMaxOctoMapResolution_m))
+    throw LoadError(path, "its resolution " + internal::NumberText(res) + " m is outside " +
+                              internal::NumberText(kMinOctoMapResolution_m) + " .. " + internal::NumberText(kMaxOctoMapResolution_m) + " m");
+}
+
+}  // namespace
+
 std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
   internal::CheckInputFile(path, internal::kMaxOctoMapBytes, "an OctoMap file");
   const std::string ext = std::filesystem::path(path).extension().string();
@@ -116,6 +133,7 @@ std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
     if (first.rfind("# Octomap OcTree binary file", 0) != 0) throw LoadError(path, "not an OctoMap binary (.bt) file");
     auto tree = std::make_shared<octomap::OcTree>(0.1);
     if (!tree->readBinary(in)) throw LoadError(path, "malformed or truncated OctoMap binary file");
+    CheckResolution(path, *tree);
     return tree;
   }
   if (ext == ".ot") {
@@ -124,7 +142,9 @@ std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
     auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
     if (!oc) throw LoadError(path, "malformed, truncated or not an OcTree (only OcTree maps are supported)");
     tree.release();
-    return std::shared_ptr<octomap::OcTree>(oc);
+    std::shared_ptr<octomap::OcTree> map(oc);
+    CheckResolution(path, *map);
+    return map;
   }
   throw LoadError(path, "unknown OctoMap extension '" + ext + "' (expected .bt or .ot)");
 }
@@ -135,53 +155,35 @@ CellState CellAt(const octomap::OcTree& tree, const Eigen::Vector3d& p_W) {
   return tree.isNodeOccupied(node) ? CellState::kOccupied : CellState::kFree;
 }
 
-PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown) {
-  const double res = tree.getResolution();
+PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown,
+                                const std::string& source) {
+  const std::optional<internal::MapWindow> window = internal::WindowOf(tree, area);
+  if (!window) return {};
+  // A pruned occupied leaf stands for span³ cells (2^45 in a file that says so): count the cells
+  // inside the area first, so a map too large to expand is an error, not a hang.
+  const auto budget = static_cast<int64_t>(kMaxCloudPoints);
+  int64_t cells = 0;
+  for (auto it = tree.begin_leafs_bbx(window->lo, window->hi), end = tree.end_leafs_bbx(); it != end; ++it) {
+    if (tree.isNodeOccupied(*it)) cells += internal::LeafKeys(tree, it).Intersection(window->keys).Count();
+    if (cells > budget)
+      throw LoadError(source, "its occupied voxels inside the area expand to more than " + std::to_string(kMaxCloudPoints) +
+                                  " cells at its resolution of " + internal::NumberText(tree.getResolution()) +
+                                  " m (crop the area or coarsen the map)");
+  }
+  const internal::KeySet unknown =
+      conservative_unknown ? internal::FrontierKeys(tree, *window, budget - cells, source) : internal::KeySet{};
   std::vector<float> xyz;
+  xyz.reserve(3 * (static_cast<std::size_t>(cells) + unknown.size()));
   auto add = [&](const octomap::point3d& c) {
     if (!area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z()))) return;
     xyz.insert(xyz.end(), {c.x(), c.y(), c.z()});
   };
-  // The map's keys cover a bounded range: clamp the query box to what the map holds.
-  double x0, y0, z0, x1, y1, z1;
-  tree.getMetricMin(x0, y0, z0);
-  tree.getMetricMax(x1, y1, z1);
-  const Aabb clamped = area.Intersection({Eigen::Vector3d(x0, y0, z0).array() - res, Eigen::Vector3d(x1, y1, z1).array() + res});
-  if (clamped.empty() || tree.size() == 0) return {};
-  const octomap::point3d lo(static_cast<float>(clamped.min.x()), static_cast<float>(clamped.min.y()), static_cast<float>(clamped.min.z()));
-  const octomap::point3d hi(static_cast<float>(clamped.max.x()), static_cast<float>(clamped.max.y()), static_cast<float>(clamped.max.z()));
-  std::set<octomap::OcTreeKey, bool (*)(const octomap::OcTreeKey&, const octomap::OcTreeKey&)> unknown(
-      [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
-        return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
-      });
-  const unsigned max_depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs_bbx(lo, hi), end = tree.end_leafs_bbx(); it != end; ++it) {
-    const unsigned span = 1u << (max_depth - it.getDepth());  // leaf size in finest cells
-    octomap::OcTreeKey base = it.getIndexKey();
-    if (tree.isNodeOccupied(*it)) {
-      // A coarse occupied leaf stands for span³ occupied cells: emit each one's centre.
-      for (unsigned i = 0; i < span; ++i)
-        for (unsigned j = 0; j < span; ++j)
-          for (unsigned k = 0; k < span; ++k)
-            add(tree.keyToCoord(octomap::OcTreeKey(base[0] + i, base[1] + j, base[2] + k)));
-      continue;
-    }
-    if (!conservative_unknown) continue;
-    // Free leaf: its unknown face neighbours are the frontier of what was seen.
-    for (int axis = 0; axis < 3; ++axis) {
-      for (int side = 0; side < 2; ++side) {
-        for (unsigned i = 0; i < span; ++i) {
-          for (unsigned j = 0; j < span; ++j) {
-            octomap::OcTreeKey k = base;
-            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-            k[u] = static_cast<octomap::key_type>(base[u] + i);
-            k[v] = static_cast<octomap::key_type>(base[v] + j);
-            k[axis] = static_cast<octomap::key_type>(side == 0 ? base[axis] - 1 : base[axis] + span);
-            if (tree.search(k) == nullptr) unknown.insert(k);
-          }
-        }
-      }
-    }
+  for (auto it = tree.begin_leafs_bbx(window->lo, window->hi), end = tree.end_leafs_bbx(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const internal::KeyBox in = internal::LeafKeys(tree, it).Intersection(window->keys);
+    for (int64_t i = in.lo[0]; i <= in.hi[0]; ++i)
+      for (int64_t j = in.lo[1]; j <= in.hi[1]; ++j)
+        for (int64_t k = in.lo[2]; k <= in.hi[2]; ++k) add(tree.keyToCoord(internal::MakeKey(i, j, k)));
   }
   for (const auto& k : unknown) add(tree.keyToCoord(k));
   PointCloud cloud;

@@ -1,9 +1,11 @@
 #include "craneguard/environment/unknown_space.h"
 
-#include <set>
-#include <tuple>
+#include <iterator>
+#include <optional>
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/cloud_io.h"
+#include "environment/octree_keys.h"
 
 namespace craneguard {
 
@@ -34,41 +36,19 @@ std::vector<Eigen::Vector3d> DistinctOrigins(const std::vector<Eigen::Vector3d>&
 }
 
 PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, const std::vector<Eigen::Vector3d>& origins_W,
-                               UnknownSpace mode, UnknownSpaceReport* report) {
+                               UnknownSpace mode, UnknownSpaceReport* report, const std::string& source) {
   UnknownSpaceReport local;
   UnknownSpaceReport& r = report ? *report : local;
   r = UnknownSpaceReport{};
   PointCloud cloud;
-  if (mode == UnknownSpace::kOff || tree.size() == 0) return cloud;
-  double x0, y0, z0, x1, y1, z1;
-  tree.getMetricMin(x0, y0, z0);
-  tree.getMetricMax(x1, y1, z1);
-  const double res = tree.getResolution();
-  const Aabb clamped = area.Intersection({Eigen::Vector3d(x0, y0, z0).array() - res, Eigen::Vector3d(x1, y1, z1).array() + res});
-  if (clamped.empty()) return cloud;
-  auto less = [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) { return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]); };
-  std::set<octomap::OcTreeKey, decltype(less)> frontier(less);
-  const unsigned max_depth = tree.getTreeDepth();
-  const octomap::point3d lo(static_cast<float>(clamped.min.x()), static_cast<float>(clamped.min.y()), static_cast<float>(clamped.min.z()));
-  const octomap::point3d hi(static_cast<float>(clamped.max.x()), static_cast<float>(clamped.max.y()), static_cast<float>(clamped.max.z()));
-  for (auto it = tree.begin_leafs_bbx(lo, hi), end = tree.end_leafs_bbx(); it != end; ++it) {
-    if (tree.isNodeOccupied(*it)) continue;
-    const unsigned span = 1u << (max_depth - it.getDepth());
-    const octomap::OcTreeKey base = it.getIndexKey();
-    for (int axis = 0; axis < 3; ++axis)
-      for (int side = 0; side < 2; ++side)
-        for (unsigned i = 0; i < span; ++i)
-          for (unsigned j = 0; j < span; ++j) {
-            octomap::OcTreeKey k = base;
-            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-            k[u] = static_cast<octomap::key_type>(base[u] + i);
-            k[v] = static_cast<octomap::key_type>(base[v] + j);
-            k[axis] = static_cast<octomap::key_type>(side == 0 ? base[axis] - 1 : base[axis] + span);
-            if (tree.search(k) != nullptr) continue;
-            const octomap::point3d c = tree.keyToCoord(k);
-            // The working area's boundary is no frontier: only cells inside it count.
-            if (area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z()))) frontier.insert(k);
-          }
+  if (mode == UnknownSpace::kOff) return cloud;
+  const std::optional<internal::MapWindow> window = internal::WindowOf(tree, area);
+  if (!window) return cloud;
+  internal::KeySet frontier = internal::FrontierKeys(tree, *window, static_cast<int64_t>(kMaxCloudPoints), source);
+  // The working area's boundary is no frontier: only cells inside it count.
+  for (auto k = frontier.begin(); k != frontier.end();) {
+    const octomap::point3d c = tree.keyToCoord(*k);
+    k = area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z())) ? std::next(k) : frontier.erase(k);
   }
   r.frontier_cells = frontier.size();
   std::vector<float> xyz;

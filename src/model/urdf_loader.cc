@@ -14,6 +14,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "common/input_file.h"
+#include "common/number_text.h"
 #include "model/urdf_parse.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/mesh_io.h"
@@ -21,6 +22,8 @@
 
 namespace craneguard {
 namespace {
+
+using internal::NumberText;
 
 // urdfdom reports why it rejected a file only through console_bridge; keep the last error.
 class CapturingOutputHandler : public console_bridge::OutputHandler {
@@ -79,10 +82,19 @@ std::string ElementWhere(const tinyxml2::XMLDocument& doc, const std::string& pa
   return path;
 }
 
-// A size the geometry needs: finite and > 0, else an error naming the link.
+// A size the geometry needs: > 0 and at most kMaxModelLength_m, else an error naming the link.
 void CheckSize(double v, const char* what, const std::string& where, const std::string& link_name) {
-  if (!(v > 0) || !std::isfinite(v))
-    throw LoadError(where, "link '" + link_name + "': " + what + " " + std::to_string(v) + " must be a finite number > 0 m");
+  if (!(v > 0 && v <= kMaxModelLength_m))
+    throw LoadError(where, "link '" + link_name + "': " + what + " " + NumberText(v) + " must be a number > 0 m and at most " +
+                               NumberText(kMaxModelLength_m) + " m");
+}
+
+// An origin: finite, its offset at most kMaxModelLength_m.
+void CheckOrigin(const Eigen::Isometry3d& X, const std::string& what, const std::string& where) {
+  if (!X.matrix().allFinite()) throw LoadError(where, what + " is not finite");
+  if (!(X.translation().norm() <= kMaxModelLength_m))
+    throw LoadError(where, what + " is " + NumberText(X.translation().norm()) + " m from its parent, beyond the " +
+                               NumberText(kMaxModelLength_m) + " m a model may span (check the unit)");
 }
 
 TriangleMesh GeometryMesh(const urdf::Geometry& g, const std::string& urdf_path, PackageResolver* resolver,
@@ -93,28 +105,28 @@ TriangleMesh GeometryMesh(const urdf::Geometry& g, const std::string& urdf_path,
       CheckSize(b.dim.x, "box size x", where, link_name);
       CheckSize(b.dim.y, "box size y", where, link_name);
       CheckSize(b.dim.z, "box size z", where, link_name);
-      source->description = "box " + std::to_string(b.dim.x) + " " + std::to_string(b.dim.y) + " " + std::to_string(b.dim.z);
+      source->description = "box " + NumberText(b.dim.x) + " " + NumberText(b.dim.y) + " " + NumberText(b.dim.z);
       return MakeBoxMesh({b.dim.x, b.dim.y, b.dim.z});
     }
     case urdf::Geometry::CYLINDER: {
       const auto& c = static_cast<const urdf::Cylinder&>(g);
       CheckSize(c.radius, "cylinder radius", where, link_name);
       CheckSize(c.length, "cylinder length", where, link_name);
-      source->description = "cylinder r=" + std::to_string(c.radius) + " l=" + std::to_string(c.length);
+      source->description = "cylinder r=" + NumberText(c.radius) + " l=" + NumberText(c.length);
       return MakeCylinderMesh(c.radius, c.length);
     }
     case urdf::Geometry::SPHERE: {
       const auto& s = static_cast<const urdf::Sphere&>(g);
       CheckSize(s.radius, "sphere radius", where, link_name);
-      source->description = "sphere r=" + std::to_string(s.radius);
+      source->description = "sphere r=" + NumberText(s.radius);
       return MakeSphereMesh(s.radius);
     }
     case urdf::Geometry::MESH: {
       const auto& m = static_cast<const urdf::Mesh&>(g);
       for (const double k : {m.scale.x, m.scale.y, m.scale.z})
         if (!std::isfinite(k) || k == 0)
-          throw LoadError(where, "link '" + link_name + "': mesh scale " + std::to_string(m.scale.x) + " " +
-                                     std::to_string(m.scale.y) + " " + std::to_string(m.scale.z) +
+          throw LoadError(where, "link '" + link_name + "': mesh scale " + NumberText(m.scale.x) + " " +
+                                     NumberText(m.scale.y) + " " + NumberText(m.scale.z) +
                                      " must be finite and non-zero");
       source->description = m.filename;
       source->path = resolver->Resolve(m.filename, urdf_path);
@@ -126,6 +138,13 @@ TriangleMesh GeometryMesh(const urdf::Geometry& g, const std::string& urdf_path,
       }
       const Eigen::Vector3d scale(m.scale.x, m.scale.y, m.scale.z);
       mesh.vertices = scale.asDiagonal() * mesh.vertices;
+      if (mesh.vertices.cols() > 0) {
+        const double reach_m = mesh.vertices.colwise().norm().maxCoeff();
+        if (!(reach_m <= kMaxModelLength_m))
+          throw LoadError(where, "link '" + link_name + "': mesh '" + m.filename + "' reaches " + NumberText(reach_m) +
+                                     " m from the link after its scale, beyond the " + NumberText(kMaxModelLength_m) +
+                                     " m a model may span (check the scale: a mesh in millimetres needs scale 0.001)");
+      }
       return mesh;
     }
   }
@@ -223,7 +242,7 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
     j.child_link = link_index.at(uj->child_link_name);
     j.X_PJ = ToIsometry(uj->parent_to_joint_origin_transform);
     j.axis_J << uj->axis.x, uj->axis.y, uj->axis.z;
-    if (!j.X_PJ.matrix().allFinite()) throw LoadError(where, "joint '" + name + "': <origin> is not finite");
+    CheckOrigin(j.X_PJ, "joint '" + name + "': <origin>", where);
     if (!j.axis_J.allFinite()) throw LoadError(where, "joint '" + name + "': <axis> is not finite");
     if (j.is_movable() && j.axis_J.norm() < 1e-12) throw LoadError(where, "joint '" + name + "' has a zero axis");
     j.lower = -std::numeric_limits<double>::infinity();
@@ -234,10 +253,13 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
         j.lower = uj->limits->lower;
         j.upper = uj->limits->upper;
         if (!(j.lower <= j.upper))
-          throw LoadError(where, "joint '" + name + "': lower limit " + std::to_string(j.lower) + " above upper limit " + std::to_string(j.upper));
+          throw LoadError(where, "joint '" + name + "': lower limit " + NumberText(j.lower) + " above upper limit " + NumberText(j.upper));
+        if (j.type == JointType::kPrismatic && !(std::abs(j.lower) <= kMaxModelLength_m && std::abs(j.upper) <= kMaxModelLength_m))
+          throw LoadError(where, "joint '" + name + "': prismatic limits " + NumberText(j.lower) + " .. " + NumberText(j.upper) +
+                                     " m reach beyond the " + NumberText(kMaxModelLength_m) + " m a model may span");
       }
       if (!(uj->limits->velocity >= 0))
-        throw LoadError(where, "joint '" + name + "': velocity limit " + std::to_string(uj->limits->velocity) +
+        throw LoadError(where, "joint '" + name + "': velocity limit " + NumberText(uj->limits->velocity) +
                                    " must be ≥ 0 (0: none given)");
       if (uj->limits->velocity > 0) j.max_velocity = uj->limits->velocity;
     }
@@ -293,8 +315,7 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
       const std::string link_where = ElementWhere(doc, path, "link", name);
       for (const auto& [g, origin] : geoms) {
         GeometrySource source;
-        if (!ToIsometry(origin).matrix().allFinite())
-          throw LoadError(link_where, "link '" + name + "': a geometry <origin> is not finite");
+        CheckOrigin(ToIsometry(origin), "link '" + name + "': a geometry <origin>", link_where);
         const TriangleMesh part = GeometryMesh(*g, path, &resolver, &source, name, link_where);
         source.triangles = part.num_triangles();
         link.collision_mesh.Append(part, ToIsometry(origin));

@@ -24,7 +24,7 @@ ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_
   } else if (ext == ".bt" || ext == ".ot") {
     auto tree = LoadOctoMap(path);
     const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
-    object.points = OccupiedVoxelCentres(*tree, everywhere, false);
+    object.points = OccupiedVoxelCentres(*tree, everywhere, false, path);
     if (object.points.empty()) throw LoadError(path, "the map has no occupied cells");
     object.octree = tree;
     // A return lies inside its occupied voxel: within the half-diagonal of the centre.

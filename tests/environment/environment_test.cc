@@ -14,6 +14,7 @@
 #include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/model/surface_sampler.h"
 #include "craneguard/model/urdf_loader.h"
+#include "error_of.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -297,6 +298,37 @@ TEST(LoadOctoMap, BadFilesNameTheFile) {
   } catch (const LoadError& e) {
     EXPECT_THAT(e.what(), HasSubstr("cut.bt"));
   }
+}
+
+// A .bt file whose root has eight leaf children: each child is an eighth of OctoMap's whole key
+// space (32768³ cells). Bits per child: 01 free, 10 occupied (OctoMap's binary format).
+std::string WholeKeySpaceMap(const std::string& path, const char* res, unsigned char children) {
+  std::ofstream(path, std::ios::binary) << "# Octomap OcTree binary file\nid OcTree\nsize 9\nres " << res << "\ndata\n"
+                                        << children << children;
+  return path;
+}
+
+std::string ErrorOfLoad(const std::string& path, const EnvironmentOptions& options) {
+  return test::ErrorOf([&] { LoadEnvironment(path, options); });
+}
+
+TEST(LoadOctoMap, AMapReachingTheKeySpaceEdgeOrTooLargeToExpandIsAnErrorNotACrashOrAHang) {
+  const std::string dir = test::TempDir("huge_octomaps");
+  EnvironmentOptions options;
+  // All free, to the key space's edge: OctoMap's bounding-box iterator crashed on it (SIGSEGV).
+  const std::string free_map = WholeKeySpaceMap(dir + "/free.bt", "0.1", 0x55);
+  const auto tree = LoadOctoMap(free_map);
+  const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
+  EXPECT_TRUE(OccupiedVoxelCentres(*tree, everywhere, false).empty());
+  EXPECT_THAT(ErrorOfLoad(free_map, options), HasSubstr("no occupied"));
+  // All occupied: 2.8e14 cells at full resolution, which expanded would hang and exhaust memory.
+  const std::string full_map = WholeKeySpaceMap(dir + "/full.bt", "0.1", 0xaa);
+  EXPECT_THAT(ErrorOfLoad(full_map, options), AllOf(HasSubstr("full.bt"), HasSubstr("more than 100000000 cells")));
+  // The same map cropped to a small area gives exactly that area's cells, quickly.
+  const Aabb small{Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(0.999, 0.499, 0.299)};
+  EXPECT_EQ(OccupiedVoxelCentres(*LoadOctoMap(full_map), small, false).size(), 10u * 5u * 3u);
+  // A resolution no crane map has.
+  EXPECT_THAT(ErrorOfLoad(WholeKeySpaceMap(dir + "/fine.bt", "1e-30", 0xaa), options), AllOf(HasSubstr("fine.bt"), HasSubstr("resolution 1e-30")));
 }
 
 }  // namespace

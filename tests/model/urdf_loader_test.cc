@@ -176,7 +176,10 @@ TEST(LoadUrdf, InvalidGeometryValuesAreErrorsNamingTheLink) {
                         Case{"box", R"(<box size="1 0 1"/>)", "box size y"},
                         Case{"cylinder", R"(<cylinder radius="0.1" length="-2"/>)", "cylinder length"},
                         Case{"scale", R"(<mesh filename="cube.obj" scale="nan 1 1"/>)", "geometry is invalid"},
-                        Case{"scale0", R"(<mesh filename="cube.obj" scale="1 0 1"/>)", "mesh scale"}}) {
+                        Case{"scale0", R"(<mesh filename="cube.obj" scale="1 0 1"/>)", "mesh scale"},
+                        // Lengths no crane has: a unit mistake, and more than a float cloud keeps.
+                        Case{"sphere_huge", R"(<sphere radius="1e39"/>)", "at most 1000"},
+                        Case{"scale_huge", R"(<mesh filename="cube.obj" scale="1e6 1 1"/>)", "check the scale"}}) {
     const std::string path = WriteUrdf(dir, std::string(c.name) + ".urdf",
                                        std::string("  <link name=\"arm\">\n    <collision><geometry>") + c.geometry +
                                            "</geometry></collision></link>\n");
@@ -193,6 +196,24 @@ TEST(LoadUrdf, InvalidGeometryValuesAreErrorsNamingTheLink) {
   <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="nan 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
 )");
   EXPECT_THAT(LoadErrorMessage(axis), AllOf(HasSubstr("axis.urdf"), HasSubstr("axis element for joint [j]"), HasSubstr("nan")));
+}
+
+TEST(LoadUrdf, LengthsBeyondAnyCraneAreErrorsNamingTheJointOrLink) {
+  const std::string dir = test::TempDir("urdf_lengths");
+  const std::string far_joint = WriteUrdf(dir, "far_joint.urdf", R"(
+  <link name="a"/><link name="b"/>
+  <joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1e300 0 0"/></joint>
+)");
+  EXPECT_THAT(LoadErrorMessage(far_joint), AllOf(HasSubstr("far_joint.urdf"), HasSubstr("joint 'j'"), HasSubstr("beyond the 1000")));
+  const std::string far_geometry = WriteUrdf(dir, "far_geometry.urdf", R"(
+  <link name="a"><collision><origin xyz="0 0 -5000"/><geometry><sphere radius="0.1"/></geometry></collision></link>
+)");
+  EXPECT_THAT(LoadErrorMessage(far_geometry), AllOf(HasSubstr("far_geometry.urdf:4"), HasSubstr("link 'a'"), HasSubstr("5000")));
+  const std::string long_stroke = WriteUrdf(dir, "long_stroke.urdf", R"(
+  <link name="a"/><link name="b"/>
+  <joint name="ext" type="prismatic"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/><limit lower="0" upper="1e9" effort="1" velocity="1"/></joint>
+)");
+  EXPECT_THAT(LoadErrorMessage(long_stroke), AllOf(HasSubstr("long_stroke.urdf"), HasSubstr("joint 'ext'"), HasSubstr("prismatic limits")));
 }
 
 TEST(LoadUrdf, SpecialFilesAreRefused) {

@@ -37,13 +37,21 @@ std::shared_ptr<octomap::OcTree> OctoMapFromPoints(const PointCloud& cloud, doub
 /// Writes .bt (binary: occupied/free only) or .ot (full, with probabilities), by extension.
 /// @throws LoadError naming the file.
 void SaveOctoMap(const octomap::OcTree& tree, const std::string& path);
-/// Reads .bt or .ot. @throws LoadError naming the file when missing, malformed or not an OcTree.
+/// The resolutions a map file may have, in meters.
+inline constexpr double kMinOctoMapResolution_m = 0.001;
+inline constexpr double kMaxOctoMapResolution_m = 10.0;
+
+/// Reads .bt or .ot. @throws LoadError naming the file when missing, malformed, not an OcTree or
+/// with a resolution outside kMinOctoMapResolution_m .. kMaxOctoMapResolution_m.
 std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path);
 
 /// Centres of the occupied leaf voxels inside `area` (at full resolution). With
 /// `conservative_unknown`, also the unknown voxels inside `area` that border a free voxel: the
 /// surface of the space the scanner never saw, which a cautious controller must treat as solid.
-PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown);
+/// Only the cells inside `area` are expanded from a pruned leaf.
+/// @throws LoadError naming `source` when more than kMaxCloudPoints cells would come out.
+PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown,
+                                const std::string& source = "the OctoMap");
 
 /// What a cell of the map is at a point.
 enum class CellState { kUnknown, kFree, kOccupied };

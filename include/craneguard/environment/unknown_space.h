@@ -41,8 +41,10 @@ struct UnknownSpaceReport {
 
 /// Centres of the unknown frontier cells inside `area` that the mode counts as occupied. Without
 /// sensor origins (a map from a file) every frontier cell counts as shadow.
+/// @throws LoadError naming `source` when the frontier inside the area has more than
+///         kMaxCloudPoints cells.
 PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, const std::vector<Eigen::Vector3d>& origins_W,
-                               UnknownSpace mode, UnknownSpaceReport* report = nullptr);
+                               UnknownSpace mode, UnknownSpaceReport* report = nullptr, const std::string& source = "the OctoMap");
 
 /// A few representative sensor origins (at least `spacing` m apart) of many scan lines.
 std::vector<Eigen::Vector3d> DistinctOrigins(const std::vector<Eigen::Vector3d>& origins_W, double spacing = 0.5);

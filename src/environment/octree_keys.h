@@ -1,0 +1,55 @@
+#pragma once
+// OctoMap key arithmetic shared by the voxel-centre and unknown-space extraction: boxes of
+// finest-level keys, clamping to what a map can address, and the unknown frontier of its free
+// leaves. Everything here is bounded by the area asked for, not by how coarse a map's pruned
+// leaves are (a hostile file's root leaf stands for 2^48 cells), and counts before it expands.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <set>
+#include <string>
+#include <tuple>
+
+#include <octomap/OcTree.h>
+
+#include "craneguard/geometry/box.h"
+
+namespace craneguard::internal {
+
+/// A box of finest-level keys, inclusive, in 64-bit so that one past the key range (-1, 65536)
+/// is representable and simply falls outside.
+struct KeyBox {
+  std::array<int64_t, 3> lo{}, hi{};
+  /// Cells in the box (≤ 2^48: no overflow); 0 when empty.
+  int64_t Count() const;
+  KeyBox Intersection(const KeyBox& other) const;
+};
+
+struct KeyLess {
+  bool operator()(const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) const {
+    return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
+  }
+};
+using KeySet = std::set<octomap::OcTreeKey, KeyLess>;
+
+/// The part of the map's leaves a query over `area` visits, as metric bounds for OctoMap's
+/// bounding-box iterator and as keys; nullopt when nothing of the map is in the area. The
+/// metric box stays inside the key space: OctoMap's iterator, given a corner outside it, starts
+/// with no tree and is dereferenced (a map whose leaves reach the key space's edge).
+struct MapWindow {
+  octomap::point3d lo, hi;
+  KeyBox keys;  ///< cells whose centres may lie in the area (one cell of slack each side)
+};
+std::optional<MapWindow> WindowOf(const octomap::OcTree& tree, const Aabb& area);
+
+/// The finest-level keys a leaf covers.
+KeyBox LeafKeys(const octomap::OcTree& tree, const octomap::OcTree::leaf_bbx_iterator& it);
+
+octomap::OcTreeKey MakeKey(int64_t x, int64_t y, int64_t z);
+
+/// The unknown cells inside the window that share a face with a free leaf: the frontier of what
+/// the scanner saw. `budget` cells at most, else LoadError naming `source`.
+KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source);
+
+}  // namespace craneguard::internal
