@@ -3,7 +3,7 @@
 string(REPLACE "|" ";" seeds "${SEEDS}")
 foreach(s IN LISTS seeds)
   if(IS_DIRECTORY "${s}")
-    file(GLOB files "${s}/*.ply" "${s}/*.pcd" "${s}/*.urdf" "${s}/*.yaml")
+    file(GLOB files "${s}/*.ply" "${s}/*.pcd" "${s}/*.urdf" "${s}/*.yaml" "${s}/*.bt" "${s}/*.ot")
   elseif(EXISTS "${s}")
     set(files "${s}")
   else()

@@ -11,6 +11,8 @@ namespace craneguard::internal {
 std::uintmax_t CheckInputFile(const std::string& path, std::uintmax_t max_bytes, const char* kind) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw LoadError(path, std::string("cannot look it up (expected ") + kind + "): " + ec.message());
   if (!std::filesystem::exists(status)) throw LoadError(path, std::string("no such file (expected ") + kind + ")");
   if (std::filesystem::is_directory(status)) throw LoadError(path, std::string("is a folder, expected ") + kind);
   if (!std::filesystem::is_regular_file(status)) throw LoadError(path, std::string("not a regular file, expected ") + kind);
@@ -21,6 +23,16 @@ std::uintmax_t CheckInputFile(const std::string& path, std::uintmax_t max_bytes,
                               " may have");
   RecordInput(path);
   return size;
+}
+
+bool PathExists(const std::string& path) noexcept {
+  std::error_code ec;
+  return std::filesystem::exists(path, ec) && !ec;
+}
+
+bool IsFolder(const std::string& path) noexcept {
+  std::error_code ec;
+  return std::filesystem::is_directory(path, ec) && !ec;
 }
 
 }  // namespace craneguard::internal

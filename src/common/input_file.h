@@ -18,4 +18,12 @@ inline constexpr std::uintmax_t kMaxOctoMapBytes = std::uintmax_t{4} << 30; ///<
 /// command (see TrackInputs). Returns its size in bytes.
 std::uintmax_t CheckInputFile(const std::string& path, std::uintmax_t max_bytes, const char* kind);
 
+/// Whether something exists at `path`; false, never an exception, when it cannot be looked up
+/// (a name too long, a folder without permission): std::filesystem::exists throws there, and
+/// every path a reader checks came from a file or a command line.
+bool PathExists(const std::string& path) noexcept;
+
+/// Whether `path` is a folder; false when it cannot be looked up.
+bool IsFolder(const std::string& path) noexcept;
+
 }  // namespace craneguard::internal

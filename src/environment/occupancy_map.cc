@@ -156,17 +156,18 @@ CellState CellAt(const octomap::OcTree& tree, const Eigen::Vector3d& p_W) {
 }
 
 PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown,
-                                const std::string& source) {
+                                const std::string& source, std::size_t max_cells) {
   const std::optional<internal::MapWindow> window = internal::WindowOf(tree, area);
   if (!window) return {};
+  if (max_cells == 0 || max_cells > kMaxCloudPoints) max_cells = kMaxCloudPoints;
   // A pruned occupied leaf stands for span³ cells (2^45 in a file that says so): count the cells
   // inside the area first, so a map too large to expand is an error, not a hang.
-  const auto budget = static_cast<int64_t>(kMaxCloudPoints);
+  const auto budget = static_cast<int64_t>(max_cells);
   int64_t cells = 0;
   for (auto it = tree.begin_leafs_bbx(window->lo, window->hi), end = tree.end_leafs_bbx(); it != end; ++it) {
     if (tree.isNodeOccupied(*it)) cells += internal::LeafKeys(tree, it).Intersection(window->keys).Count();
     if (cells > budget)
-      throw LoadError(source, "its occupied voxels inside the area expand to more than " + std::to_string(kMaxCloudPoints) +
+      throw LoadError(source, "its occupied voxels inside the area expand to more than " + std::to_string(max_cells) +
                                   " cells at its resolution of " + internal::NumberText(tree.getResolution()) +
                                   " m (crop the area or coarsen the map)");
   }

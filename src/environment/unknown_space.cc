@@ -5,6 +5,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
+#include "common/number_text.h"
 #include "environment/octree_keys.h"
 
 namespace craneguard {
@@ -36,7 +37,8 @@ std::vector<Eigen::Vector3d> DistinctOrigins(const std::vector<Eigen::Vector3d>&
 }
 
 PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, const std::vector<Eigen::Vector3d>& origins_W,
-                               UnknownSpace mode, UnknownSpaceReport* report, const std::string& source) {
+                               UnknownSpace mode, UnknownSpaceReport* report, const std::string& source, std::size_t max_cells,
+                               std::size_t max_ray_cells) {
   UnknownSpaceReport local;
   UnknownSpaceReport& r = report ? *report : local;
   r = UnknownSpaceReport{};
@@ -44,13 +46,29 @@ PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, co
   if (mode == UnknownSpace::kOff) return cloud;
   const std::optional<internal::MapWindow> window = internal::WindowOf(tree, area);
   if (!window) return cloud;
-  internal::KeySet frontier = internal::FrontierKeys(tree, *window, static_cast<int64_t>(kMaxCloudPoints), source);
+  if (max_cells == 0 || max_cells > kMaxCloudPoints) max_cells = kMaxCloudPoints;
+  internal::KeySet frontier = internal::FrontierKeys(tree, *window, static_cast<int64_t>(max_cells), source);
   // The working area's boundary is no frontier: only cells inside it count.
   for (auto k = frontier.begin(); k != frontier.end();) {
     const octomap::point3d c = tree.keyToCoord(*k);
     k = area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z())) ? std::next(k) : frontier.erase(k);
   }
   r.frontier_cells = frontier.size();
+  // Each frontier cell casts a ray to each sensor origin: bound the cells they cross before
+  // casting (a fine map over a wide area is minutes of work, which must be an error, not a hang).
+  if (mode == UnknownSpace::kShadow && !origins_W.empty()) {
+    const double res = tree.getResolution();
+    double ray_cells = 0;
+    for (const auto& k : frontier) {
+      const octomap::point3d c = tree.keyToCoord(k);
+      for (const Eigen::Vector3d& o : origins_W) ray_cells += (Eigen::Vector3d(c.x(), c.y(), c.z()) - o).norm() / res + 1;
+    }
+    if (ray_cells > static_cast<double>(max_ray_cells))
+      throw LoadError(source, "the shadow test would cast rays through " + internal::NumberText(ray_cells) + " cells, more than " +
+                                  std::to_string(max_ray_cells) + " (" + std::to_string(frontier.size()) + " frontier cells, " +
+                                  std::to_string(origins_W.size()) + " sensor origins, resolution " + internal::NumberText(res) +
+                                  " m; crop the area or coarsen the map)");
+  }
   std::vector<float> xyz;
   octomap::KeyRay ray;
   for (const auto& k : frontier) {

@@ -587,7 +587,7 @@ PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report, cons
   else if (ext == ".ply") cloud = internal::ParsePly(ReadAll(path), path, report);
   else if (ext == ".pcd") cloud = internal::ParsePcd(ReadAll(path), path, report);
   else if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts") cloud = ParseXyzFile(path, report);
-  else if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
+  else if (!internal::PathExists(path)) throw LoadError(path, "no such file");
   else
     throw LoadError(path, "unknown point cloud extension '" + ext +
                               "' (expected .ply, .pcd, .xyz, .txt, .csv, .pts, .3d (3DTK) or .dat (OctoMap scan graph))");

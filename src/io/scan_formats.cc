@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
 #include "io/local_origin.h"
@@ -33,8 +34,8 @@ bool ParseDouble(const std::string& word, double* v) {
 }
 
 std::ifstream OpenText(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw LoadError(path, "no such file");
-  if (std::filesystem::is_directory(path)) throw LoadError(path, "is a directory, expected a scan file");
+  if (!internal::PathExists(path)) throw LoadError(path, "no such file");
+  if (internal::IsFolder(path)) throw LoadError(path, "is a directory, expected a scan file");
   std::ifstream in(path);
   if (!in) throw LoadError(path, "cannot open for reading");
   return in;
@@ -113,7 +114,7 @@ PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport*
   CheckUnit(path, unit_m);
   std::ifstream in = OpenText(path);
   const std::string pose_path = std::filesystem::path(path).replace_extension(".pose").string();
-  const bool has_pose = std::filesystem::exists(pose_path);
+  const bool has_pose = internal::PathExists(pose_path);
   const Eigen::Affine3d X_global_scan = has_pose ? Read3dtkPose(pose_path) : Eigen::Affine3d::Identity();
   // p_W = unit · M · (R p + t), composed once.
   const Eigen::Affine3d X_W_scan = Eigen::Scaling(unit_m) * Eigen::Affine3d(kW_From3dtk) * X_global_scan;

@@ -282,7 +282,7 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
           resolved = resolver.Resolve(m.filename, path);
         } catch (const LoadError&) {
         }
-        if ((resolved.empty() || !std::filesystem::exists(resolved)) && !ul->collision_array.empty())
+        if ((resolved.empty() || !internal::PathExists(resolved)) && !ul->collision_array.empty())
           warnings.push_back("link '" + name + "': visual mesh '" + m.filename + "' not found; collision geometry is used");
       }
       // urdfdom drops a <collision> or <visual> whose geometry it cannot read (a NaN scale, a

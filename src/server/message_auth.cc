@@ -11,6 +11,7 @@
 
 #include <sodium.h>
 
+#include "common/input_file.h"
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 #include "craneguard/server/protocol.h"
@@ -81,7 +82,7 @@ ClientKey MakeClientKey(uint32_t id, const uint8_t* key, std::size_t size) {
 void WriteNewKeyFile(const std::string& path, uint32_t id) {
   InitSodium();
   if (id == 0) throw LoadError(path, "the client id must be ≥ 1");
-  if (std::filesystem::exists(path)) throw LoadError(path, "exists already: a key is not overwritten");
+  if (internal::PathExists(path)) throw LoadError(path, "exists already: a key is not overwritten");
   std::array<uint8_t, kKeySize> key{};
   randombytes_buf(key.data(), key.size());
   std::string text = "# craneguard client key: keep it secret (mode 0600); the server's config names this file.\nclient_id: " +

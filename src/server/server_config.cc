@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "common/input_file.h"
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 
@@ -20,7 +21,7 @@ ServerConfig ServerConfig::Load(const std::string& path) {
   c.port = s.Int("port", c.port);
   if (c.port < 0 || c.port > 65535) throw LoadError(s.Where("port"), "must be in [0, 65535]");
   const std::string scenario = s.ResolvePath(s.String("scenario"));
-  if (!std::filesystem::exists(scenario)) throw LoadError(s.Where("scenario"), "no such file " + scenario);
+  if (!internal::PathExists(scenario)) throw LoadError(s.Where("scenario"), "no such file " + scenario);
   c.scenario = Scenario::Load(scenario);
   const int max_points = s.Int("max_update_points", static_cast<int>(c.max_update_points));
   if (max_points < 1 || max_points > 10000000) throw LoadError(s.Where("max_update_points"), "must be in [1, 10000000]");

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/input_file.h"
 #include "craneguard/client/remote_world.h"
 
 #include "common/yaml_reader.h"
@@ -27,9 +28,9 @@ Scenario Scenario::Load(const std::string& path) {
   s.file = path;
   s.name = r.String("name", std::filesystem::path(path).stem().string());
   s.model = r.ResolvePath(r.String("model"));
-  if (!std::filesystem::exists(s.model)) throw LoadError(r.Where("model"), "no such file " + s.model);
+  if (!internal::PathExists(s.model)) throw LoadError(r.Where("model"), "no such file " + s.model);
   s.scene = r.ResolvePath(r.String("scene"));
-  if (!std::filesystem::exists(s.scene)) throw LoadError(r.Where("scene"), "no such file " + s.scene);
+  if (!internal::PathExists(s.scene)) throw LoadError(r.Where("scene"), "no such file " + s.scene);
   if (r.Has("environment")) {
     const auto e = r.Child("environment");
     e.CheckKeys({"file", "cloud", "conservative_unknown", "unknown_space", "range_noise"});

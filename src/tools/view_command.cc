@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "common/input_file.h"
 #include "commands.h"
 #include "craneguard/common/error.h"
 #include "viewer_page.h"
@@ -26,9 +27,9 @@ struct ViewArgs {
 };
 
 void Run(const ViewArgs& args) {
-  if (!fs::is_directory(args.dir)) throw LoadError(args.dir, "not a folder (expected a run folder from `craneguard simulate -o`)");
+  if (!internal::IsFolder(args.dir)) throw LoadError(args.dir, "not a folder (expected a run folder from `craneguard simulate -o`)");
   const std::string page = (fs::absolute(args.dir) / "viewer.html").lexically_normal().string();
-  if (args.rebuild || args.max_frames > 0 || !fs::exists(page)) {
+  if (args.rebuild || args.max_frames > 0 || !internal::PathExists(page)) {
     ViewerOptions options = ViewerOptionsFromEnvironment();
     if (args.max_frames > 0) options.max_frames = args.max_frames;
     WriteViewerPage(args.dir, options);

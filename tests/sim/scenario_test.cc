@@ -150,6 +150,10 @@ TEST(Scenario, BadFilesNameTheKey) {
                         Case{good + "  goals: [{tcp: [1, 2, 3], time_limit: -1}]\n", "time_limit"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\n  speed: 3\n", "scenario.speed"},
                         Case{"scenario:\n  model: nowhere.urdf\n", "scenario.model"},
+                        // A name the file system cannot look up (std::filesystem::exists threw here).
+                        Case{"scenario:\n  model: " + std::string(5000, 'x') + ".urdf\n", "scenario.model"},
+                        Case{"scenario:\n  model: " + test::CraneUrdf() + "\n  scene: " + std::string(300, 'd') + "/" +
+                                 std::string(300, 'e') + ".yaml\n", "scenario.scene"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\ncontroller: {mu: -2}\n", "controller.mu"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuators: {time_constant: 0}\n", "actuators.time_constant"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\ndistance: {backend: eobb, margin: -1}\n", "distance.margin"},

@@ -49,9 +49,10 @@ std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path);
 /// `conservative_unknown`, also the unknown voxels inside `area` that border a free voxel: the
 /// surface of the space the scanner never saw, which a cautious controller must treat as solid.
 /// Only the cells inside `area` are expanded from a pruned leaf.
-/// @throws LoadError naming `source` when more than kMaxCloudPoints cells would come out.
+/// @throws LoadError naming `source` when more than `max_cells` (default kMaxCloudPoints) cells
+///         would come out; they are counted before any is expanded.
 PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, bool conservative_unknown,
-                                const std::string& source = "the OctoMap");
+                                const std::string& source = "the OctoMap", std::size_t max_cells = 0);
 
 /// What a cell of the map is at a point.
 enum class CellState { kUnknown, kFree, kOccupied };

@@ -41,10 +41,16 @@ struct UnknownSpaceReport {
 
 /// Centres of the unknown frontier cells inside `area` that the mode counts as occupied. Without
 /// sensor origins (a map from a file) every frontier cell counts as shadow.
+/// The cells the shadow test's rays may cross in all, by default: seconds of work (a crane's
+/// scene at 0.05 m needs a few million).
+inline constexpr std::size_t kMaxShadowRayCells = 200'000'000;
+
 /// @throws LoadError naming `source` when the frontier inside the area has more than
-///         kMaxCloudPoints cells.
+///         `max_cells` (default kMaxCloudPoints) cells, or its rays to the sensor origins would
+///         cross more than `max_ray_cells`; both are counted before any work is done.
 PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, const std::vector<Eigen::Vector3d>& origins_W,
-                               UnknownSpace mode, UnknownSpaceReport* report = nullptr, const std::string& source = "the OctoMap");
+                               UnknownSpace mode, UnknownSpaceReport* report = nullptr, const std::string& source = "the OctoMap",
+                               std::size_t max_cells = 0, std::size_t max_ray_cells = kMaxShadowRayCells);
 
 /// A few representative sensor origins (at least `spacing` m apart) of many scan lines.
 std::vector<Eigen::Vector3d> DistinctOrigins(const std::vector<Eigen::Vector3d>& origins_W, double spacing = 0.5);
