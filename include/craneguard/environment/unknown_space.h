@@ -41,8 +41,9 @@ struct UnknownSpaceReport {
 
 /// Centres of the unknown frontier cells inside `area` that the mode counts as occupied. Without
 /// sensor origins (a map from a file) every frontier cell counts as shadow.
-/// The cells the shadow test's rays may cross in all, by default: seconds of work (a crane's
-/// scene at 0.05 m needs a few million).
+/// The cells the shadow test's rays may cross in all, by default: seconds of work, and far more
+/// than a crane's scene needs (each frontier cell's ray is its distance to the scanner over the
+/// resolution: ~100 cells at 0.05 m).
 inline constexpr std::size_t kMaxShadowRayCells = 200'000'000;
 
 /// @throws LoadError naming `source` when the frontier inside the area has more than
