@@ -73,7 +73,7 @@ static int InProcess(const char* scenario) {
   return 0;
 }
 
-static int OverUdp(const char* scenario, const char* host, int port, const char* key_file) {
+static int OverUdp(const char* scenario, const char* host, int port, const char* key_file, double timeout_s) {
   cg_world* world = NULL;
   cg_client* client = NULL;
   cg_server_status status;
@@ -82,7 +82,7 @@ static int OverUdp(const char* scenario, const char* host, int port, const char*
   int n, i;
   cg_result r;
   /* The start configuration comes from the in-process model; the distances from the server. */
-  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, 0.1, key_file, &client) != CG_OK) {
+  if (cg_world_create(scenario, &world) != CG_OK || cg_client_create(host, port, timeout_s, key_file, &client) != CG_OK) {
     fprintf(stderr, "c_api_example: %s\n", cg_last_error());
     cg_world_destroy(world);
     return 1;
@@ -111,11 +111,12 @@ static int OverUdp(const char* scenario, const char* host, int port, const char*
 }
 
 int main(int argc, char** argv) {
-  if (argc != 2 && argc != 5) {
-    fprintf(stderr, "usage: %s SCENARIO.yaml [HOST PORT KEY_FILE]\n", argv[0]);
+  /* TIMEOUT_S: how long a query waits for its report (default 0.1 s, ten control cycles). */
+  if (argc != 2 && argc != 5 && argc != 6) {
+    fprintf(stderr, "usage: %s SCENARIO.yaml [HOST PORT KEY_FILE [TIMEOUT_S]]\n", argv[0]);
     return 2;
   }
   if (InProcess(argv[1]) != 0) return 1;
-  if (argc == 5) return OverUdp(argv[1], argv[2], atoi(argv[3]), argv[4]);
+  if (argc >= 5) return OverUdp(argv[1], argv[2], atoi(argv[3]), argv[4], argc == 6 ? atof(argv[5]) : 0.1);
   return 0;
 }

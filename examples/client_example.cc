@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <cstdlib>
 #include <memory>
 #include <thread>
 
@@ -20,20 +21,22 @@
 
 int main(int argc, char** argv) {
   using namespace craneguard;
-  if (argc != 2 && argc != 4 && argc != 5) {
-    std::fprintf(stderr, "usage: %s HOST:PORT [CRANE_KEY SCANNER_KEY [URDF]]\n", argv[0]);
+  // TIMEOUT_S overrides both clients' timeouts (a test against a sanitized, slower server).
+  if (argc != 2 && argc != 4 && argc != 5 && argc != 6) {
+    std::fprintf(stderr, "usage: %s HOST:PORT [CRANE_KEY SCANNER_KEY [URDF [TIMEOUT_S]]]\n", argv[0]);
     return 2;
   }
+  const double timeout_override_s = argc == 6 ? std::atof(argv[5]) : 0.0;
   try {
     ClientOptions options = ParseServerAddress(argv[1]);
-    options.timeout = 0.005;  // half a control period: late is as bad as lost
+    options.timeout = timeout_override_s > 0 ? timeout_override_s : 0.005;  // half a control period: late is as bad as lost
     options.key = LoadKeyFile(argc >= 4 ? argv[2] : CRANEGUARD_SOURCE_DIR "/configs/demo_keys/crane.key");
     ServerClient client(options);
     ClientOptions scanner_options = options;
-    scanner_options.timeout = 0.2;
+    scanner_options.timeout = timeout_override_s > 0 ? timeout_override_s : 0.2;
     scanner_options.key = LoadKeyFile(argc >= 4 ? argv[3] : CRANEGUARD_SOURCE_DIR "/configs/demo_keys/scanner.key");
     ServerClient scanner(scanner_options);
-    const RobotModel model = LoadUrdf(argc == 5 ? argv[4] : CRANEGUARD_SOURCE_DIR "/models/hiab_xs033/crane.urdf");
+    const RobotModel model = LoadUrdf(argc >= 5 ? argv[4] : CRANEGUARD_SOURCE_DIR "/models/hiab_xs033/crane.urdf");
     RemoteWorld world(model, &client);  // asks the server for its pairs
     std::printf("server %s: backend %s, monitor %s, %zu pairs\n", argv[1], world.backend_name().c_str(),
                 world.monitor_name().empty() ? "off" : world.monitor_name().c_str(), world.pairs().size());

@@ -1,5 +1,13 @@
 include(GoogleTest)
 
+# A test's time limit: ThreadSanitizer runs our code 5-15x slower (a CollisionService test builds
+# the paper's environment in ~50 s under it, ~5 s without), so its build gets three times as long.
+if(CRANEGUARD_SANITIZE_THREAD)
+  set(craneguard_test_timeout 900)
+else()
+  set(craneguard_test_timeout 300)
+endif()
+
 # One test program per source file; each sees the source tree and the CLI's path.
 function(craneguard_test name)
   add_executable(${name} ${ARGN})
@@ -8,7 +16,7 @@ function(craneguard_test name)
   target_compile_definitions(${name} PRIVATE
     CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CRANEGUARD_CLI="$<TARGET_FILE:craneguard_cli>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${craneguard_test_timeout})
 endfunction()
 
 craneguard_test(triangle_mesh_test geometry/triangle_mesh_test.cc)
@@ -52,7 +60,12 @@ add_test(NAME c_api_example.in_process COMMAND c_api_example ${PROJECT_SOURCE_DI
 set_tests_properties(c_api_example.in_process PROPERTIES PASS_REGULAR_EXPRESSION "t = [0-9.]+ s: nearest pair (inf|0\\.[0-9]+) m \\(certified clearance >= 0\\.[0-9]+ m\\) over the last second, status ok.*NaN joint: cg_world_update: a joint position is not finite" TIMEOUT 120)
 add_test(NAME examples.against_server COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/run_examples_against_server.sh
   $<TARGET_FILE:craneguard_cli> $<TARGET_FILE:c_api_example> $<TARGET_FILE:client_example> ${PROJECT_SOURCE_DIR})
-set_tests_properties(examples.against_server PROPERTIES TIMEOUT 600)
+# Under TSan the server's start, the C example's in-process run and 200 client cycles take ~500 s.
+if(CRANEGUARD_SANITIZE_THREAD)
+  set_tests_properties(examples.against_server PROPERTIES TIMEOUT 1200)
+else()
+  set_tests_properties(examples.against_server PROPERTIES TIMEOUT 600)
+endif()
 craneguard_test(scan_formats_test io/scan_formats_test.cc)
 craneguard_test(georeferenced_test environment/georeferenced_test.cc)
 add_dependencies(georeferenced_test craneguard_backend_eobb craneguard_backend_brute)

@@ -20,6 +20,12 @@
 namespace craneguard {
 namespace {
 
+#if defined(__SANITIZE_THREAD__)
+constexpr bool kThreadSanitized = true;
+#else
+constexpr bool kThreadSanitized = false;
+#endif
+
 TEST(NoAllocation, CounterSeesAnAllocation) {
   const std::size_t before = test::AllocationCount();
   auto* p = new std::vector<int>(100);
@@ -137,7 +143,7 @@ TEST(NoAllocation, ServerCycleAndRemoteControllerCycle) {
   auto serving = std::make_unique<test::ServingThread>(&server);
   ClientOptions o;
   o.port = server.port();
-  o.timeout = 1.0;
+  o.timeout = kThreadSanitized ? 60.0 : 1.0;  // a query takes ~0.1-1 s under TSan: no cycle may be lost to it
   o.key = config.clients.at(0).key;  // the crane: joint_sensor and controller
   ServerClient client(o);
   RemoteWorld remote(service.model(), &client);
@@ -158,6 +164,10 @@ TEST(NoAllocation, ServerCycleAndRemoteControllerCycle) {
     flagged += flags != 0;
     for (const auto& r : remote.results()) within += r.within_margin();
   }
+  const std::size_t after_cycles = test::AllocationCount();
+  // The service's Handle is for one thread: stop the serving thread before calling it here.
+  serving.reset();
+  const std::size_t before_rejects = test::AllocationCount();
   // A bad datagram is rejected (and logged) without allocating either; so are a forged one, a
   // replayed one, and one from an earlier server run (answered with a challenge).
   const uint8_t garbage[40] = {1, 2, 3};
@@ -178,8 +188,8 @@ TEST(NoAllocation, ServerCycleAndRemoteControllerCycle) {
   auth::Seal(o.key, datagram, n);
   EXPECT_GT(service.Handle(datagram, n, 1, SteadySeconds(), reply, sizeof reply), 0u);  // challenged
   const std::size_t after = test::AllocationCount();
-  serving.reset();
-  EXPECT_EQ(after, before);
+  EXPECT_EQ(after_cycles, before);
+  EXPECT_EQ(after, before_rejects);
   EXPECT_EQ(flagged, 0u);
   EXPECT_EQ(service.rejected(protocol::Reject::kBadMac), 1u);
   EXPECT_EQ(service.rejected(protocol::Reject::kReplayed), 1u);

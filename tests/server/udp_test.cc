@@ -49,6 +49,11 @@ constexpr bool kSanitized = true;  // every request several times slower
 #else
 constexpr bool kSanitized = false;
 #endif
+#if defined(__SANITIZE_THREAD__)
+constexpr bool kThreadSanitized = true;  // our code 5-15x slower: whole paper runs do not fit a test's time
+#else
+constexpr bool kThreadSanitized = false;
+#endif
 
 Eigen::VectorXd AtStart() {
   Eigen::VectorXd q(6);
@@ -84,6 +89,12 @@ TEST(UdpServer, PaperScenarioThroughTheServerAt100HzMatchesTheInProcessRun) {
   ServerConfig config = PaperConfig();
   ASSERT_TRUE(config.monitor.enabled);  // the shipped configuration, monitor included
   config.limits.query_deadline = 30.0;  // a busy test machine must not turn a slow cycle into a stop
+  // Under ThreadSanitizer (a query takes ~0.1-1 s there) the first second of the first goal: the
+  // same threads and messages, and the same bit-for-bit comparison, in a thirtieth of the cycles.
+  if (kThreadSanitized) {
+    config.scenario.goals.resize(1);
+    config.scenario.goals[0].time_limit = 1.0;
+  }
   LocalServer server(config);
 
   RunOptions in_process;
@@ -91,7 +102,7 @@ TEST(UdpServer, PaperScenarioThroughTheServerAt100HzMatchesTheInProcessRun) {
   RunOptions remote;
   remote.server = server.address();
   remote.server_key = test::SourcePath("configs/demo_keys/crane.key");
-  remote.server_timeout = 1.0;
+  remote.server_timeout = kThreadSanitized ? 60.0 : 1.0;  // a query takes ~0.1-1 s under TSan
   remote.realtime = true;  // 100 Hz on the wall clock, as a control unit would
   const auto t0 = std::chrono::steady_clock::now();
   const RunResult through = RunScenario(config.scenario, remote);
@@ -107,7 +118,8 @@ TEST(UdpServer, PaperScenarioThroughTheServerAt100HzMatchesTheInProcessRun) {
   ::testing::Test::RecordProperty("rate_hz", std::to_string(through.cycles / wall));
   ASSERT_EQ(through.goals.size(), local.goals.size());
   for (std::size_t g = 0; g < local.goals.size(); ++g) {
-    EXPECT_TRUE(through.goals[g].reached);
+    EXPECT_TRUE(kThreadSanitized || local.goals[g].reached);
+    EXPECT_EQ(through.goals[g].reached, local.goals[g].reached);
     EXPECT_EQ(through.goals[g].time_s, local.goals[g].time_s);
   }
   EXPECT_FALSE(through.collided);
@@ -119,7 +131,7 @@ TEST(UdpServer, PaperScenarioThroughTheServerAt100HzMatchesTheInProcessRun) {
     ASSERT_EQ(through.log[i].backend_min, local.log[i].backend_min) << "cycle " << i;
   }
   EXPECT_EQ(server.service().counter(Counter::kDisagreements), 0u);
-  EXPECT_GT(server.service().counter(Counter::kMonitorChecks), 26u * 100u);
+  EXPECT_GT(server.service().counter(Counter::kMonitorChecks), kThreadSanitized ? 26u * 2u : 26u * 100u);
 }
 
 TEST(UdpServer, HundredThousandRequestsWithoutALostReply) {
