@@ -136,10 +136,7 @@ class PointSink {
   void Reserve(std::size_t expected) { xyz_.reserve(3 * std::min(expected, kMaxCloudPoints)); }
   void Add(double x, double y, double z) {
     ++seen_;
-    if (!internal::IsMeasuredCoordinate(x) || !internal::IsMeasuredCoordinate(y) || !internal::IsMeasuredCoordinate(z)) {
-      ++dropped_;
-      return;
-    }
+    if (!internal::IsMeasuredPoint(x, y, z)) { ++dropped_; return; }
     xyz_.push_back(x);
     xyz_.push_back(y);
     xyz_.push_back(z);

@@ -20,6 +20,9 @@ inline constexpr double kMaxCoordinateMagnitude = 1e8;
 
 /// True when x is finite and within ±kMaxCoordinateMagnitude.
 inline bool IsMeasuredCoordinate(double x) { return x >= -kMaxCoordinateMagnitude && x <= kMaxCoordinateMagnitude; }
+inline bool IsMeasuredPoint(double x, double y, double z) {
+  return IsMeasuredCoordinate(x) && IsMeasuredCoordinate(y) && IsMeasuredCoordinate(z);
+}
 
 /// A float keeps 1 mm only within ±16 km (its step there is 2 mm), so a cloud reaching farther
 /// than this from its local origin, in meters, is refused rather than silently coarsened.

@@ -60,11 +60,7 @@ struct Collector {
   std::size_t seen = 0, dropped = 0;
   void Add(const Eigen::Vector3d& p_W) {
     ++seen;
-    if (!internal::IsMeasuredCoordinate(p_W.x()) || !internal::IsMeasuredCoordinate(p_W.y()) ||
-        !internal::IsMeasuredCoordinate(p_W.z())) {
-      ++dropped;
-      return;
-    }
+    if (!internal::IsMeasuredPoint(p_W.x(), p_W.y(), p_W.z())) { ++dropped; return; }
     xyz_W.insert(xyz_W.end(), {p_W.x(), p_W.y(), p_W.z()});
   }
   PointCloud Finish(const std::string& path, CloudReadReport* report, std::string format) {
