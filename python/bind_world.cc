@@ -115,6 +115,17 @@ Scenario ScenarioFromPython(const py::handle& scenario) {
   return Scenario::Load(py::str(scenario).cast<std::string>());
 }
 
+py::dict SmoothnessDict(const GoalSmoothness& g) {
+  py::dict d;
+  d["joint_speed_reversals"] = g.joint_speed_reversals;
+  d["joint_speed_reversals_total"] = g.total_joint_speed_reversals();
+  d["peak_joint_acceleration"] = g.peak_joint_acceleration;
+  d["path_ratio"] = g.path_ratio;
+  d["height_overshoot_m"] = g.height_overshoot;
+  d["approach_retreat_cycles"] = g.approach_retreat_cycles;
+  return d;
+}
+
 // The summary `craneguard simulate --json` prints (src/tools/run_output.cc), as a dict.
 py::dict Summary(const Scenario& s, const RunResult& run, bool avoidance) {
   py::dict j;
@@ -123,7 +134,7 @@ py::dict Summary(const Scenario& s, const RunResult& run, bool avoidance) {
   py::list goals;
   bool all = run.goals.size() == s.goals.size();
   for (const auto& g : run.goals) {
-    goals.append(py::dict(py::arg("reached") = g.reached, py::arg("time_s") = g.time_s));
+    goals.append(py::dict(py::arg("reached") = g.reached, py::arg("time_s") = g.time_s, py::arg("smoothness") = SmoothnessDict(g.smoothness)));
     all = all && g.reached;
   }
   for (std::size_t g = run.goals.size(); g < s.goals.size(); ++g) goals.append(py::dict(py::arg("reached") = false, py::arg("time_s") = py::none()));
@@ -132,6 +143,10 @@ py::dict Summary(const Scenario& s, const RunResult& run, bool avoidance) {
   j["collided"] = run.collided;
   j["judge_min_clearance_m"] = run.judge_min_clearance;
   j["path_length_m"] = run.path_length;
+  py::dict smoothness = SmoothnessDict(run.smoothness);
+  smoothness["peak_tcp_acceleration_m_s2"] = run.judge.peak_tcp_acceleration;
+  smoothness["peak_swing_rad"] = run.judge.peak_swing;
+  j["smoothness"] = smoothness;
   j["cycles"] = run.cycles;
   j["environment_points"] = run.environment.cloud.size();
   const tools::TimeStats q = tools::Summarize(run.query_us), c = tools::Summarize(run.controller_us);

@@ -9,6 +9,7 @@ add_library(craneguard SHARED
   model/package_resolver.cc
   model/urdf_loader.cc
   model/surface_sampler.cc
+  model/farthest_points.cc
   model/covering_radius.cc
   kinematics/kinematics.cc
   kinematics/inverse_kinematics.cc
@@ -37,6 +38,7 @@ add_library(craneguard SHARED
   sim/scenario.cc
   sim/judge.cc
   sim/failure_reason.cc
+  sim/motion_smoothness.cc
   server/protocol.cc
   server/server_config.cc
   server/collision_service.cc

@@ -17,6 +17,7 @@ using KdTree = internal::CloudKdTree;
 
 struct SubTriangle {
   Eigen::Vector3d v[3];
+  double near[3];  // each vertex's distance to its nearest sample, known from the parent
   int depth;
 };
 
@@ -47,14 +48,20 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
 
   CoveringRadiusBound out;
   double lower = std::max(0.0, known_lower_m);
-  for (Eigen::Index v = 0; v < mesh.vertices.cols(); ++v) lower = std::max(lower, nearest(mesh.vertices.col(v)));
+  std::vector<double> vertex_near(static_cast<std::size_t>(mesh.vertices.cols()));
+  for (Eigen::Index v = 0; v < mesh.vertices.cols(); ++v) {
+    vertex_near[static_cast<std::size_t>(v)] = nearest(mesh.vertices.col(v));
+    lower = std::max(lower, vertex_near[static_cast<std::size_t>(v)]);
+  }
   double upper = 0.0;
   std::array<unsigned, kCandidates> index{};
   std::array<float, kCandidates> d_sq{};
   std::vector<SubTriangle> stack;
   for (Eigen::Index t = 0; t < mesh.triangles.cols(); ++t) {
+    const auto corner = [&](int k) { return static_cast<std::size_t>(mesh.triangles(k, t)); };
     stack.push_back({{mesh.vertices.col(mesh.triangles(0, t)), mesh.vertices.col(mesh.triangles(1, t)),
                       mesh.vertices.col(mesh.triangles(2, t))},
+                     {vertex_near[corner(0)], vertex_near[corner(1)], vertex_near[corner(2)]},
                      0});
     while (!stack.empty()) {
       const SubTriangle s = stack.back();
@@ -68,7 +75,7 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
         const Eigen::Vector3d p = sample(index[i]);
         u = std::min(u, std::max({(s.v[0] - p).norm(), (s.v[1] - p).norm(), (s.v[2] - p).norm()}));
       }
-      const double l = std::max({nearest(s.v[0]), nearest(s.v[1]), nearest(s.v[2]), nearest(c)});
+      const double l = std::max({s.near[0], s.near[1], s.near[2], nearest(c)});
       lower = std::max(lower, l);
       if (u <= lower - kFloatSlack) continue;  // nothing in T is farther than a point already found
       if (u - l <= tolerance_m || s.depth >= max_depth) {
@@ -76,11 +83,12 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
         continue;
       }
       const Eigen::Vector3d m01 = 0.5 * (s.v[0] + s.v[1]), m12 = 0.5 * (s.v[1] + s.v[2]), m20 = 0.5 * (s.v[2] + s.v[0]);
+      const double n01 = nearest(m01), n12 = nearest(m12), n20 = nearest(m20);
       const int d = s.depth + 1;
-      stack.push_back({{s.v[0], m01, m20}, d});
-      stack.push_back({{m01, s.v[1], m12}, d});
-      stack.push_back({{m20, m12, s.v[2]}, d});
-      stack.push_back({{m01, m12, m20}, d});
+      stack.push_back({{s.v[0], m01, m20}, {s.near[0], n01, n20}, d});
+      stack.push_back({{m01, s.v[1], m12}, {n01, s.near[1], n12}, d});
+      stack.push_back({{m20, m12, s.v[2]}, {n20, n12, s.near[2]}, d});
+      stack.push_back({{m01, m12, m20}, {n01, n12, n20}, d});
     }
   }
   // Every pruned triangle had U below a distance some surface point has, so the largest leaf U or

@@ -6,6 +6,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/model/covering_radius.h"
+#include "model/farthest_points.h"
 
 namespace craneguard {
 namespace {
@@ -83,25 +84,12 @@ SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& opt
   for (std::size_t v = 0; v < mesh.num_vertices(); v += vertex_stride) candidates.push_back(mesh.vertices.col(static_cast<Eigen::Index>(v)));
 
   // Farthest-point selection: each new sample is the candidate farthest from those chosen.
-  std::vector<double> dist_sq(candidates.size(), std::numeric_limits<double>::infinity());
+  const internal::FarthestPoints selected = internal::SelectFarthestPoints(candidates, n);
   SampledSurface out;
   out.surface_area_m2 = drawer.area();
   out.cloud.points.resize(3, static_cast<Eigen::Index>(n));
-  std::size_t pick = 0;
-  double last_farthest_sq = 0.0;  // after the loop: the farthest candidate from every chosen sample
-  for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Vector3d chosen = candidates[pick];
-    out.cloud.points.col(static_cast<Eigen::Index>(k)) = chosen.cast<float>();
-    std::size_t next = 0;
-    double farthest = -1.0;
-    for (std::size_t c = 0; c < candidates.size(); ++c) {
-      const double d = (candidates[c] - chosen).squaredNorm();
-      if (d < dist_sq[c]) dist_sq[c] = d;
-      if (dist_sq[c] > farthest) { farthest = dist_sq[c]; next = c; }
-    }
-    pick = next;
-    last_farthest_sq = farthest;
-  }
+  for (std::size_t k = 0; k < n; ++k) out.cloud.points.col(static_cast<Eigen::Index>(k)) = candidates[selected.picks[k]].cast<float>();
+  const double last_farthest_sq = selected.last_farthest_sq;  // the farthest candidate from every sample
 
   // Covering radius: proven by subdividing every triangle (covering_radius.h). The pool's
   // farthest remaining candidate is a surface point at a known distance: a lower bound that

@@ -244,8 +244,14 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::vector<double> v_max;
   Eigen::Matrix3Xd J_tcp(3, model.num_actuated());
   Eigen::VectorXd flow = Eigen::VectorXd::Zero(model.num_actuated());
+  std::vector<int> actuated_q_index(static_cast<std::size_t>(model.num_actuated()), 0);
   for (const Joint& j : model.joints())
-    if (j.actuated_index >= 0) v_max.push_back(std::isfinite(j.max_velocity) ? j.max_velocity : 1.0);
+    if (j.actuated_index >= 0) {
+      v_max.push_back(std::isfinite(j.max_velocity) ? j.max_velocity : 1.0);
+      actuated_q_index[static_cast<std::size_t>(j.actuated_index)] = j.q_index;
+    }
+  SmoothnessMeter smoothness(v_max, scenario.collision.environment_margin);
+  Eigen::VectorXd q_dot_actuated = Eigen::VectorXd::Zero(model.num_actuated());
 
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   if (world) CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
@@ -280,6 +286,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     const std::string unreachable = world ? WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get()) : "";
     failure_context.goal_unreachable = !unreachable.empty();
     if (guidance) guidance->Start(goal.p_WG, static_cast<int>(g));
+    ComputeForwardKinematics(model, sim.q(), &judge_kin);
+    smoothness.Start(TcpPosition(model, judge_kin), goal.p_WG);
     // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
     // knows of its surroundings) is refused at once rather than tried for its time limit.
     while (!failure_context.goal_unreachable && sim.time() - goal_start < goal.time_limit) {
@@ -339,6 +347,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         sample.in_deadband = asked > 0.005 && got < 0.5 * asked;
       }
       motion.push_back(sample);
+      for (std::size_t j = 0; j < actuated_q_index.size(); ++j)
+        q_dot_actuated[static_cast<Eigen::Index>(j)] = sim.q_dot()[actuated_q_index[j]];
+      smoothness.Observe(sim.time(), q_dot_actuated, p_WG, clearance);
       if (last_tcp.allFinite()) run.path_length += (p_WG - last_tcp).norm();
       last_tcp = p_WG;
       if (options.record) {
@@ -372,6 +383,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       sim.Advance(u, scenario.control_period, &judge);
     }
     outcome.time_s = sim.time() - goal_start;
+    outcome.smoothness = smoothness.goal();
     run.goals.push_back(outcome);
     if (!outcome.reached) {
       run.reason = ClassifyFailure(motion, failure_context);
@@ -384,6 +396,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     }
   }
   if (guidance) run.guidance_events = guidance->events();
+  std::vector<GoalSmoothness> goal_smoothness;
+  for (const GoalOutcome& g : run.goals) goal_smoothness.push_back(g.smoothness);
+  run.smoothness = CombineSmoothness(goal_smoothness);
   run.judge = judge.stats();
   run.judge_min_clearance = run.judge.min_clearance;
   run.collided = run.judge.min_clearance <= 0;

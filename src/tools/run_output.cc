@@ -18,12 +18,22 @@
 
 namespace craneguard::tools {
 
+nlohmann::json SmoothnessJson(const GoalSmoothness& g) {
+  return {{"joint_speed_reversals", g.joint_speed_reversals},
+          {"joint_speed_reversals_total", g.total_joint_speed_reversals()},
+          {"peak_joint_acceleration", g.peak_joint_acceleration},
+          {"path_ratio", g.path_ratio},
+          {"height_overshoot_m", g.height_overshoot},
+          {"approach_retreat_cycles", g.approach_retreat_cycles}};
+}
+
 nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   nlohmann::json j;
   j["scenario"] = s.name;
   j["backend"] = run.backend;
   j["goals"] = nlohmann::json::array();
-  for (const auto& g : run.goals) j["goals"].push_back({{"reached", g.reached}, {"time_s", g.time_s}});
+  for (const auto& g : run.goals)
+    j["goals"].push_back({{"reached", g.reached}, {"time_s", g.time_s}, {"smoothness", SmoothnessJson(g.smoothness)}});
   for (std::size_t g = run.goals.size(); g < s.goals.size(); ++g) j["goals"].push_back({{"reached", false}, {"time_s", nullptr}});
   bool all = run.goals.size() == s.goals.size();
   for (const auto& g : run.goals) all = all && g.reached;
@@ -31,6 +41,9 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   j["collided"] = run.collided;
   j["judge_min_clearance_m"] = run.judge_min_clearance;
   j["path_length_m"] = run.path_length;
+  j["smoothness"] = SmoothnessJson(run.smoothness);
+  j["smoothness"]["peak_tcp_acceleration_m_s2"] = run.judge.peak_tcp_acceleration;
+  j["smoothness"]["peak_swing_rad"] = run.judge.peak_swing;
   j["cycles"] = run.cycles;
   j["environment_points"] = run.environment.cloud.size();
   const TimeStats q = Summarize(run.query_us), c = Summarize(run.controller_us);

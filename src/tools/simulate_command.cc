@@ -98,7 +98,13 @@ void Run(const SimulateArgs& args) {
     const auto& goal = summary["goals"][g];
     const bool tried = goal["time_s"].is_number();
     std::cout << "  goal " << g << ": " << (goal["reached"].get<bool>() ? "reached" : tried ? "NOT reached" : "not tried (a run stops at its first missed goal)");
-    if (tried) std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s";
+    if (tried) {
+      const GoalSmoothness& m = run.goals[g].smoothness;
+      std::cout << " after " << std::fixed << std::setprecision(2) << goal["time_s"].get<double>() << " s; path "
+                << m.path_ratio << "x the straight line, " << m.total_joint_speed_reversals() << " joint speed reversals, "
+                << m.approach_retreat_cycles << " approach-retreat cycles, " << std::setprecision(3) << m.height_overshoot
+                << " m height overshoot";
+    }
     std::cout << "\n";
   }
   std::cout << std::fixed << std::setprecision(3) << "  judge (every " << scenario.actuators.step * 1000 << " ms step, signed, link-link too): "

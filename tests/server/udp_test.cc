@@ -343,8 +343,10 @@ class ServerProcess {
       const std::string config = test::SourcePath("configs/paper_server.yaml");
       const std::string p = std::to_string(port);
       freopen("/dev/null", "w", stdout);
-      // A generous deadline: sanitized builds are slow, and this test is about reconnecting.
-      execl(CRANEGUARD_CLI, CRANEGUARD_CLI, "serve", config.c_str(), "--port", p.c_str(), "--query-deadline", "1",
+      // A generous deadline: sanitized builds are slow (a query takes 1-1.6 s under TSan), and
+      // this test is about reconnecting.
+      const char* deadline = kThreadSanitized ? "10" : "1";
+      execl(CRANEGUARD_CLI, CRANEGUARD_CLI, "serve", config.c_str(), "--port", p.c_str(), "--query-deadline", deadline,
             static_cast<char*>(nullptr));
       _exit(127);
     }
@@ -375,7 +377,7 @@ TEST(UdpServer, AKilledAndRestartedServerIsFoundAgainByTheClient) {
   const int port = test::FreeUdpPort();
   ClientOptions o;
   o.port = port;
-  o.timeout = 0.5;
+  o.timeout = kThreadSanitized ? 10.0 : 0.5;  // longer than a query: an answer is never given up on
   o.key = DemoKey("crane");
   ServerClient client(o);
   auto report = std::make_unique<protocol::DistanceReport>();

@@ -14,6 +14,7 @@
 #include "craneguard/sim/crane_sim.h"
 #include "craneguard/sim/failure_reason.h"
 #include "craneguard/sim/judge.h"
+#include "craneguard/sim/motion_smoothness.h"
 #include "craneguard/world/collision_world.h"
 
 namespace craneguard {
@@ -101,6 +102,7 @@ struct CycleLog {
 struct GoalOutcome {
   bool reached = false;
   double time_s = 0;  ///< from the start of this goal
+  GoalSmoothness smoothness;  ///< of the attempt, reached or not
 };
 
 struct RunResult {
@@ -137,6 +139,7 @@ struct RunResult {
   int stop_cycles = 0;                 ///< cycles the controller ramped down for untrusted data
   uint32_t stop_flags = 0;             ///< protocol::SafetyFlag bits seen in those cycles
   std::vector<GuidanceEvent> guidance_events;  ///< every plan guidance made or refused, in time order
+  GoalSmoothness smoothness;           ///< the goals' smoothness combined (CombineSmoothness)
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs
