@@ -121,7 +121,8 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
       for (const auto& g : run.goals) reached = reached && g.reached;
       const TimeStats q = Summarize(run.query_us);
       records.push_back({i, variants[v].name, backend, offset.x(), offset.y(), scale, reached, run.collided, run.stalled,
-                         run.judge_min_clearance, q.median, q.p99, run.failure});
+                         run.judge_min_clearance, q.median, q.p99, run.failure, run.smoothness.path_ratio,
+                         run.smoothness.total_joint_speed_reversals(), run.smoothness.approach_retreat_cycles, run.judge.peak_swing});
     }
   }
   progress.Finish();

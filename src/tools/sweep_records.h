@@ -32,6 +32,12 @@ struct SweepRecord {
   double judge_min_clearance_m = 0;
   double query_median_us = 0, query_p99_us = 0;  ///< timing: the only fields that differ between reruns
   std::string failure;
+  // Smoothness (GoalSmoothness over the run; the judge's peaks). Records written before these
+  // existed read as 0.
+  double path_ratio = 0;
+  int joint_speed_reversals = 0;
+  int approach_retreat_cycles = 0;
+  double peak_swing_rad = 0;
 };
 
 /// What identifies a sweep: shards merge only when all of it agrees.

@@ -140,6 +140,12 @@ TEST(SimulateCommand, SmallSweepHasNoCollisionWithTheSafetyLayer) {
   EXPECT_EQ(j["variants"][0]["name"], "paper + safety layer");
   EXPECT_EQ(j["variants"][0]["runs"], 3);
   EXPECT_EQ(j["variants"][0]["collisions"], 0);
+  // Each variant's smoothness: a path never shorter than the straight line (every run moved).
+  for (const auto& v : j["variants"]) {
+    EXPECT_GE(v["smoothness"]["median_path_ratio"].get<double>(), 1.0) << v.dump();
+    EXPECT_LE(v["smoothness"]["runs_with_approach_retreat_cycles"].get<int>(), 3) << v.dump();
+    EXPECT_GT(v["smoothness"]["max_peak_swing_rad"].get<double>(), 0.0) << v.dump();
+  }
 }
 
 TEST(Cli, BadInputGivesOneErrorLineNamingTheFile) {
