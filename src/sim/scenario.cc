@@ -273,7 +273,6 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   run.judge_min_clearance = std::numeric_limits<double>::infinity();
   KinematicsData judge_kin(model);
   judge.Evaluate(sim.q(), sim.time());
-  Eigen::Vector3d last_tcp = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const auto wall_start = std::chrono::steady_clock::now();
   for (std::size_t g = 0; g < scenario.goals.size(); ++g) {
     const ScenarioGoal& goal = scenario.goals[g];
@@ -350,8 +349,6 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       for (std::size_t j = 0; j < actuated_q_index.size(); ++j)
         q_dot_actuated[static_cast<Eigen::Index>(j)] = sim.q_dot()[actuated_q_index[j]];
       smoothness.Observe(sim.time(), q_dot_actuated, p_WG, clearance);
-      if (last_tcp.allFinite()) run.path_length += (p_WG - last_tcp).norm();
-      last_tcp = p_WG;
       if (options.record) {
         CycleLog c;
         c.t = sim.time();
@@ -399,6 +396,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::vector<GoalSmoothness> goal_smoothness;
   for (const GoalOutcome& g : run.goals) goal_smoothness.push_back(g.smoothness);
   run.smoothness = CombineSmoothness(goal_smoothness);
+  run.path_length = run.smoothness.path_length;
   run.judge = judge.stats();
   run.judge_min_clearance = run.judge.min_clearance;
   run.collided = run.judge.min_clearance <= 0;
