@@ -6,6 +6,9 @@
 #   # when every task has finished (or: sbatch --dependency=afterok:<array job id> --wrap "..."):
 #   build/release/src/tools/craneguard merge-sweep $OUT/shard-*-of-100.json --csv $OUT/runs.csv | tee $OUT/table.txt
 #
+#   # a campaign over scene families (N members of each), the same way:
+#   N=1000 SCENARIO="scenarios/families/boxes.yaml scenarios/families/poles.yaml" OUT=$PWD/campaign sbatch --array=1-100 scripts/sweep.sbatch
+#
 # K is the array's size (SLURM_ARRAY_TASK_COUNT); each task runs variations j with j mod K = i − 1.
 # Extra simulate options go in SIMULATE_ARGS (e.g. "--seed 7 --sweep-backends eobb").
 #SBATCH --job-name=craneguard-sweep

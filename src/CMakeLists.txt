@@ -37,6 +37,7 @@ add_library(craneguard SHARED
   sim/crane_sim.cc
   sim/scenario.cc
   sim/judge.cc
+  sim/scene_family.cc
   sim/failure_reason.cc
   sim/motion_smoothness.cc
   server/protocol.cc

@@ -101,6 +101,10 @@ add_dependencies(certify_test craneguard_cli craneguard_backend_eobb craneguard_
 add_test(NAME sweep.sharded_through_gnu_parallel_equals_unsharded
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/sharded_sweep_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
 set_tests_properties(sweep.sharded_through_gnu_parallel_equals_unsharded PROPERTIES TIMEOUT 600)
+# A campaign over scene families, sharded through GNU parallel (scripts/campaign), equals one run.
+add_test(NAME campaign.sharded_through_gnu_parallel_equals_unsharded
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/sharded_campaign_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
+set_tests_properties(campaign.sharded_through_gnu_parallel_equals_unsharded PROPERTIES TIMEOUT 900)
 # The run viewer: its writers (a synthetic run folder), the progress line, and the page in a real
 # browser (headless Chromium through chromedriver; skipped when they are not installed).
 craneguard_test(viewer_page_test tools/viewer_page_test.cc)
@@ -123,6 +127,8 @@ craneguard_test(judge_test sim/judge_test.cc)
 add_dependencies(judge_test craneguard_backend_fcl)
 craneguard_test(failure_reason_test sim/failure_reason_test.cc)
 craneguard_test(motion_smoothness_test sim/motion_smoothness_test.cc)
+craneguard_test(scene_family_test sim/scene_family_test.cc)
+add_dependencies(scene_family_test craneguard_backend_fcl)
 craneguard_test(unknown_space_test environment/unknown_space_test.cc)
 # A slice of the hydraulics proof sweep (craneguard hydraulics, README): the hardest corner on
 # the paper scene, compensated and not; any collision fails it. (The pole scene refuses its first

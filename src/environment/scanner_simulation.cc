@@ -97,6 +97,11 @@ Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& 
   const RayCaster caster(world_W);
   std::mt19937_64 rng(s.seed);
   std::normal_distribution<double> noise(0.0, s.range_noise_sigma > 0 ? s.range_noise_sigma : 1.0);
+  // Dropouts and outliers draw from their own stream, so a scan without them is the same scan as
+  // before they existed, and turning one on does not reshuffle the range noise.
+  std::mt19937_64 defect_rng(s.seed ^ 0x9e3779b97f4a7c15ULL);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const bool defects = s.dropout_probability > 0 || s.outlier_probability > 0;
   const int beams = static_cast<int>(std::floor(s.field_of_view / s.angular_resolution + 1e-9)) + 1;
   const double first_beam = -0.5 * (beams - 1) * s.angular_resolution;
   const int lines = static_cast<int>(std::floor((s.tilt_end - s.tilt_start) / s.tilt_step() + 1e-9)) + 1;
@@ -118,12 +123,20 @@ Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& 
       const Eigen::Vector3d dir_W = R_WT * Eigen::Vector3d(std::cos(theta), std::sin(theta), 0.0);
       ++scan.rays;
       const double hit = caster.Cast(p_WO, dir_W, s.max_range + 5 * s.range_noise_sigma);
-      if (!std::isfinite(hit)) {
+      bool dropped = false;
+      double spurious = -1.0;
+      if (defects && std::isfinite(hit)) {
+        const double roll = unit(defect_rng);
+        if (roll < s.dropout_probability) dropped = true;
+        else if (roll < s.dropout_probability + s.outlier_probability) spurious = s.min_range + unit(defect_rng) * std::max(0.0, hit - s.min_range);
+      }
+      if (!std::isfinite(hit) || dropped) {
         scan.no_return_dir_W.push_back(dir_W.cast<float>());
         scan.no_return_line.push_back(line_index);
         continue;
       }
       double range = hit + (s.range_noise_sigma > 0 ? noise(rng) : 0.0);
+      if (spurious >= 0) range = spurious;
       if (s.range_resolution > 0) range = std::round(range / s.range_resolution) * s.range_resolution;
       if (range < s.min_range || range > s.max_range) continue;
       const Eigen::Vector3d p = p_WO + range * dir_W;

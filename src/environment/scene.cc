@@ -90,7 +90,7 @@ SceneObject ReadObject(const YamlReader& r, int index) {
 ScannerConfig ReadScanner(const YamlReader& r) {
   r.CheckKeys({"pose", "optical_offset", "angular_resolution_deg", "field_of_view_deg", "scan_rate_hz",
                "tilt_rate_deg_s", "tilt_start_deg", "tilt_end_deg", "min_range", "max_range", "range_noise_sigma",
-               "range_resolution", "seed"});
+               "range_resolution", "dropout", "outliers", "seed"});
   ScannerConfig s;
   s.X_WS = r.Pose("pose");
   s.p_SO_tilted = r.Vector3("optical_offset", s.p_SO_tilted);
@@ -104,6 +104,8 @@ ScannerConfig ReadScanner(const YamlReader& r) {
   s.max_range = r.Double("max_range", s.max_range, 0, 1000, "m");
   s.range_noise_sigma = r.Double("range_noise_sigma", s.range_noise_sigma, 0, 1, "m");
   s.range_resolution = r.Double("range_resolution", s.range_resolution, 0, 1, "m");
+  s.dropout_probability = r.Double("dropout", 0.0, 0.0, 0.5);
+  s.outlier_probability = r.Double("outliers", 0.0, 0.0, 0.1);
   s.seed = static_cast<uint64_t>(r.Int("seed", 1));
   if (!(s.angular_resolution > 0)) throw LoadError(r.Where("angular_resolution_deg"), "must be > 0");
   if (!(s.field_of_view > 0 && s.field_of_view <= 2 * M_PI)) throw LoadError(r.Where("field_of_view_deg"), "must be in (0, 360]");

@@ -91,11 +91,7 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
     b.link = link;
     b.mesh = std::make_shared<TriangleMesh>(mesh);
     b.box = MeshBox(mesh);
-    SamplerOptions o;
-    o.num_points = 1500;
-    const Eigen::Matrix3Xf sampled = SampleSurface(mesh, o).cloud.points;
-    b.samples.resize(3, mesh.vertices.cols() + sampled.cols());
-    b.samples << mesh.vertices, sampled.cast<double>();
+    b.radius = mesh.vertices.colwise().norm().maxCoeff();
     b.object = fcl_->AddObject({name, {}, b.mesh, nullptr, {}});
     bodies_.push_back(std::move(b));
     return static_cast<int>(bodies_.size()) - 1;
@@ -140,6 +136,17 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
 
 Judge::~Judge() = default;
 
+// The samples serve only the penetration depth, which most runs never need: sampled on first use
+// (the farthest-point selection of 1500 points per body was most of the judge's construction).
+void Judge::EnsureSamples(const Body& b) {
+  if (b.samples.cols() > 0) return;
+  SamplerOptions o;
+  o.num_points = 1500;
+  const Eigen::Matrix3Xf sampled = SampleSurface(*b.mesh, o).cloud.points;
+  b.samples.resize(3, b.mesh->vertices.cols() + sampled.cols());
+  b.samples << b.mesh->vertices, sampled.cast<double>();
+}
+
 Eigen::Isometry3d Judge::Pose(const Body& b, const KinematicsData& kin) const {
   return b.link < 0 ? Eigen::Isometry3d::Identity() : kin.X_WL[static_cast<std::size_t>(b.link)];
 }
@@ -164,6 +171,7 @@ double Judge::PairClearance(const Pair& pair, const KinematicsData& kin) const {
   // Penetration: the deepest sample point of either body inside the other.
   double depth = 0;
   auto deepest = [&](const Body& P, const Body& Q, const Eigen::Isometry3d& X_QP) {
+    EnsureSamples(P);
     const Aabb q_box = Q.box;
     for (Eigen::Index i = 0; i < P.samples.cols(); ++i) {
       const Eigen::Vector3d p_Q = X_QP * P.samples.col(i);
@@ -177,14 +185,47 @@ double Judge::PairClearance(const Pair& pair, const KinematicsData& kin) const {
   return -depth;  // touching (depth 0 within the samples) counts as contact
 }
 
+double Judge::MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, double radius) {
+  // |X1 p − X0 p| ≤ |t1 − t0| + ‖R1 − R0‖₂ |p|, and the Frobenius norm bounds the spectral one.
+  return (X1.translation() - X0.translation()).norm() + (X1.linear() - X0.linear()).norm() * radius;
+}
+
 double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   if (ComputeForwardKinematics(*model_, q, &kin_) != KinematicsStatus::kOk) return -std::numeric_limits<double>::infinity();
+  // A pair is skipped when its lower bound (its last clearance less how far its bodies moved
+  // since) is above a clearance this cycle already has: then it can be neither this step's
+  // smallest, nor the cycle's, nor the run's, nor in contact, so every result is the one a full
+  // evaluation gives. The pair with the smallest bound is computed first to set that threshold.
+  bound_.resize(pairs_.size());
+  std::size_t first = 0;
+  for (std::size_t i = 0; i < pairs_.size(); ++i) {
+    const Pair& p = pairs_[i];
+    const Body& A = bodies_[static_cast<std::size_t>(p.a)];
+    const Body& B = bodies_[static_cast<std::size_t>(p.b)];
+    double moved = 0;
+    if (A.link >= 0) moved += MovedSince(p.X_WA_last, Pose(A, kin_), A.radius);
+    if (B.link >= 0) moved += MovedSince(p.X_WB_last, Pose(B, kin_), B.radius);
+    bound_[i] = p.last - moved;
+    if (bound_[i] < bound_[first]) first = i;
+  }
+  auto compute = [&](std::size_t i) {
+    Pair& p = pairs_[i];
+    p.last = PairClearance(p, kin_);
+    p.X_WA_last = Pose(bodies_[static_cast<std::size_t>(p.a)], kin_);
+    p.X_WB_last = Pose(bodies_[static_cast<std::size_t>(p.b)], kin_);
+    return p.last;
+  };
+  const double first_clearance = pairs_.empty() ? 0.0 : compute(first);
+  // Reported values below exact_within_ are exact (≥ the bound), above it box bounds (> exact_within_).
+  const double threshold = std::min(cycle_min_, first_clearance) + 1e-9;
+  const bool may_skip = threshold < exact_within_;
   double smallest = std::numeric_limits<double>::infinity();
   int smallest_pair = -1;
   double deepest = 0;
   int deepest_pair = -1;
   for (std::size_t i = 0; i < pairs_.size(); ++i) {
-    const double c = PairClearance(pairs_[i], kin_);
+    if (i != first && may_skip && bound_[i] > threshold && bound_[i] > 0) continue;
+    const double c = i == first ? first_clearance : compute(i);
     if (c < smallest) {
       smallest = c;
       smallest_pair = static_cast<int>(i);

@@ -9,6 +9,7 @@ add_executable(craneguard_cli
   sweep.cc
   sweep_records.cc
   merge_sweep_command.cc
+  campaign_command.cc
   hydraulics_sweep.cc
   bench_command.cc
   nanoflann_baseline.cc

@@ -15,6 +15,7 @@ void AddSimulateCommand(CLI::App* app);
 void AddServeCommand(CLI::App* app);
 void AddClientCommands(CLI::App* app);  // status, load, send-scan
 void AddMergeSweepCommand(CLI::App* app);
+void AddCampaignCommand(CLI::App* app);  // scene-family campaigns
 void AddViewCommand(CLI::App* app);
 void AddHydraulicsCommand(CLI::App* app);  // the hydraulics proof sweep
 

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   craneguard::tools::AddServeCommand(&app);
   craneguard::tools::AddClientCommands(&app);
   craneguard::tools::AddMergeSweepCommand(&app);
+  craneguard::tools::AddCampaignCommand(&app);
   craneguard::tools::AddViewCommand(&app);
   craneguard::tools::AddHydraulicsCommand(&app);
   // A command never overwrites a file it read (by identity: hard links and other names too).

@@ -46,10 +46,11 @@ void Merge(const MergeArgs& args) {
     const nlohmann::json doc = ReadDocument(path);
     try {
       // Shards of one sweep agree on everything that decides the variations.
-      const nlohmann::json key = {doc.at("scenario"), doc.at("runs"), doc.at("seed"), doc.at("backends"), doc.at("variants"),
+      const nlohmann::json key = {doc.value("kind", "sweep"), doc.at("scenario"), doc.at("runs"), doc.at("seed"), doc.at("backends"), doc.at("variants"),
                                   doc.at("shard").at("count"), doc.at("redrawn_infeasible_goals")};
       if (first.is_null()) {
         first = key;
+        meta.kind = doc.value("kind", std::string("sweep"));
         meta.scenario = doc.at("scenario").get<std::string>();
         meta.runs = doc.at("runs").get<int>();
         meta.seed = doc.at("seed").get<uint64_t>();
@@ -82,20 +83,7 @@ void Merge(const MergeArgs& args) {
     auto pos = [&](const std::string& v) { return std::find(meta.variants.begin(), meta.variants.end(), v) - meta.variants.begin(); };
     return pos(a.variant) < pos(b.variant);
   });
-  if (!args.csv.empty()) {
-    WriteFileAtomically(args.csv, [&](std::ostream& csv) {
-      csv << SweepCsvHeader();
-      for (const auto& r : records) csv << SweepCsvRow(r);
-    });
-  }
-  if (!args.records.empty()) {
-    WriteFileAtomically(args.records, [&](std::ostream& out) { out << SweepDocument(meta, ShardSpec{}, records).dump(1) << "\n"; });
-  }
-  const nlohmann::json table = SweepTable(meta, records);
-  if (args.json)
-    std::cout << table.dump(2) << "\n";
-  else
-    PrintSweepTable(table);
+  FinishSweep(meta, ShardSpec{}, records, args.csv, args.records, args.json);
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/server/protocol.h"
 #include "craneguard/sim/scenario.h"
+#include "craneguard/sim/scene_family.h"
 #include "run_output.h"
 #include "sweep.h"
 #include "viewer_page.h"
@@ -50,6 +51,9 @@ struct SimulateArgs {
 };
 
 void Run(const SimulateArgs& args) {
+  if (IsSceneFamilyFile(args.scenario))
+    throw ArgumentError(args.scenario + ": a scene family, not a scenario: run its members with craneguard campaign " + args.scenario +
+                        " --runs N");
   Scenario scenario = Scenario::Load(args.scenario);
   if (args.sweep > 0) {
     SweepOptions sweep;

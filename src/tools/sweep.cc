@@ -27,6 +27,31 @@ struct Variant {
 
 }  // namespace
 
+SweepRecord RecordRun(int index, const std::string& variant, const std::string& backend, const Scenario& scenario, const RunResult& run) {
+  SweepRecord r;
+  r.run = index;
+  r.variant = variant;
+  r.backend = backend;
+  r.goals = static_cast<int>(scenario.goals.size());
+  r.goals_attempted = static_cast<int>(run.goals.size());
+  for (const auto& g : run.goals) r.goals_reached += g.reached;
+  r.reached = r.goals_reached == r.goals;
+  r.refused = run.reason == FailureReason::kGoalUnreachable;
+  r.reason = r.reached ? "" : (run.reason == FailureReason::kNone ? "error" : ShortName(run.reason));
+  r.collided = run.collided;
+  r.stalled = run.stalled;
+  r.judge_min_clearance_m = run.judge_min_clearance;
+  const TimeStats q = Summarize(run.query_us);
+  r.query_median_us = q.median;
+  r.query_p99_us = q.p99;
+  r.failure = run.failure;
+  r.path_ratio = run.smoothness.path_ratio;
+  r.joint_speed_reversals = run.smoothness.total_joint_speed_reversals();
+  r.approach_retreat_cycles = run.smoothness.approach_retreat_cycles;
+  r.peak_swing_rad = run.judge.peak_swing;
+  return r;
+}
+
 void RunSweep(const Scenario& base, const SweepOptions& opt) {
   const int count = opt.count, only = opt.only;
   const uint64_t seed = opt.seed;
@@ -117,31 +142,16 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
         WriteViewerRunFiles(s, run, dir);
         WriteViewerPage(dir, ViewerOptionsFromEnvironment());
       }
-      bool reached = run.goals.size() == s.goals.size();
-      for (const auto& g : run.goals) reached = reached && g.reached;
-      const TimeStats q = Summarize(run.query_us);
-      records.push_back({i, variants[v].name, backend, offset.x(), offset.y(), scale, reached, run.collided, run.stalled,
-                         run.judge_min_clearance, q.median, q.p99, run.failure, run.smoothness.path_ratio,
-                         run.smoothness.total_joint_speed_reversals(), run.smoothness.approach_retreat_cycles, run.judge.peak_swing});
+      SweepRecord record = RecordRun(i, variants[v].name, backend, s, run);
+      record.obstacle_dx = offset.x();
+      record.obstacle_dy = offset.y();
+      record.obstacle_scale = scale;
+      records.push_back(std::move(record));
     }
   }
   progress.Finish();
   meta.redrawn_infeasible_goals = redrawn;
-  if (!opt.csv.empty()) {
-    WriteFileAtomically(opt.csv, [&](std::ostream& csv) {
-      csv << SweepCsvHeader();
-      for (const auto& r : records) csv << SweepCsvRow(r);
-    });
-  }
-  if (!opt.records.empty()) {
-    WriteFileAtomically(opt.records, [&](std::ostream& out) { out << SweepDocument(meta, opt.shard, records).dump(1) << "\n"; });
-  }
-  const nlohmann::json table = SweepTable(meta, records);
-  if (opt.json) {
-    std::cout << table.dump(2) << "\n";
-    return;
-  }
-  PrintSweepTable(table);
+  FinishSweep(meta, opt.shard, records, opt.csv, opt.records, opt.json);
 }
 
 }  // namespace craneguard::tools

@@ -20,6 +20,9 @@ struct SweepOptions {
   ShardSpec shard;                ///< run only this slice of the variations
 };
 
+/// The record of one run: its outcome, goals, smoothness and query times.
+SweepRecord RecordRun(int index, const std::string& variant, const std::string& backend, const Scenario& scenario, const RunResult& run);
+
 /// Runs the variations (obstacle size and position, goals, scanner position, backend) of this
 /// shard, with the safety layer on and off, prints the table (or JSON) and writes the CSV and
 /// the records. Every shard draws every variation, so variation i is the same in any shard.

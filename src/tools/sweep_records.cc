@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "time_stats.h"
 
 namespace craneguard::tools {
@@ -37,7 +39,13 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"path_ratio", r.path_ratio},
           {"joint_speed_reversals", r.joint_speed_reversals},
           {"approach_retreat_cycles", r.approach_retreat_cycles},
-          {"peak_swing_rad", r.peak_swing_rad}};
+          {"peak_swing_rad", r.peak_swing_rad},
+          {"goals", r.goals},
+          {"goals_attempted", r.goals_attempted},
+          {"goals_reached", r.goals_reached},
+          {"refused", r.refused},
+          {"reason", r.reason},
+          {"description", r.description}};
 }
 
 SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
@@ -60,6 +68,12 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
     r.joint_speed_reversals = j.value("joint_speed_reversals", 0);
     r.approach_retreat_cycles = j.value("approach_retreat_cycles", 0);
     r.peak_swing_rad = j.value("peak_swing_rad", 0.0);
+    r.goals = j.value("goals", 0);
+    r.goals_attempted = j.value("goals_attempted", 0);
+    r.goals_reached = j.value("goals_reached", 0);
+    r.refused = j.value("refused", false);
+    r.reason = j.value("reason", std::string());
+    r.description = j.value("description", std::string());
     return r;
   } catch (const nlohmann::json::exception& e) {
     throw LoadError(where, std::string("not a sweep record: ") + e.what());
@@ -69,6 +83,7 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
 nlohmann::json SweepDocument(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records) {
   nlohmann::json j;
   j["craneguard_sweep"] = 1;  // format version
+  j["kind"] = meta.kind;
   j["scenario"] = meta.scenario;
   j["runs"] = meta.runs;
   j["seed"] = meta.seed;
@@ -83,6 +98,7 @@ nlohmann::json SweepDocument(const SweepMeta& meta, const ShardSpec& shard, cons
 
 nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>& records) {
   nlohmann::json j;
+  j["kind"] = meta.kind;
   j["scenario"] = meta.scenario;
   j["runs"] = meta.runs;
   j["seed"] = meta.seed;
@@ -91,6 +107,8 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   j["variants"] = nlohmann::json::array();
   for (const std::string& name : meta.variants) {
     int runs = 0, success = 0, collisions = 0, stalled = 0, slow = 0, snaking_runs = 0, max_cycles = 0;
+    int goals = 0, reachable = 0, goals_reached = 0, refused = 0;
+    std::map<std::string, int> reasons;
     double max_swing = 0;
     std::vector<double> clearance, query_median, query_p99, path_ratio;
     for (const auto& r : records) {
@@ -99,6 +117,11 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
       success += r.reached && !r.collided;
       collisions += r.collided;
       if (!r.reached) (r.stalled ? stalled : slow)++;
+      goals += r.goals;
+      goals_reached += r.goals_reached;
+      reachable += r.goals_attempted - (r.refused ? 1 : 0);
+      refused += r.refused;
+      if (!r.reached && !r.reason.empty()) ++reasons[r.reason];
       clearance.push_back(r.judge_min_clearance_m);
       query_median.push_back(r.query_median_us);
       query_p99.push_back(r.query_p99_us);
@@ -114,6 +137,11 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
                              {"runs", runs},
                              {"success", success},
                              {"collisions", collisions},
+                             {"goals", goals},
+                             {"goals_refused_unreachable", refused},
+                             {"goals_reachable_attempted", reachable},
+                             {"goals_reached", goals_reached},
+                             {"stopped_by_reason", reasons},
                              {"missed_goal_stalled", stalled},
                              {"missed_goal_slow", slow},
                              {"clearance_m", {{"min", clearance.front()}, {"p10", clearance[clearance.size() / 10]}, {"median", c.median}}},
@@ -123,10 +151,54 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
                                              {"max_approach_retreat_cycles", max_cycles},
                                              {"max_peak_swing_rad", max_swing}}}});
   }
+  // Every run that missed a goal or touched anything, with what was drawn: the campaign's
+  // failures are studied from this list (simulate/campaign --only K writes their logs).
+  j["failures"] = nlohmann::json::array();
+  for (const auto& r : records) {
+    if (r.reached && !r.collided) continue;
+    j["failures"].push_back({{"run", r.run},
+                             {"variant", r.variant},
+                             {"collided", r.collided},
+                             {"reason", r.reason},
+                             {"failure", r.failure},
+                             {"judge_min_clearance_m", r.judge_min_clearance_m},
+                             {"description", r.description}});
+  }
   return j;
 }
 
+void PrintCampaignTable(const nlohmann::json& j) {
+  std::cout << "Campaign: " << j["runs"].get<int>() << " members of each family (seed " << j["seed"].get<uint64_t>() << ", backend "
+            << j["backends"].get<std::string>() << ")\n\n"
+            << "| family | runs | goals reached / reachable | refused (unreachable) | stopped, by reason | collisions | min clearance m | "
+               "median path ratio | runs with approach-retreat | max swing rad |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& v : j["variants"]) {
+    std::ostringstream reasons;
+    for (const auto& [name, count] : v["stopped_by_reason"].items()) reasons << (reasons.tellp() > 0 ? ", " : "") << name << " " << count.get<int>();
+    const int reachable = v["goals_reachable_attempted"].get<int>(), reached = v["goals_reached"].get<int>();
+    std::cout << std::fixed << "| " << v["name"].get<std::string>() << " | " << v["runs"].get<int>() << " | " << reached << " / " << reachable
+              << " (" << std::setprecision(1) << (reachable > 0 ? 100.0 * reached / reachable : 100.0) << " %) | "
+              << v["goals_refused_unreachable"].get<int>() << " | " << (reasons.tellp() > 0 ? reasons.str() : "–") << " | "
+              << v["collisions"].get<int>() << " | " << std::setprecision(3) << v["clearance_m"]["min"].get<double>() << " | "
+              << std::setprecision(2) << v["smoothness"]["median_path_ratio"].get<double>() << " | "
+              << v["smoothness"]["runs_with_approach_retreat_cycles"].get<int>() << " | " << std::setprecision(3)
+              << v["smoothness"]["max_peak_swing_rad"].get<double>() << " |\n";
+  }
+  if (!j["failures"].empty()) {
+    std::cout << "\nMissed or touched:\n";
+    for (const auto& f : j["failures"])
+      std::cout << "  " << f["variant"].get<std::string>() << " #" << f["run"].get<int>() << (f["collided"].get<bool>() ? " COLLIDED" : "")
+                << " clearance " << std::setprecision(3) << f["judge_min_clearance_m"].get<double>() << " m: " << f["failure"].get<std::string>()
+                << "\n    " << f["description"].get<std::string>() << "\n";
+  }
+}
+
 void PrintSweepTable(const nlohmann::json& j) {
+  if (j.value("kind", std::string("sweep")) == "campaign") {
+    PrintCampaignTable(j);
+    return;
+  }
   std::cout << j["runs"].get<int>() << " variations of " << j["scenario"].get<std::string>()
             << " (obstacle ±20 % and ±0.3 m, goals ±0.3 m, scanner ±0.5 m; backends " << j["backends"].get<std::string>()
             << ")\n\n"
@@ -144,6 +216,22 @@ void PrintSweepTable(const nlohmann::json& j) {
               << std::setprecision(2) << std::setw(11) << v["smoothness"]["median_path_ratio"].get<double>() << std::setw(9)
               << v["smoothness"]["runs_with_approach_retreat_cycles"].get<int>() << "\n";
   }
+}
+
+void FinishSweep(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records, const std::string& csv,
+                 const std::string& records_path, bool json) {
+  if (!csv.empty())
+    WriteFileAtomically(csv, [&](std::ostream& out) {
+      out << SweepCsvHeader();
+      for (const auto& r : records) out << SweepCsvRow(r);
+    });
+  if (!records_path.empty())
+    WriteFileAtomically(records_path, [&](std::ostream& out) { out << SweepDocument(meta, shard, records).dump(1) << "\n"; });
+  const nlohmann::json table = SweepTable(meta, records);
+  if (json)
+    std::cout << table.dump(2) << "\n";
+  else
+    PrintSweepTable(table);
 }
 
 std::string SweepCsvHeader() {

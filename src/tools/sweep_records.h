@@ -38,10 +38,18 @@ struct SweepRecord {
   int joint_speed_reversals = 0;
   int approach_retreat_cycles = 0;
   double peak_swing_rad = 0;
+  // Goals (campaigns count reachable goals): the scenario's goals, those attempted, reached, and
+  // whether the first missed one was refused as unreachable; why it was missed (ShortName).
+  // Records written before these existed read as 0 / "".
+  int goals = 0, goals_attempted = 0, goals_reached = 0;
+  bool refused = false;
+  std::string reason;
+  std::string description;  ///< what was drawn (campaign members), for the failure list
 };
 
 /// What identifies a sweep: shards merge only when all of it agrees.
 struct SweepMeta {
+  std::string kind = "sweep";  ///< "sweep" (one scenario varied) or "campaign" (scene families)
   std::string scenario;
   int runs = 0;
   uint64_t seed = 1;
@@ -60,6 +68,11 @@ nlohmann::json SweepDocument(const SweepMeta& meta, const ShardSpec& shard, cons
 nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>& records);
 /// Prints the table as text.
 void PrintSweepTable(const nlohmann::json& table);
+
+/// What a sweep, a campaign or a merge ends with: the CSV (if `csv` is not empty), the records
+/// document (if `records_path` is not empty), and the table printed as text or JSON.
+void FinishSweep(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records, const std::string& csv,
+                 const std::string& records_path, bool json);
 
 /// The CSV header and one row, as `--csv` writes them.
 std::string SweepCsvHeader();

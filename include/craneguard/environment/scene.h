@@ -31,6 +31,12 @@ struct ScannerConfig {
   double max_range = 80.0;                        ///< m; no return beyond
   double range_noise_sigma = 0.006;               ///< m, Gaussian statistical error
   double range_resolution = 0.001;                ///< m, the quantum of the reported range
+  /// Probability in [0, 0.5] that a beam which would hit gives no echo (dark, wet or glancing
+  /// surfaces): the scanner reports it as a no-return beam.
+  double dropout_probability = 0.0;
+  /// Probability in [0, 0.1] that a beam returns a spurious echo short of the surface (dust,
+  /// rain, mixed pixels), at a range uniform between min_range and the true one.
+  double outlier_probability = 0.0;
   uint64_t seed = 1;
 
   /// Encoder angle step between lines: tilt_rate / scan_rate_hz (0.2° for the paper's setting).

@@ -63,22 +63,31 @@ class Judge : public SimStepObserver {
     std::string name;
     int link = -1;                      // -1: a static scene object
     std::shared_ptr<TriangleMesh> mesh;  // in the body's frame (W for scene objects)
-    Eigen::Matrix3Xd samples;           // surface points (vertices and area samples), body frame
+    mutable Eigen::Matrix3Xd samples;   // surface points (vertices and area samples), body frame; EnsureSamples
     Aabb box;                           // of the mesh, body frame
+    double radius = 0;                  // largest vertex distance from the body frame's origin, m
     ObjectId object = -1;
   };
   struct Pair {
     std::string name;
     int a = -1, b = -1;  // bodies
     PairId id = -1;
+    // The last clearance computed and the poses it was computed at: a lower bound of the
+    // clearance now, less how far either body has moved since (MovedSince).
+    double last = -std::numeric_limits<double>::infinity();
+    Eigen::Isometry3d X_WA_last = Eigen::Isometry3d::Identity(), X_WB_last = Eigen::Isometry3d::Identity();
   };
+  // How far any point of a body of this radius can have moved from pose X0 to pose X1, m.
+  static double MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, double radius);
   double PairClearance(const Pair& pair, const KinematicsData& kin) const;
+  static void EnsureSamples(const Body& b);
   Eigen::Isometry3d Pose(const Body& b, const KinematicsData& kin) const;
 
   const RobotModel* model_;
   std::unique_ptr<DistanceBackend> fcl_;
   std::vector<Body> bodies_;
   std::vector<Pair> pairs_;
+  std::vector<double> bound_;  // per pair, this step's lower bound (Evaluate)
   KinematicsData kin_;
   double exact_within_;
   JudgeStats stats_;

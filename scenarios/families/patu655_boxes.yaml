@@ -1,0 +1,24 @@
+# The boxes family on the second crane, the PATU 655-like forestry crane: its own reach (region),
+# margins and hydraulics from its scenario; nothing else differs.
+family:
+  name: patu655_boxes
+  base: ../patu655.yaml
+  backend: dualtree                # the production backend (paper.yaml keeps the paper's eobb)
+  seed: 1
+  region:
+    radius: [3.4, 5.6]
+    tcp_height: [1.2, 2.6]
+    start_slew_deg: [-180, 180]
+    obstacle_angle_deg: [25, 80]
+    working_area: {min: [-6.8, -6.8, -0.04], max: [6.8, 6.8, 5.2]}
+  start: {random: true, clearance: 0.6}
+  obstacles:
+    - {kind: box, count: [1, 3], size_x: [0.5, 2.0], size_y: [0.5, 2.0], height: [0.5, 1.8], yaw_deg: [-90, 90]}
+  goals: {count: [1, 2], placement: behind, distance: [0.7, 1.5], time_limit: 80}
+  scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.05], outliers: 0.0}
+  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+    time_constant: [0.05, 0.2]
+    deadband: [0.05, 0.15]
+    pendulum_damping: [0.15, 0.6]
+    max_acceleration_factor: [1.5, 3.0]
+    command_delay: [0.0, 0.03]

@@ -1,0 +1,168 @@
+#include "craneguard/sim/scene_family.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "craneguard/common/error.h"
+#include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/kinematics/kinematics.h"
+#include "craneguard/model/urdf_loader.h"
+#include "craneguard/sim/judge.h"
+#include "../error_of.h"
+#include "../test_paths.h"
+
+namespace craneguard {
+namespace {
+
+std::vector<std::string> BundledFamilies() {
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(test::SourcePath("scenarios/families")))
+    if (e.path().extension() == ".yaml") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+bool InRange(double v, const DrawRange& r) { return v >= r.lo - 1e-12 && v <= r.hi + 1e-12; }
+
+// Scene objects that are not the floor: what the family placed.
+Scene ObstaclesOnly(Scene scene) {
+  scene.objects.erase(std::remove_if(scene.objects.begin(), scene.objects.end(), [](const SceneObject& o) { return o.name == "floor"; }),
+                      scene.objects.end());
+  return scene;
+}
+
+// Smallest distance from a point to an object's vertices' box, horizontally (what the generator's
+// goal rule bounds for standing obstacles: their meshes are boxes and cylinders).
+double TrueDistance(const SceneObject& o, const Eigen::Vector3d& p) { return std::abs(Judge::SignedPointDistance(o.mesh_W, p)); }
+
+TEST(SceneFamily, EveryBundledFamilyDrawsFeasibleDeterministicMembersWithinItsRanges) {
+  const auto files = BundledFamilies();
+  ASSERT_GE(files.size(), 5u);
+  for (const std::string& file : files) {
+    SCOPED_TRACE(file);
+    const SceneFamily family = SceneFamily::Load(file);
+    const RobotModel model = LoadUrdf(family.base.model);
+    for (int i = 0; i < 2; ++i) {
+      const FamilyMember m = DrawFamilyMember(family, model, i);
+      const FamilyMember again = DrawFamilyMember(family, model, i);
+      EXPECT_EQ(m.description, again.description) << "member " << i << " is not deterministic";
+      ASSERT_EQ(m.scene.objects.size(), again.scene.objects.size());
+      for (std::size_t k = 0; k < m.scene.objects.size(); ++k)
+        EXPECT_EQ(m.scene.objects[k].mesh_W.vertices, again.scene.objects[k].mesh_W.vertices);
+      const ActuatorParams& a = m.scenario.actuators;
+      EXPECT_TRUE(InRange(a.time_constant, family.time_constant));
+      EXPECT_TRUE(InRange(a.deadband, family.deadband));
+      EXPECT_TRUE(InRange(a.command_delay, family.command_delay));
+      EXPECT_TRUE(InRange(a.pendulum_damping, family.pendulum_damping));
+      EXPECT_TRUE(InRange(m.scene.scanner.dropout_probability, family.dropout));
+      EXPECT_TRUE(InRange(m.scene.scanner.outlier_probability, family.outliers));
+      ASSERT_GE(m.scenario.goals.size(), static_cast<std::size_t>(family.goals_min));
+      ASSERT_LE(m.scenario.goals.size(), static_cast<std::size_t>(family.goals_max + (family.return_to_start ? 1 : 0)));
+
+      // The start: every link clear of every obstacle by the family's clearance (true surfaces).
+      const Eigen::VectorXd q0 = ScenarioStartConfiguration(m.scenario, model);
+      CollisionRules links_apart = m.scenario.collision;  // only links against obstacles
+      for (int a = 0; a < model.num_links(); ++a)
+        for (int b = a + 1; b < model.num_links(); ++b) links_apart.allowed.push_back({model.link(a).name, model.link(b).name});
+      Judge obstacles(model, ObstaclesOnly(m.scene), links_apart, 2.0);
+      EXPECT_GE(obstacles.Evaluate(q0, 0), family.start_clearance - 1e-6) << m.description;
+      EXPECT_GT(Judge(model, m.scene, m.scenario.collision, 2.0).Evaluate(q0, 0), 0.0) << m.description;
+
+      // Each goal: no obstacle's surface nearer than the family's goal distance.
+      for (const auto& g : m.scenario.goals)
+        for (const SceneObject& o : ObstaclesOnly(m.scene).objects) EXPECT_GE(TrueDistance(o, g.p_WG), family.goal_distance.lo - 1e-6) << m.description;
+    }
+    EXPECT_NE(DrawFamilyMember(family, model, 0).description, DrawFamilyMember(family, model, 1).description);
+  }
+}
+
+TEST(SceneFamily, TwoFamiliesWithOneSeedDrawDifferentScenes) {
+  const SceneFamily boxes = SceneFamily::Load(test::SourcePath("scenarios/families/boxes.yaml"));
+  const SceneFamily poles = SceneFamily::Load(test::SourcePath("scenarios/families/poles.yaml"));
+  const RobotModel model = LoadUrdf(boxes.base.model);
+  EXPECT_NE(DrawFamilyMember(boxes, model, 0).scenario.start_tcp, DrawFamilyMember(poles, model, 0).scenario.start_tcp);
+}
+
+std::string WriteFamily(const std::string& dir, const std::string& body) {
+  const std::string path = dir + "/family.yaml";
+  std::ofstream(path) << "family:\n  name: t\n  base: " << test::SourcePath("scenarios/paper.yaml") << "\n" << body;
+  return path;
+}
+
+TEST(SceneFamily, BadValuesAreErrorsNamingTheKey) {
+  const std::string dir = test::TempDir("scene_family_bad");
+  const std::string obstacles = "  obstacles:\n    - {kind: box}\n";
+  struct Case {
+    std::string body, expected;
+  };
+  const std::vector<Case> cases = {
+      {"  obstacles:\n    - {kind: crate}\n", "unknown obstacle kind 'crate'"},
+      {"  obstacles:\n    - {kind: box, count: [3, 1]}\n", "obstacles[0].count"},
+      {"  obstacles:\n    - {kind: box, height: [0.5, .nan]}\n", "obstacles[0].height"},
+      {"  obstacles:\n    - {kind: wall, length: [2, 3], gap: [2.5, 2.8]}\n", "narrower than the wall"},
+      {"  obstacles:\n    - {kind: box, count: 0}\n", "at least one"},
+      {obstacles + "  goals: {placement: above}\n", "goals.placement"},
+      {obstacles + "  scanner: {dropout: 0.9}\n", "scanner.dropout"},
+      {obstacles + "  hydraulics: {time_constant: [0.1, 5]}\n", "hydraulics.time_constant"},
+      {obstacles + "  region: {radius: [3, 2]}\n", "region.radius"},
+      {obstacles + "  colour: red\n", "colour"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = WriteFamily(dir, c.body);
+    const std::string error = test::ErrorOf([&] { SceneFamily::Load(path); });
+    EXPECT_NE(error.find(path), std::string::npos) << error;
+    EXPECT_NE(error.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << error;
+  }
+}
+
+TEST(SceneFamily, AFamilyWhoseObstaclesCannotFitSaysWhyItsDrawsFailed) {
+  const std::string dir = test::TempDir("scene_family_infeasible");
+  // A box 12 m on a side covers the whole region: no start is ever clear of it.
+  const std::string path = WriteFamily(dir, "  obstacles:\n    - {kind: box, size_x: 12, size_y: 12}\n");
+  const SceneFamily family = SceneFamily::Load(path);
+  const RobotModel model = LoadUrdf(family.base.model);
+  const std::string error = test::ErrorOf([&] { DrawFamilyMember(family, model, 0); });
+  EXPECT_NE(error.find("no feasible layout"), std::string::npos) << error;
+  EXPECT_NE(error.find("near an obstacle"), std::string::npos) << error;
+}
+
+TEST(ScannerDefects, DropoutsBecomeNoReturnsAndOutliersLieShortOfTheSurface) {
+  // A wall 6 m in front of the scanner fills its view.
+  TriangleMesh wall;
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translation() = Eigen::Vector3d(6.05, 0, 0);
+  wall.Append(MakeBoxMesh(Eigen::Vector3d(0.1, 40, 40)), X_WB);
+  ScannerConfig s;
+  s.field_of_view = 60 * M_PI / 180;
+  s.angular_resolution = 0.5 * M_PI / 180;
+  s.tilt_start = -20 * M_PI / 180;
+  s.tilt_end = 20 * M_PI / 180;
+  s.tilt_rate = 20 * M_PI / 180;
+  s.range_noise_sigma = 0;
+  const Scan clean = SimulateScan(wall, s);
+  ASSERT_GT(clean.points.size(), 1000u);
+  EXPECT_EQ(clean.no_return_dir_W.size(), 0u);
+
+  s.dropout_probability = 0.2;
+  const Scan dropped = SimulateScan(wall, s);
+  const double lost = 1.0 - static_cast<double>(dropped.points.size()) / clean.points.size();
+  EXPECT_NEAR(lost, 0.2, 0.03);
+  EXPECT_EQ(dropped.points.size() + dropped.no_return_dir_W.size(), clean.points.size());  // every lost echo is a no-return beam
+
+  s.dropout_probability = 0;
+  s.outlier_probability = 0.05;
+  const Scan noisy = SimulateScan(wall, s);
+  ASSERT_EQ(noisy.points.size(), clean.points.size());
+  int short_of_wall = 0;
+  for (Eigen::Index i = 0; i < noisy.points.points.cols(); ++i) {
+    const double x = noisy.points.points(0, i);
+    EXPECT_LE(x, 6.0 + 1e-3);
+    short_of_wall += x < 5.99;
+  }
+  EXPECT_NEAR(static_cast<double>(short_of_wall) / noisy.points.size(), 0.05, 0.02);
+}
+
+}  // namespace
+}  // namespace craneguard
