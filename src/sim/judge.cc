@@ -193,8 +193,8 @@ double Judge::MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X
 double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   if (ComputeForwardKinematics(*model_, q, &kin_) != KinematicsStatus::kOk) return -std::numeric_limits<double>::infinity();
   // A pair is skipped when its lower bound (its last clearance less how far its bodies moved
-  // since) is above a clearance this cycle already has: then it can be neither this step's
-  // smallest, nor the cycle's, nor the run's, nor in contact, so every result is the one a full
+  // since) is above a clearance this step already has: then it can be neither this step's
+  // smallest (so nor the cycle's or the run's) nor in contact, and every result is the one a full
   // evaluation gives. The pair with the smallest bound is computed first to set that threshold.
   bound_.resize(pairs_.size());
   std::size_t first = 0;
@@ -217,7 +217,7 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   };
   const double first_clearance = pairs_.empty() ? 0.0 : compute(first);
   // Reported values below exact_within_ are exact (≥ the bound), above it box bounds (> exact_within_).
-  const double threshold = std::min(cycle_min_, first_clearance) + 1e-9;
+  const double threshold = first_clearance + 1e-9;
   const bool may_skip = threshold < exact_within_;
   double smallest = std::numeric_limits<double>::infinity();
   int smallest_pair = -1;

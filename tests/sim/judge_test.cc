@@ -90,5 +90,39 @@ TEST(Judge, ExactNearTheSurface) {
   EXPECT_THAT(judge.stats().min_clearance_pair, ::testing::HasSubstr("/box"));
 }
 
+// The judge skips a pair only when its motion bound proves the pair cannot be the step's, the
+// cycle's or the run's smallest: every value it returns equals a full evaluation's (a fresh judge
+// has no history, so it computes every pair), along a motion that sweeps the crane past a box
+// and through contact, with cycles of ten steps.
+TEST(Judge, SkippingPairsByTheirMotionBoundChangesNoResult) {
+  Crane c;
+  const Eigen::Vector3d centre = c.LinkCentre("grabber") + Eigen::Vector3d(0.0, 0.9, 0.0);
+  const Scene scene = BoxScene(centre, {0.8, 0.8, 3.0});
+  Judge judge(c.model, scene, CollisionRules{});
+  double cycle_full = std::numeric_limits<double>::infinity(), run_full = cycle_full;
+  int contact_steps = 0;
+  for (int k = 0; k <= 300; ++k) {
+    Eigen::VectorXd q = c.q;
+    q[0] = 0.6 * std::sin(k * 0.02);          // slew past the box and back
+    q[3] = 0.3 + 0.2 * std::sin(k * 0.046);   // telescope in and out
+    q[4] = 0.2 * std::sin(k * 0.1);           // the grabber swinging
+    const double t = k * 0.001;
+    Judge fresh(c.model, scene, CollisionRules{});
+    const double full = fresh.Evaluate(q, t);
+    ASSERT_EQ(judge.Evaluate(q, t), full) << "step " << k;
+    cycle_full = std::min(cycle_full, full);
+    run_full = std::min(run_full, full);
+    contact_steps += full <= 0;
+    if (k % 10 == 9) {
+      ASSERT_EQ(judge.TakeCycleMin(), cycle_full) << "cycle ending at step " << k;
+      cycle_full = std::numeric_limits<double>::infinity();
+    }
+  }
+  EXPECT_EQ(judge.stats().min_clearance, run_full);
+  EXPECT_EQ(judge.stats().steps_in_contact, contact_steps);
+  EXPECT_GT(contact_steps, 0) << "the motion should reach the box";
+  EXPECT_LT(contact_steps, 300) << "and leave it";
+}
+
 }  // namespace
 }  // namespace craneguard
