@@ -21,7 +21,7 @@ add_test(NAME protocol_fuzzer
           -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/ ${CMAKE_CURRENT_BINARY_DIR}/corpus)
 set_tests_properties(protocol_fuzzer PROPERTIES TIMEOUT 600 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1")
 
-# The file readers' libFuzzer targets (issue 16): PLY and PCD, URDF, OctoMap, scenario and server YAML. The
+# The file readers' libFuzzer targets (issue 16): PLY and PCD, URDF, OctoMap, scenario, scene-family and server YAML. The
 # parsing sources are compiled into each target with clang's coverage and ASan/UBSan; everything
 # else they call comes from the release libcraneguard (a sanitized build's library has gcc's ASan
 # runtime, which cannot meet clang's in one process, so they are built in unsanitized builds only).
@@ -66,7 +66,8 @@ string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.pl
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
        ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot)
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 
 # PLY and PCD share one binary, the scenario and server loaders another: half the clang builds.
 craneguard_parser_fuzzer(cloud_fuzzer cloud_fuzzer.cc "" io/cloud_io.cc)
@@ -74,4 +75,4 @@ craneguard_parser_fuzzer(urdf_fuzzer urdf_fuzzer.cc "" model/urdf_loader.cc mode
 craneguard_parser_fuzzer(octomap_fuzzer octomap_fuzzer.cc "" environment/occupancy_map.cc environment/octree_keys.cc
     environment/unknown_space.cc)
 craneguard_parser_fuzzer(yaml_fuzzer yaml_fuzzer.cc "" common/yaml_reader.cc sim/scenario.cc distance/backend_config.cc
-    world/collision_world.cc control/apf_controller.cc sim/crane_sim.cc server/server_config.cc)
+    world/collision_world.cc control/apf_controller.cc sim/crane_sim.cc server/server_config.cc sim/scene_family.cc)

@@ -1,5 +1,6 @@
 // libFuzzer target for the YAML loaders: an input with a top-level "server:" key goes to
-// ServerConfig::Load (which loads the scenario it names), any other to Scenario::Load. The loaders
+// ServerConfig::Load (which loads the scenario it names), one with "family:" to SceneFamily::Load
+// (which loads its base scenario and scene), any other to Scenario::Load. The loaders
 // take a path (the file's folder anchors the model, scene and scenario it names), so each input is
 // written to a file in the work folder the test gives (CRANEGUARD_FUZZ_WORKDIR), beside links to
 // the project's models, scenarios and configs. A LoadError is the right answer; anything else
@@ -13,6 +14,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/server/server_config.h"
 #include "craneguard/sim/scenario.h"
+#include "craneguard/sim/scene_family.h"
 
 namespace {
 std::string g_path;
@@ -33,10 +35,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   if (size > 0 && std::fwrite(data, 1, size, f) != size) std::abort();
   std::fclose(f);
   const std::string text(reinterpret_cast<const char*>(data), size);
-  const bool server = text.rfind("server:", 0) == 0 || text.find("\nserver:") != std::string::npos;
+  auto top_level = [&](const char* key) { return text.rfind(key, 0) == 0 || text.find(std::string("\n") + key) != std::string::npos; };
   try {
-    if (server)
+    if (top_level("server:"))
       (void)craneguard::ServerConfig::Load(g_path);
+    else if (top_level("family:"))
+      (void)craneguard::SceneFamily::Load(g_path);
     else
       (void)craneguard::Scenario::Load(g_path);
   } catch (const craneguard::LoadError&) {

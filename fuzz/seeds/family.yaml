@@ -1,0 +1,26 @@
+# A fuzz seed: scenarios/families/mixed.yaml with its base as the fuzz work folder sees it.
+# Everything at once: boxes, a pole, goals beside them and back to the start, a noisier scan
+# (dropouts and spurious short echoes).
+family:
+  name: mixed
+  base: ../scenarios/paper.yaml
+  backend: dualtree                # the production backend (paper.yaml keeps the paper's eobb)
+  seed: 1
+  region:
+    radius: [2.6, 4.6]             # m from the slew axis: starts, obstacles and goals
+    tcp_height: [0.9, 2.2]         # m
+    start_slew_deg: [-180, 180]
+    obstacle_angle_deg: [25, 90]   # the obstacles' slew angle beyond the start's
+    working_area: {min: [-5.6, -5.6, -0.04], max: [5.6, 5.6, 4.2]}   # every link's reach
+  start: {random: true, clearance: 0.5}
+  obstacles:
+    - {kind: box, count: [1, 2], size_x: [0.4, 1.4], size_y: [0.4, 1.4], height: [0.5, 1.8], yaw_deg: [-90, 90]}
+    - {kind: pole, count: [0, 1], radius: [0.05, 0.12], height: [4.5, 6.0]}
+  goals: {count: [1, 2], placement: beside, distance: [0.6, 1.3], time_limit: 60, return_to_start: true}
+  scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.1], outliers: [0.0, 0.002]}
+  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+    time_constant: [0.05, 0.2]
+    deadband: [0.05, 0.15]
+    pendulum_damping: [0.15, 0.6]
+    max_acceleration_factor: [1.5, 3.0]
+    command_delay: [0.0, 0.03]
