@@ -428,11 +428,10 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     s.actuators.max_acceleration_factor = f.max_acceleration_factor.Draw(rng);
     s.actuators.command_delay = f.command_delay.Draw(rng);
 
-    // The start's links clear of every obstacle (mesh vertices against the obstacles' boxes:
-    // cheap, and the judge below checks the surfaces).
+    // The start's links clear of every obstacle (surface points against the obstacles' boxes:
+    // cheap, and the judge below checks the surfaces). kin still holds the start's poses.
     {
       double nearest = std::numeric_limits<double>::infinity();
-      ComputeForwardKinematics(model, q0, &kin);
       for (int l = 0; l < model.num_links(); ++l) {
         if (link_points_L[static_cast<std::size_t>(l)].size() == 0) continue;
         const Eigen::Matrix3Xd v = kin.X_WL[static_cast<std::size_t>(l)] * link_points_L[static_cast<std::size_t>(l)];

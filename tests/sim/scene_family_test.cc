@@ -33,8 +33,8 @@ Scene ObstaclesOnly(Scene scene) {
   return scene;
 }
 
-// Smallest distance from a point to an object's vertices' box, horizontally (what the generator's
-// goal rule bounds for standing obstacles: their meshes are boxes and cylinders).
+// Distance from a point to an object's true surface (at least the horizontal footprint distance
+// the generator's goal rule bounds, for boxes and cylinders standing on the floor).
 double TrueDistance(const SceneObject& o, const Eigen::Vector3d& p) { return std::abs(Judge::SignedPointDistance(o.mesh_W, p)); }
 
 TEST(SceneFamily, EveryBundledFamilyDrawsFeasibleDeterministicMembersWithinItsRanges) {
