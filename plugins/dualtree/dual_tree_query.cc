@@ -1,14 +1,16 @@
-// Best-first dual-tree branch and bound. Why each piece:
-// - S (the tree with fewer nodes, a 1000-point link) is moved into L's frame, lazily per node
-//   and per leaf, so a query never touches more of either cloud than its search reaches.
-// - A node pair's bound is the distance between L's box and the axis-aligned box (in L) of S's
-//   moved box: a true lower bound, since that box holds the moved one.
-// - The leaf kernel runs in float on fixed 8-slot blocks; every box is inflated by a bound on the
+// Dual-tree branch and bound, depth first. Why each piece:
+// - S (the tree with fewer nodes, a 1000-point link) is moved into L's frame, lazily, one leaf
+//   block at a time, so a far query moves no point and a close one only the blocks it reaches.
+// - A node pair's bound is the distance between L's box and S's box in L: for small S subtrees
+//   the tight box of their moved points, for large ones the axis-aligned hull of their moved box
+//   (loose by up to √3, but a true bound). Tight boxes halved the pairs a close query opens.
+// - The leaf kernel runs in float on fixed 8-slot blocks; every bound is lowered by a bound on the
 //   float rounding (eps), and a leaf pair whose float minimum is within eps of the best so far is
 //   re-evaluated in double in brute force's own arithmetic: the answer is brute force's pair.
-// - Best first: the open pair with the smallest bound next, so the search stops as soon as that
-//   bound exceeds the best distance found (or the margin), and a search cut short by its budget
-//   still knows that nothing is closer than the top of its heap.
+// - Depth first with the nearer child first, from the warm start's distance: the best pair is
+//   usually known before the first step, so the order barely matters, and a stack costs a
+//   fraction of a heap (the heap was a third of a query). A search cut short by its budget still
+//   knows that nothing is closer than the smallest bound left open on its stack.
 
 #include "dual_tree_query.h"
 
@@ -18,21 +20,24 @@
 #include <limits>
 
 namespace craneguard::internal {
-
 void DualTreeWorkspace::Resize(const KdTree& s, int32_t capacity) {
   open.assign(static_cast<std::size_t>(capacity), OpenPair{0.0f, 0, 0});
   open_capacity = capacity;
-  sx.assign(static_cast<std::size_t>(s.num_slots()), 0.0f);
-  sy.assign(static_cast<std::size_t>(s.num_slots()), 0.0f);
-  sz.assign(static_cast<std::size_t>(s.num_slots()), 0.0f);
+  moved.assign(3 * static_cast<std::size_t>(s.num_slots()), 0.0f);
   box.assign(6 * s.nodes().size(), 0.0f);
   box_stamp.assign(s.nodes().size(), 0);
-  point_stamp.assign(s.nodes().size(), 0);
+  block_box.assign(6 * static_cast<std::size_t>(s.num_slots() / kLeafSlots), 0.0f);
+  block_stamp.assign(static_cast<std::size_t>(s.num_slots() / kLeafSlots), 0);
   epoch = 0;
   warm_s = warm_l = -1;
 }
 
 namespace {
+// Inner S nodes of at most this many leaf blocks get the tight box of their moved points (each
+// block is moved once per query, and its box is kept); larger ones the hull of their moved box.
+// Tight boxes decide how many pairs a close query opens; the limit keeps a far query from moving
+// the whole cloud (16: measured best of 4, 16, 64 and all on the bench's workload).
+constexpr int32_t kTightBlocks = 16;
 
 // |a − X_AB·b|² exactly as TransformPoints + FindClosestPair compute it (same operations in the
 // same order, no contraction), so equal pairs give bit-equal distances.
@@ -71,11 +76,34 @@ float LeafMinSq(const float* __restrict lx, const float* __restrict ly, const fl
   return r;
 }
 
-// A function object, not a function: std::push_heap/pop_heap inline it then (through a function
-// pointer they did not, and the heap was a third of a query's time).
-struct HeapLess {
-  bool operator()(const OpenPair& a, const OpenPair& b) const { return a.bound_sq > b.bound_sq; }  // min-heap
-};
+// Every S point into L's frame, block by block (x[8], y[8], z[8] in, the same layout out), and
+// each block's box of its moved points: one streaming pass the compiler vectorises. Unused slots
+// repeat a leaf's first point, so the box over all lanes is the leaf's tight box.
+// One S leaf block into L's frame (x[8], y[8], z[8] in, the same layout out), and the box of its
+// moved points: unused slots repeat the leaf's first point, so the box over all lanes is the
+// leaf's own.
+inline void MoveBlock(const float* __restrict in, const float (&r)[3][3], const float (&t)[3], float* __restrict out,
+                      float* __restrict box) noexcept {
+  typedef float V __attribute__((vector_size(kLeafSlots * sizeof(float))));
+  V x, y, z;
+  __builtin_memcpy(&x, in, sizeof(V));
+  __builtin_memcpy(&y, in + kLeafSlots, sizeof(V));
+  __builtin_memcpy(&z, in + 2 * kLeafSlots, sizeof(V));
+  const V o[3] = {r[0][0] * x + r[0][1] * y + r[0][2] * z + t[0], r[1][0] * x + r[1][1] * y + r[1][2] * z + t[1],
+                  r[2][0] * x + r[2][1] * y + r[2][2] * z + t[2]};
+  __builtin_memcpy(out, &o[0], sizeof(V));
+  __builtin_memcpy(out + kLeafSlots, &o[1], sizeof(V));
+  __builtin_memcpy(out + 2 * kLeafSlots, &o[2], sizeof(V));
+  for (int a = 0; a < 3; ++a) {
+    float lo = o[a][0], hi = lo;
+    for (int i = 1; i < kLeafSlots; ++i) {
+      lo = o[a][i] < lo ? o[a][i] : lo;
+      hi = o[a][i] > hi ? o[a][i] : hi;
+    }
+    box[a] = lo;
+    box[3 + a] = hi;
+  }
+}
 
 // The float filter for a squared limit: every pair whose exact distance is ≤ √limit has a float
 // squared distance ≤ this.
@@ -94,15 +122,14 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
   if (S.size() == 0 || L.size() == 0 || ws->open_capacity < 1) return ans;
   if (++ws->epoch == 0) {
     std::fill(ws->box_stamp.begin(), ws->box_stamp.end(), 0u);
-    std::fill(ws->point_stamp.begin(), ws->point_stamp.end(), 0u);
+    std::fill(ws->block_stamp.begin(), ws->block_stamp.end(), 0u);
     ws->epoch = 1;
   }
   const uint32_t epoch = ws->epoch;
   const Eigen::Isometry3d X_LS = s_is_a ? Eigen::Isometry3d(X_AB.inverse()) : X_AB;
   const Eigen::Matrix3f R = X_LS.linear().cast<float>();
-  const Eigen::Matrix3f R_abs = R.cwiseAbs();
   const Eigen::Vector3f t = X_LS.translation().cast<float>();
-  // A bound on every float rounding below (moved coordinates, box centres, differences): a few
+  // A bound on every float rounding below (moved coordinates, box sides, differences): a few
   // ulps of the largest coordinate involved, with a wide safety factor.
   const float eps = 1e-6f + 32.0f * FLT_EPSILON * (t.norm() + S.radius() + L.radius());
 
@@ -138,43 +165,76 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
   float filter = Filter(limit, eps);
 
   const float r[3][3] = {{R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
-  const float ra[3][3] = {{R_abs(0, 0), R_abs(0, 1), R_abs(0, 2)},
-                          {R_abs(1, 0), R_abs(1, 1), R_abs(1, 2)},
-                          {R_abs(2, 0), R_abs(2, 1), R_abs(2, 2)}};
   const float tv[3] = {t.x(), t.y(), t.z()};
+  // L node against an L-frame box lo[3], hi[3] (S's moved box, or a point when lo = hi).
+  auto gap_sq = [&](const float* lo, const float* hi, int32_t ln) {
+    const KdNode& n = l_nodes[static_cast<std::size_t>(ln)];
+    float g[3];
+    for (int i = 0; i < 3; ++i) {
+      const float gap = std::max(lo[i] - n.hi[i], n.lo[i] - hi[i]) - eps;
+      g[i] = gap > 0.0f ? gap : 0.0f;
+    }
+    return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  };
+
+  // S's node boxes in L, each computed the first time a pair needs it: a leaf's is the tight box
+  // of its moved points (moved then, for the leaf kernels too), an inner node's the axis-aligned
+  // hull of its moved box (loose by up to √3, but a true bound, and it costs no point).
+  float* moved = ws->moved.data();
+  float* boxes = ws->box.data();
+  uint32_t* stamp = ws->box_stamp.data();
+  uint32_t* block_stamp = ws->block_stamp.data();
+  float* block_box = ws->block_box.data();
+  auto block_box_of = [&](int32_t blk) -> const float* {
+    float* b = &block_box[6 * static_cast<std::size_t>(blk)];
+    if (block_stamp[blk] != epoch) {
+      block_stamp[blk] = epoch;
+      MoveBlock(S.block(blk * kLeafSlots), r, tv, &moved[3 * kLeafSlots * static_cast<std::size_t>(blk)], b);
+    }
+    return b;
+  };
   auto box_of = [&](int32_t sn) -> const float* {
-    float* b = &ws->box[6 * static_cast<std::size_t>(sn)];
-    if (ws->box_stamp[static_cast<std::size_t>(sn)] != epoch) {
-      const KdNode& n = s_nodes[static_cast<std::size_t>(sn)];
+    float* b = &boxes[6 * static_cast<std::size_t>(sn)];
+    if (stamp[sn] == epoch) return b;
+    stamp[sn] = epoch;
+    const KdNode& n = s_nodes[static_cast<std::size_t>(sn)];
+    if (n.leaf()) {
+      const float* bb = block_box_of(n.begin / kLeafSlots);
+      for (int i = 0; i < 6; ++i) b[i] = bb[i];
+      return b;
+    }
+    const int32_t b0 = n.begin / kLeafSlots, b1 = n.end / kLeafSlots;
+    if (b1 - b0 <= kTightBlocks) {
       for (int i = 0; i < 3; ++i) {
-        b[i] = r[i][0] * n.center[0] + r[i][1] * n.center[1] + r[i][2] * n.center[2] + tv[i];
-        b[3 + i] = ra[i][0] * n.half[0] + ra[i][1] * n.half[1] + ra[i][2] * n.half[2] + eps;
+        b[i] = FLT_MAX;
+        b[3 + i] = -FLT_MAX;
       }
-      ws->box_stamp[static_cast<std::size_t>(sn)] = epoch;
+      for (int32_t k = b0; k < b1; ++k) {
+        const float* bb = block_box_of(k);
+        for (int i = 0; i < 3; ++i) {
+          b[i] = std::min(b[i], bb[i]);
+          b[3 + i] = std::max(b[3 + i], bb[3 + i]);
+        }
+      }
+      return b;
+    }
+    for (int i = 0; i < 3; ++i) {
+      float c = tv[i], h = 0.0f;
+      for (int j = 0; j < 3; ++j) {
+        c += r[i][j] * 0.5f * (n.lo[j] + n.hi[j]);
+        h += std::fabs(r[i][j]) * 0.5f * (n.hi[j] - n.lo[j]);
+      }
+      b[i] = c - h - eps;
+      b[3 + i] = c + h + eps;
     }
     return b;
   };
   auto bound = [&](int32_t sn, int32_t ln) {
     const float* b = box_of(sn);
-    const KdNode& n = l_nodes[static_cast<std::size_t>(ln)];
-    float g[3];
-    for (int i = 0; i < 3; ++i) {
-      const float gap = std::fabs(b[i] - n.center[i]) - b[3 + i] - n.half[i];
-      g[i] = gap > 0.0f ? gap : 0.0f;
-    }
-    return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+    return gap_sq(b, b + 3, ln);
   };
-  // A moved S point (its slot) against an L node's box; the point's own rounding is within eps.
-  auto point_bound = [&](int32_t slot, int32_t ln) {
-    const KdNode& n = l_nodes[static_cast<std::size_t>(ln)];
-    const std::size_t k = static_cast<std::size_t>(slot);
-    const float p[3] = {ws->sx[k], ws->sy[k], ws->sz[k]};
-    float g[3];
-    for (int i = 0; i < 3; ++i) {
-      const float gap = std::fabs(p[i] - n.center[i]) - eps - n.half[i];
-      g[i] = gap > 0.0f ? gap : 0.0f;
-    }
-    return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  auto moved_coord = [&](int32_t slot, int axis) {
+    return moved[static_cast<std::size_t>(slot / kLeafSlots) * 3 * kLeafSlots + static_cast<std::size_t>(axis * kLeafSlots + slot % kLeafSlots)];
   };
   // Depth-first search of L's subtree under `root` for S's moved point in `slot`; false when the
   // budget ran out (or the fixed stack would overflow, which a sane tree never makes it).
@@ -185,9 +245,8 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
       int32_t node;
     } stack[kStack];
     int sp = 0;
-    stack[sp++] = {point_bound(slot, root), root};
-    const std::size_t k = static_cast<std::size_t>(slot);
-    const float px = ws->sx[k], py = ws->sy[k], pz = ws->sz[k];
+    const float p[3] = {moved_coord(slot, 0), moved_coord(slot, 1), moved_coord(slot, 2)};
+    stack[sp++] = {gap_sq(p, p, root), root};
     while (sp > 0) {
       const Entry e = stack[--sp];
       if (e.bound_sq > limit) continue;
@@ -201,7 +260,7 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
         ans.points_s += 1;
         ans.points_l += n.end - n.begin;
         for (int32_t i = 0; i < n.end - n.begin; ++i) {
-          const float dx = lx[i] - px, dy = ly[i] - py, dz = lz[i] - pz;
+          const float dx = lx[i] - p[0], dy = ly[i] - p[1], dz = lz[i] - p[2];
           if (dx * dx + dy * dy + dz * dz > filter) continue;
           const double d = exact(slot, n.begin + i);
           if (!better(d, slot, n.begin + i)) continue;
@@ -214,7 +273,7 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
         continue;
       }
       if (sp + 2 > kStack) return false;
-      const float b0 = point_bound(slot, n.left), b1 = point_bound(slot, n.left + 1);
+      const float b0 = gap_sq(p, p, n.left), b1 = gap_sq(p, p, n.left + 1);
       // The nearer child on top of the stack.
       if (b0 <= b1) {
         stack[sp++] = {b1, n.left + 1};
@@ -226,19 +285,8 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
     }
     return true;
   };
-  auto moved_points = [&](int32_t sn, const KdNode& n) {
-    if (ws->point_stamp[static_cast<std::size_t>(sn)] == epoch) return;
-    for (int32_t k = n.begin; k < n.end; ++k) {
-      const float p[3] = {S.coord(k, 0), S.coord(k, 1), S.coord(k, 2)};
-      const auto i = static_cast<std::size_t>(k);
-      ws->sx[i] = r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + tv[0];
-      ws->sy[i] = r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + tv[1];
-      ws->sz[i] = r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + tv[2];
-    }
-    ws->point_stamp[static_cast<std::size_t>(sn)] = epoch;
-  };
 
-  OpenPair* heap = ws->open.data();
+  OpenPair* stack = ws->open.data();
   int32_t open = 0;
   const int32_t capacity = ws->open_capacity;
   const bool timed = limits.deadline_s > 0.0;
@@ -246,20 +294,22 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
                                                                        std::chrono::duration<double>(limits.deadline_s))
                               : std::chrono::steady_clock::time_point::max();
   const float root = bound(0, 0);
-  if (root <= limit) heap[open++] = {root, 0, 0};
+  if (root <= limit) stack[open++] = {root, 0, 0};
   bool exhausted = false;
   float frontier = 0.0f;  // the smallest open bound when the search stopped short
+  auto stop_here = [&](float popped) {
+    exhausted = true;
+    frontier = popped;
+    for (int32_t k = 0; k < open; ++k) frontier = std::min(frontier, stack[k].bound_sq);
+  };
   while (open > 0) {
-    const OpenPair top = heap[0];
-    if (top.bound_sq > limit) break;
+    const OpenPair top = stack[--open];
+    if (top.bound_sq > limit) continue;
     if (ans.node_pairs >= limits.max_node_pairs ||
         (timed && (ans.node_pairs & 63) == 63 && std::chrono::steady_clock::now() > deadline)) {
-      exhausted = true;
-      frontier = top.bound_sq;
+      stop_here(top.bound_sq);
       break;
     }
-    std::pop_heap(heap, heap + open, HeapLess{});
-    --open;
     ++ans.node_pairs;
     const KdNode& nl = l_nodes[static_cast<std::size_t>(top.l)];
     const KdNode& ns = s_nodes[static_cast<std::size_t>(top.s)];
@@ -269,21 +319,19 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
       // would otherwise pair every S leaf with every L leaf within a leaf's width of it). The
       // popped pair's bound covers everything below it, so a budget spent here still leaves a
       // true lower bound.
-      moved_points(top.s, ns);
-      for (int32_t k = ns.begin; k < ns.end && !exhausted; ++k)
+      for (int32_t k = ns.begin; k < ns.end; ++k)
         if (!point_search(k, top.l)) {
-          exhausted = true;
-          frontier = top.bound_sq;
+          stop_here(top.bound_sq);
+          break;
         }
       if (exhausted) break;
       continue;
     }
     if (ns.leaf() && nl.leaf()) {
-      moved_points(top.s, ns);
       const int32_t count = ns.end - ns.begin;
-      const float* mx = &ws->sx[static_cast<std::size_t>(ns.begin)];
-      const float* my = &ws->sy[static_cast<std::size_t>(ns.begin)];
-      const float* mz = &ws->sz[static_cast<std::size_t>(ns.begin)];
+      const float* mx = &moved[3 * static_cast<std::size_t>(ns.begin)];
+      const float* my = mx + kLeafSlots;
+      const float* mz = my + kLeafSlots;
       const float* lx = L.block(nl.begin);
       const float* ly = lx + kLeafSlots;
       const float* lz = ly + kLeafSlots;
@@ -307,21 +355,21 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
     }
     // Split the bigger node (a leaf never): the bounds tighten fastest that way.
     const bool split_s = nl.leaf() || (!ns.leaf() && ns.size() >= nl.size());
-    for (int c = 0; c < 2; ++c) {
-      const int32_t cs = split_s ? ns.left + c : top.s;
-      const int32_t cl = split_s ? top.l : nl.left + c;
-      const float lb = bound(cs, cl);
-      if (lb > limit) continue;
-      if (open == capacity) {
-        // The open list is full: stop here; the popped pair's bound covers its children.
-        exhausted = true;
-        frontier = top.bound_sq;
-        break;
-      }
-      heap[open++] = {lb, cs, cl};
-      std::push_heap(heap, heap + open, HeapLess{});
+    const int32_t s0 = split_s ? ns.left : top.s, s1 = split_s ? ns.left + 1 : top.s;
+    const int32_t l0 = split_s ? top.l : nl.left, l1 = split_s ? top.l : nl.left + 1;
+    const float b0 = bound(s0, l0), b1 = bound(s1, l1);
+    if (open + 2 > capacity) {
+      // The stack is full: stop here; the popped pair's bound covers its children.
+      stop_here(top.bound_sq);
+      break;
     }
-    if (exhausted) break;
+    // The nearer child on top, so it is searched first.
+    const bool near0 = b0 <= b1;
+    const OpenPair p0{b0, s0, l0}, p1{b1, s1, l1};
+    const OpenPair& first = near0 ? p1 : p0;
+    const OpenPair& second = near0 ? p0 : p1;
+    if (first.bound_sq <= limit) stack[open++] = first;
+    if (second.bound_sq <= limit) stack[open++] = second;
   }
   if (best_s >= 0) {
     ws->warm_s = best_s;

@@ -1,6 +1,6 @@
 #pragma once
 // The dual-tree branch-and-bound closest-pair search between two k-d trees under a relative
-// pose, best first, with a work budget. RT-safe: all memory is the caller's workspace.
+// pose, depth first from the warm start, with a work budget. RT-safe: all memory is the caller's workspace.
 
 #include <chrono>
 #include <cstdint>
@@ -17,21 +17,22 @@ struct DualTreeLimits {
   double deadline_s = 0.0;          ///< wall-clock limit per query, s; 0 = none
 };
 
-/// One open pair: its lower bound on the squared distance, an S node (s ≥ 0) or one S point
-/// (s = −1 − its slot), and an L node.
+/// One open pair: its lower bound on the squared distance, an S node and an L node.
 struct OpenPair {
   float bound_sq;
   int32_t s, l;
 };
 
-/// Per-pair scratch, sized once for the smaller tree S (the one whose boxes and points are moved
-/// into the other's frame L) and the open-list capacity.
+/// Per-pair scratch, sized once for the smaller tree S (the one whose points are moved into the
+/// other's frame L) and the open-list capacity.
 struct DualTreeWorkspace {
-  std::vector<OpenPair> open;            // a binary min-heap on bound_sq, fixed capacity
+  std::vector<OpenPair> open;            // the depth-first stack of open pairs, fixed capacity
   int32_t open_capacity = 0;
-  std::vector<float> sx, sy, sz;         // S's points in L's frame (by reordered position)
-  std::vector<float> box;                // per S node: centre[3], half[3] in L's frame
-  std::vector<uint32_t> box_stamp, point_stamp;  // per S node: query number of box / points
+  std::vector<float> moved;              // S's points in L's frame, in S's leaf-block layout
+  std::vector<float> box;                // per S node: lo[3], hi[3] of its moved points' box in L
+  std::vector<uint32_t> box_stamp;       // per S node: the query number its box is from
+  std::vector<float> block_box;          // per S leaf block: lo[3], hi[3] of its moved points
+  std::vector<uint32_t> block_stamp;     // per S leaf block: the query number it was moved in
   uint32_t epoch = 0;
   int32_t warm_s = -1, warm_l = -1;      // last query's closest pair (reordered positions)
 

@@ -1,4 +1,4 @@
-// dualtree: the production backend. A k-d tree per object, then per query a best-first
+// dualtree: the production backend. A k-d tree per object, then per query a depth-first
 // dual-tree branch and bound under the pair's relative pose, warm-started from the previous
 // cycle's closest pair, pruned at the margin, with a float SIMD leaf kernel whose candidates are
 // re-evaluated in double (dual_tree_query.cc says why each piece is there).
@@ -147,7 +147,7 @@ CRANEGUARD_PLUGIN_ABI()
 
 extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
   registry->Register("dualtree",
-                     "exact within the margin: k-d trees, best-first dual-tree branch and bound, warm start, "
+                     "exact within the margin: k-d trees, depth-first dual-tree branch and bound, warm start, "
                      "float SIMD leaves re-checked in double, bounded work (kBudgetExhausted)",
                      [] { return std::make_unique<craneguard::DualTreeBackend>(); });
 }

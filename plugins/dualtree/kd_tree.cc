@@ -6,8 +6,6 @@
 
 namespace craneguard::internal {
 namespace {
-// Unused slots: far from everything, yet its squared distances stay finite in float.
-constexpr float kFarAway = 1e15f;
 // Keys sampled per node to estimate its median: enough to keep the halves within a few percent
 // of each other, few enough that choosing costs nothing next to the partition pass.
 constexpr int32_t kMedianSamples = 31;
@@ -105,7 +103,7 @@ KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, 
     for (int axis = 0; axis < 3; ++axis)
       for (int32_t k = 0; k < kLeafSlots; ++k) {
         const Record& r = in[begin + (k < count ? k : 0)];
-        blocks_.push_back(k < count ? (axis == 0 ? r.x : axis == 1 ? r.y : r.z) : kFarAway);
+        blocks_.push_back(axis == 0 ? r.x : axis == 1 ? r.y : r.z);
       }
     for (int32_t k = 0; k < kLeafSlots; ++k) original_.push_back(k < count ? in[begin + k].index : -1);
     KdNode& d = nodes_[static_cast<std::size_t>(node)];
@@ -140,14 +138,14 @@ KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, 
     const Box box_left = Build(left, begin, mid, spare, in);
     const Box box_right = Build(left + 1, mid, end, spare, in);
     box = Union(box_left, box_right);
+    KdNode& d = nodes_[static_cast<std::size_t>(node)];
+    d.begin = nodes_[static_cast<std::size_t>(left)].begin;
+    d.end = static_cast<int32_t>(original_.size());
   }
   KdNode& d = nodes_[static_cast<std::size_t>(node)];
   for (int i = 0; i < 3; ++i) {
-    // Round the half extent up so the box still holds every point after the centre's rounding
-    // (the query inflates every box by its float error bound as well).
-    d.center[i] = 0.5f * (box.lo[i] + box.hi[i]);
-    const float h = std::max(box.hi[i] - d.center[i], d.center[i] - box.lo[i]);
-    d.half[i] = std::nextafter(h, std::numeric_limits<float>::max());
+    d.lo[i] = box.lo[i];
+    d.hi[i] = box.hi[i];
   }
   return box;
 }

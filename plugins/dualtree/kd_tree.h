@@ -5,6 +5,7 @@
 // block of its x, y and z coordinates, so the SIMD kernel streams a leaf from one place (three
 // separate arrays cost three cache misses a leaf on a 550k-point scan).
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -16,13 +17,13 @@ namespace craneguard::internal {
 constexpr int kLeafSlots = 8;  // the most points a leaf holds; one AVX register of floats
 
 struct KdNode {
-  float center[3];  // of the tight box, object frame, m
-  float half[3];    // its half extents, m
-  int32_t begin;    // leaves: first slot of the leaf's block in the reordered arrays
-  int32_t end;      // leaves: one past its last point (begin + count ≤ begin + kLeafSlots)
+  float lo[3], hi[3];  // the tight box of the node's points, object frame, m
+  int32_t begin;    // the first slot of the node's first leaf block (leaf blocks are in depth-first order)
+  int32_t end;      // leaves: one past its last point (≤ begin + kLeafSlots); inner nodes: one past its last block
   int32_t left;     // children are nodes left and left + 1; −1 for a leaf
   bool leaf() const { return left < 0; }
-  float size() const { return half[0] > half[1] ? (half[0] > half[2] ? half[0] : half[2]) : (half[1] > half[2] ? half[1] : half[2]); }
+  /// Half its longest side, m.
+  float size() const { return 0.5f * std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}); }
 };
 
 class KdTree {
@@ -47,8 +48,11 @@ class KdTree {
 
   const std::vector<KdNode>& nodes() const { return nodes_; }
   /// The leaf block that starts at slot `begin` (a multiple of kLeafSlots): its x, then its y,
-  /// then its z coordinates, kLeafSlots each.
+  /// then its z coordinates, kLeafSlots each. Unused slots repeat the leaf's first point, so a
+  /// minimum or a box over all kLeafSlots lanes is the leaf's own.
   const float* block(int32_t begin) const { return &blocks_[static_cast<std::size_t>(begin) * 3]; }
+  /// Every leaf block, num_slots() * 3 floats.
+  const float* blocks() const { return blocks_.data(); }
   /// One slot's coordinate (axis 0–2).
   float coord(int32_t slot, int axis) const {
     return blocks_[static_cast<std::size_t>(slot / kLeafSlots) * 3 * kLeafSlots + static_cast<std::size_t>(axis * kLeafSlots + slot % kLeafSlots)];
