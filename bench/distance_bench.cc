@@ -3,6 +3,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <map>
+#include <random>
+
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/distance/closest_pair.h"
 #include "craneguard/io/mesh_io.h"
@@ -31,18 +34,31 @@ void BM_ClosestPairKernel(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosestPairKernel)->Arg(1000)->Arg(5500);
 
-// The grabber 0.2 m above a floor patch with a box beside it: the query the paper's cycle is made of.
+// The grabber 0.2 m above a floor patch with a box beside it (5 500 points), at 1×, 10× and 100×
+// that density (copies jittered by 1 cm, as `craneguard bench` makes them): the query the
+// paper's cycle is made of. `craneguard bench` has the scanned scene, pose sequences and p99s.
+const PointCloud& Environment(int density) {
+  static std::map<int, PointCloud> made;
+  auto it = made.find(density);
+  if (it != made.end()) return it->second;
+  PointCloud floor = Sample(MakeBoxMesh({4.0, 4.0, 0.02}), 3000), box = Sample(MakeBoxMesh({1.0, 1.0, 1.5}), 2500);
+  box.points.row(2).array() += 0.75f;
+  box.points.row(1).array() += 1.0f;
+  const Eigen::Index n = floor.points.cols() + box.points.cols();
+  PointCloud e;
+  e.points.resize(3, n * density);
+  e.points.leftCols(n) << floor.points, box.points;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<float> jitter(0.0f, 0.01f);
+  for (int c = 1; c < density; ++c)
+    for (Eigen::Index i = 0; i < n; ++i)
+      e.points.col(c * n + i) = e.points.col(i) + Eigen::Vector3f(jitter(rng), jitter(rng), jitter(rng));
+  return made.emplace(density, std::move(e)).first->second;
+}
+
 void BM_GrabberQuery(benchmark::State& state, const char* backend) {
   static const PointCloud grabber = Sample(LoadMesh(CRANEGUARD_SOURCE_DIR "/models/hiab_xs033/meshes/grabber.stl"), 1000);
-  static const PointCloud env = [] {
-    PointCloud floor = Sample(MakeBoxMesh({4.0, 4.0, 0.02}), 3000), box = Sample(MakeBoxMesh({1.0, 1.0, 1.5}), 2500);
-    box.points.row(2).array() += 0.75f;
-    box.points.row(1).array() += 1.0f;
-    PointCloud e;
-    e.points.resize(3, floor.points.cols() + box.points.cols());
-    e.points << floor.points, box.points;
-    return e;
-  }();
+  const PointCloud& env = Environment(static_cast<int>(state.range(0)));
   tools::RegisterNanoflannBaseline();
   auto b = CreateBackend(ParseBackendConfig(std::string("distance: {backend: ") + backend + ", margin: 0.3}", "bench"));
   b->AddObject({"grabber", grabber, nullptr, nullptr});
@@ -55,13 +71,15 @@ void BM_GrabberQuery(benchmark::State& state, const char* backend) {
     b->ComputeDistance(0, X_WA, Eigen::Isometry3d::Identity(), 0.3, &r);
     benchmark::DoNotOptimize(r.distance);
   }
+  state.counters["env_points"] = static_cast<double>(env.size());
 }
-BENCHMARK_CAPTURE(BM_GrabberQuery, eobb, "eobb");
-BENCHMARK_CAPTURE(BM_GrabberQuery, eobb_refined, "eobb_refined");
-BENCHMARK_CAPTURE(BM_GrabberQuery, brute, "brute");
-BENCHMARK_CAPTURE(BM_GrabberQuery, dualtree, "dualtree");
-BENCHMARK_CAPTURE(BM_GrabberQuery, fcl_points, "fcl, mode: points");
-BENCHMARK_CAPTURE(BM_GrabberQuery, nanoflann, "nanoflann");
+#define CRANEGUARD_DENSITIES ->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMicrosecond)
+BENCHMARK_CAPTURE(BM_GrabberQuery, dualtree, "dualtree") CRANEGUARD_DENSITIES;
+BENCHMARK_CAPTURE(BM_GrabberQuery, eobb, "eobb") CRANEGUARD_DENSITIES;
+BENCHMARK_CAPTURE(BM_GrabberQuery, eobb_refined, "eobb_refined") CRANEGUARD_DENSITIES;
+BENCHMARK_CAPTURE(BM_GrabberQuery, brute, "brute") CRANEGUARD_DENSITIES;
+BENCHMARK_CAPTURE(BM_GrabberQuery, fcl_points, "fcl, mode: points") CRANEGUARD_DENSITIES;
+BENCHMARK_CAPTURE(BM_GrabberQuery, nanoflann, "nanoflann") CRANEGUARD_DENSITIES;
 
 }  // namespace
 }  // namespace craneguard
