@@ -76,9 +76,6 @@ float LeafMinSq(const float* __restrict lx, const float* __restrict ly, const fl
   return r;
 }
 
-// Every S point into L's frame, block by block (x[8], y[8], z[8] in, the same layout out), and
-// each block's box of its moved points: one streaming pass the compiler vectorises. Unused slots
-// repeat a leaf's first point, so the box over all lanes is the leaf's tight box.
 // One S leaf block into L's frame (x[8], y[8], z[8] in, the same layout out), and the box of its
 // moved points: unused slots repeat the leaf's first point, so the box over all lanes is the
 // leaf's own.
@@ -177,9 +174,10 @@ DualTreeAnswer FindClosestPairDualTree(const KdTree& S, const KdTree& L, const E
     return g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
   };
 
-  // S's node boxes in L, each computed the first time a pair needs it: a leaf's is the tight box
-  // of its moved points (moved then, for the leaf kernels too), an inner node's the axis-aligned
-  // hull of its moved box (loose by up to √3, but a true bound, and it costs no point).
+  // S's node boxes in L, each computed the first time a pair needs it: a leaf's, and an inner
+  // node's of at most kTightBlocks blocks, is the tight box of its moved points (the blocks are
+  // moved then, once a query, for the leaf kernels too); a larger node's is the axis-aligned
+  // hull of its moved box (loose by up to √3, but a true bound, and it moves no point).
   float* moved = ws->moved.data();
   float* boxes = ws->box.data();
   uint32_t* stamp = ws->box_stamp.data();

@@ -83,6 +83,25 @@ std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, 
   return keep;
 }
 
+std::vector<bool> HasNeighbours(const PointCloud& cloud, double radius, int min_neighbours) {
+  std::vector<bool> keep(cloud.size(), true);
+  if (radius <= 0 || min_neighbours <= 0 || cloud.empty()) return keep;
+  CloudAdaptor adaptor{&cloud.points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  // The point itself is its own nearest, so its k-th neighbour is the (k + 1)-th nearest.
+  const std::size_t k = static_cast<std::size_t>(min_neighbours) + 1;
+  if (cloud.size() < k) return std::vector<bool>(cloud.size(), false);
+  std::vector<unsigned> index(k);
+  std::vector<float> d_sq(k);
+  const float r_sq = static_cast<float>(radius * radius);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const std::size_t found = tree.knnSearch(cloud.points.col(static_cast<Eigen::Index>(i)).data(), k, index.data(), d_sq.data());
+    keep[i] = found == k && d_sq[k - 1] <= r_sq;
+  }
+  return keep;
+}
+
 PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
   CG_THROW_UNLESS(keep.size() == cloud.size(), "mask of ", keep.size(), " for ", cloud.size(), " points");
   PointCloud out;

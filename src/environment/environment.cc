@@ -14,6 +14,19 @@
 namespace craneguard {
 namespace {
 
+// lone[i]: point i (one of `candidates`, the points not the crane's own) has fewer than
+// outlier_min_neighbours other candidates within outlier_radius: a spurious echo in free air.
+// All false when the filter is off.
+std::vector<bool> IsolatedReturns(const PointCloud& points, const std::vector<bool>& candidates, const EnvironmentProcessing& p) {
+  std::vector<bool> lone(points.size(), false);
+  if (!(p.outlier_radius > 0)) return lone;
+  const std::vector<bool> neighboured = HasNeighbours(SelectPoints(points, candidates), p.outlier_radius, p.outlier_min_neighbours);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (candidates[i]) lone[i] = !neighboured[k++];
+  return lone;
+}
+
 // The scan without the crane's own returns (the OctoMap takes all of it: beams through the
 // outside of the working area still carve free space), and that restricted to the working area
 // (the points the environment cloud is made from).
@@ -27,16 +40,26 @@ FilteredScan FilterScan(const Scan& scan, const EnvironmentProcessing& p, const 
   std::vector<bool> far(scan.points.size(), true);
   if (crane_points_W && !crane_points_W->empty()) far = FartherThan(scan.points, *crane_points_W, p.self_filter_radius);
   const std::vector<bool> inside = InsideBox(scan.points, p.working_area);
-  std::vector<bool> keep(scan.points.size());
-  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = inside[i] && far[i];
+  const std::vector<bool> lone = IsolatedReturns(scan.points, far, p);
+  std::vector<bool> keep(scan.points.size()), seen(scan.points.size());
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    seen[i] = far[i] && !lone[i];
+    keep[i] = inside[i] && seen[i];
+  }
   if (report) {
     report->raw_points = scan.points.size();
     report->in_working_area = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), true));
-    report->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+    std::size_t after_self = 0, outliers = 0;
+    for (std::size_t i = 0; i < keep.size(); ++i) {
+      after_self += inside[i] && far[i];
+      outliers += inside[i] && far[i] && lone[i];
+    }
+    report->after_self_filter = after_self;
+    report->outliers = outliers;
     report->outside_working_area = report->raw_points - report->in_working_area;
     report->self_filtered = report->in_working_area - report->after_self_filter;
   }
-  return {SelectPoints(scan, far), SelectPoints(scan, keep)};
+  return {SelectPoints(scan, seen), SelectPoints(scan, keep)};
 }
 
 PointCloud CloudFromMap(const EnvironmentModel& m, const EnvironmentOptions& o) {
@@ -157,6 +180,14 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   r->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
   r->outside_working_area = r->raw_points - r->in_working_area;
   r->self_filtered = r->in_working_area - r->after_self_filter;
+  if (!is_map) {
+    const std::vector<bool> lone = IsolatedReturns(raw, keep, p);
+    for (std::size_t i = 0; i < keep.size(); ++i)
+      if (lone[i]) {
+        keep[i] = false;
+        ++r->outliers;
+      }
+  }
   const PointCloud kept = SelectPoints(raw, keep);
   if (is_map) {
     m.cloud = kept;  // voxel centres already: nothing to thin

@@ -123,7 +123,7 @@ ScannerConfig ReadScanner(const YamlReader& r) {
 }
 
 EnvironmentProcessing ReadProcessing(const YamlReader& r) {
-  r.CheckKeys({"working_area", "min_spacing", "octomap_resolution", "octomap_max_range", "no_return_as_free", "self_filter_radius", "conservative_unknown", "unknown_space"});
+  r.CheckKeys({"working_area", "min_spacing", "octomap_resolution", "octomap_max_range", "no_return_as_free", "self_filter_radius", "outlier_radius", "outlier_min_neighbours", "conservative_unknown", "unknown_space"});
   EnvironmentProcessing p;
   if (r.Has("working_area")) {
     const YamlReader w = r.Child("working_area");
@@ -139,6 +139,9 @@ EnvironmentProcessing ReadProcessing(const YamlReader& r) {
   p.no_return_as_free = r.Bool("no_return_as_free", p.no_return_as_free);
   p.self_filter_radius = r.Double("self_filter_radius", p.self_filter_radius, 0, 10, "m");
   if (!(p.self_filter_radius >= 0)) throw LoadError(r.Where("self_filter_radius"), "must be ≥ 0 m");
+  p.outlier_radius = r.Double("outlier_radius", p.outlier_radius, 0, 1, "m");
+  if (!(p.outlier_radius >= 0)) throw LoadError(r.Where("outlier_radius"), "must be ≥ 0 m (0: off)");
+  p.outlier_min_neighbours = r.Int("outlier_min_neighbours", p.outlier_min_neighbours, 1, 100);
   if (r.Bool("conservative_unknown", false)) p.unknown_space = UnknownSpace::kAll;
   if (r.Has("unknown_space")) p.unknown_space = ParseUnknownSpace(r.String("unknown_space"), r.Where("unknown_space"));
   return p;

@@ -148,6 +148,7 @@ void Run(const ScanArgs& args) {
     j["removed"] = {{"non_finite", report.dropped_non_finite},
                     {"outside_working_area", report.outside_working_area},
                     {"self_filter", report.self_filtered},
+                    {"isolated_returns", report.outliers},
                     {"thinning", report.thinned}};
     j["working_area"] = bounded ? nlohmann::json{{"min", Vec3(area.min)}, {"max", Vec3(area.max)}} : nlohmann::json(nullptr);
     j["min_spacing"] = report.voxelized ? nlohmann::json(nullptr) : nlohmann::json(options.processing.min_spacing);
@@ -173,7 +174,9 @@ void Run(const ScanArgs& args) {
             << " outside the working area";
   if (bounded) std::cout << " [" << area.min.transpose() << "] .. [" << area.max.transpose() << "] m";
   else std::cout << " (none given: nothing cropped)";
-  std::cout << ", " << report.self_filtered << " self-filtered, " << report.thinned << " thinned";
+  std::cout << ", " << report.self_filtered << " self-filtered, ";
+  if (options.processing.outlier_radius > 0) std::cout << report.outliers << " isolated returns, ";
+  std::cout << report.thinned << " thinned";
   if (!report.voxelized) std::cout << " to " << options.processing.min_spacing << " m spacing";
   std::cout << "\n"
             << "unknown space: " << report.shadow_points << " shadow cells filled, " << report.never_observed_cells

@@ -190,6 +190,71 @@ TEST(SelfFilter, RemovesEveryReturnFromTheCraneInView) {
   EXPECT_EQ(CellAt(*filtered.octree, kin.X_WL[static_cast<std::size_t>(crane.FindLink("jib"))].translation()) == CellState::kOccupied, false);
 }
 
+TEST(BuildEnvironment, TheIsolatedReturnFilterRemovesSpuriousEchoesFromCloudAndMapButNoSurface) {
+  // A wall 6 m in front of the scanner; 5 % of the beams echo at a random range short of it.
+  TriangleMesh wall;
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translation() = Eigen::Vector3d(6.05, 0, 0);
+  wall.Append(MakeBoxMesh(Eigen::Vector3d(0.1, 40, 40)), X_WB);
+  ScannerConfig s;
+  s.field_of_view = 60 * M_PI / 180;
+  s.angular_resolution = 0.5 * M_PI / 180;
+  s.tilt_start = -20 * M_PI / 180;
+  s.tilt_end = 20 * M_PI / 180;
+  s.tilt_rate = 20 * M_PI / 180;
+  s.range_noise_sigma = 0;
+  s.outlier_probability = 0.05;
+  const Scan scan = SimulateScan(wall, s);
+  EnvironmentOptions options;
+  options.processing.min_spacing = 0;  // keep every return: check each one
+  options.processing.unknown_space = UnknownSpace::kOff;
+  options.build_octomap = true;
+  // An echo within the filter's radius of the wall has wall points for neighbours and stays
+  // (it is next to a real surface); one farther out is alone, unless it is within a metre or two
+  // of the scanner, where neighbouring beams are millimetres apart and their echoes clump (a
+  // fixed radius cannot tell those from a surface; docs say so).
+  auto count = [](const PointCloud& c, bool in_free_air) {
+    std::size_t n = 0;
+    for (Eigen::Index i = 0; i < c.points.cols(); ++i)
+      n += in_free_air ? c.points(0, i) < 5.8 && c.points.col(i).norm() > 2.0f : c.points(0, i) > 5.99;
+    return n;
+  };
+  EnvironmentReport plain_report, filtered_report;
+  const EnvironmentModel plain = BuildEnvironment(scan, options, nullptr, &plain_report);
+  options.processing.outlier_radius = 0.15;
+  const EnvironmentModel filtered = BuildEnvironment(scan, options, nullptr, &filtered_report);
+  const std::size_t echoes = count(plain.cloud, true);
+  ASSERT_GT(echoes, 50u) << "the scan must hold spurious echoes for this test";
+  EXPECT_LE(count(filtered.cloud, true), echoes / 50) << "spurious echoes left in free air";
+  EXPECT_EQ(count(filtered.cloud, false), count(plain.cloud, false)) << "a wall point was removed";
+  EXPECT_EQ(filtered_report.outliers, plain.cloud.size() - filtered.cloud.size());
+  EXPECT_GE(filtered_report.outliers, count(plain.cloud, true));
+  EXPECT_EQ(plain_report.outliers, 0u);
+  // The map: no occupied cell in front of the wall once the echoes are gone.
+  std::size_t occupied_in_front = 0;
+  for (auto it = filtered.octree->begin_leafs(); it != filtered.octree->end_leafs(); ++it)
+    occupied_in_front += filtered.octree->isNodeOccupied(*it) && it.getX() < 5.8;
+  std::size_t plain_in_front = 0;
+  for (auto it = plain.octree->begin_leafs(); it != plain.octree->end_leafs(); ++it)
+    plain_in_front += plain.octree->isNodeOccupied(*it) && it.getX() < 5.8;
+  EXPECT_GT(plain_in_front, 20u);
+  EXPECT_LE(occupied_in_front, plain_in_front / 100);
+}
+
+TEST(LoadScene, TheIsolatedReturnFilterKeysAreCheckedAndNamed) {
+  const std::string dir = test::TempDir("outlier_keys");
+  auto error_of = [&](const std::string& processing) {
+    std::ofstream(dir + "/s.yaml") << "scene:\n  objects:\n    - {name: b, type: box, size: [1, 1, 1], pose: {xyz: [3, 0, 0]}}\n"
+                                      "  processing: {" << processing << "}\n";
+    return test::ErrorOf([&] { LoadScene(dir + "/s.yaml"); });
+  };
+  EXPECT_EQ(error_of("outlier_radius: 0.2, outlier_min_neighbours: 3"), "no error");
+  EXPECT_THAT(error_of("outlier_radius: -0.1"), AllOf(HasSubstr("s.yaml"), HasSubstr("outlier_radius")));
+  EXPECT_THAT(error_of("outlier_radius: 5"), AllOf(HasSubstr("s.yaml"), HasSubstr("outlier_radius")));
+  EXPECT_THAT(error_of("outlier_min_neighbours: 0"), AllOf(HasSubstr("s.yaml"), HasSubstr("outlier_min_neighbours")));
+  EXPECT_THAT(error_of("outlier_min_neighbours: 2.5"), AllOf(HasSubstr("s.yaml"), HasSubstr("outlier_min_neighbours")));
+}
+
 TEST(SimpleScene, FreeOccupiedAndUnknownWhereExpected) {
   // A wall 5 m in front of a level scanner: free up to it, occupied at it, unknown behind.
   const std::string dir = test::TempDir("simple_scene");

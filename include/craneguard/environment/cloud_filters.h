@@ -25,6 +25,10 @@ Aabb UnboundedBox();
 /// the crane's posed link clouds as `other`). Both clouds' X_W_local place them in one frame W.
 std::vector<bool> FartherThan(const PointCloud& cloud, const PointCloud& other, double radius);
 
+/// keep[i]: at least `min_neighbours` other points of the cloud lie within `radius` of point i
+/// (the isolated-return filter; duplicates count as neighbours). radius 0 keeps every point.
+std::vector<bool> HasNeighbours(const PointCloud& cloud, double radius, int min_neighbours);
+
 /// The points (and their scan lines) with keep[i] set, in the same frame (X_W_local kept).
 Scan SelectPoints(const Scan& scan, const std::vector<bool>& keep);
 PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep);

@@ -48,6 +48,7 @@ struct EnvironmentReport {
   std::size_t in_working_area = 0;
   std::size_t self_filtered = 0;         ///< within the self-filter radius of the crane's own points
   std::size_t after_self_filter = 0;
+  std::size_t outliers = 0;              ///< in the working area, removed by the isolated-return filter (processing.outlier_radius)
   std::size_t thinned = 0;               ///< removed by the minimum-spacing thinning (filtered-scan clouds)
   bool voxelized = false;                ///< the cloud is occupied voxel centres, not scan points
   std::size_t points = 0;                ///< in the environment cloud

@@ -58,6 +58,14 @@ struct EnvironmentProcessing {
   double octomap_max_range = 12.0;   ///< m; farther returns only carve free space up to this range
   bool no_return_as_free = true;     ///< beams with no echo carve free space up to octomap_max_range
   double self_filter_radius = 0.08;  ///< m; scan points this close to the crane's own cloud are removed
+  /// Isolated-return filter (off by default): a scan point with fewer than
+  /// `outlier_min_neighbours` other scan points within `outlier_radius` is removed as a spurious
+  /// echo, from the cloud and the OctoMap alike. It removes real single returns too (a thin cable
+  /// one beam hits), so the radius must exceed the scanner's point spacing on anything that must
+  /// be avoided. Near the scanner, where beams are millimetres apart, echoes of neighbouring beams
+  /// clump and stay. 0 m: off.
+  double outlier_radius = 0.0;
+  int outlier_min_neighbours = 2;
   /// Unknown cells of the working area behind observed surfaces count as occupied (kShadow, the
   /// default); kAll: every unknown cell next to free space (`conservative_unknown: true`); kOff.
   UnknownSpace unknown_space = UnknownSpace::kShadow;
