@@ -16,6 +16,7 @@
 #include "craneguard/model/urdf_loader.h"
 #include "error_of.h"
 #include "test_paths.h"
+#include "wall_scan.h"
 
 namespace craneguard {
 namespace {
@@ -192,17 +193,9 @@ TEST(SelfFilter, RemovesEveryReturnFromTheCraneInView) {
 
 TEST(BuildEnvironment, TheIsolatedReturnFilterRemovesSpuriousEchoesFromCloudAndMapButNoSurface) {
   // A wall 6 m in front of the scanner; 5 % of the beams echo at a random range short of it.
-  TriangleMesh wall;
-  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-  X_WB.translation() = Eigen::Vector3d(6.05, 0, 0);
-  wall.Append(MakeBoxMesh(Eigen::Vector3d(0.1, 40, 40)), X_WB);
-  ScannerConfig s;
-  s.field_of_view = 60 * M_PI / 180;
-  s.angular_resolution = 0.5 * M_PI / 180;
-  s.tilt_start = -20 * M_PI / 180;
-  s.tilt_end = 20 * M_PI / 180;
-  s.tilt_rate = 20 * M_PI / 180;
-  s.range_noise_sigma = 0;
+  const test::WallAhead scene = test::WallAheadOfTheScanner();
+  const TriangleMesh& wall = scene.wall;
+  ScannerConfig s = scene.scanner;
   s.outlier_probability = 0.05;
   const Scan scan = SimulateScan(wall, s);
   EnvironmentOptions options;

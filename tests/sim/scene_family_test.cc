@@ -11,6 +11,7 @@
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/judge.h"
 #include "../error_of.h"
+#include "../wall_scan.h"
 #include "../test_paths.h"
 
 namespace craneguard {
@@ -129,18 +130,9 @@ TEST(SceneFamily, AFamilyWhoseObstaclesCannotFitSaysWhyItsDrawsFailed) {
 }
 
 TEST(ScannerDefects, DropoutsBecomeNoReturnsAndOutliersLieShortOfTheSurface) {
-  // A wall 6 m in front of the scanner fills its view.
-  TriangleMesh wall;
-  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-  X_WB.translation() = Eigen::Vector3d(6.05, 0, 0);
-  wall.Append(MakeBoxMesh(Eigen::Vector3d(0.1, 40, 40)), X_WB);
-  ScannerConfig s;
-  s.field_of_view = 60 * M_PI / 180;
-  s.angular_resolution = 0.5 * M_PI / 180;
-  s.tilt_start = -20 * M_PI / 180;
-  s.tilt_end = 20 * M_PI / 180;
-  s.tilt_rate = 20 * M_PI / 180;
-  s.range_noise_sigma = 0;
+  const test::WallAhead scene = test::WallAheadOfTheScanner();
+  const TriangleMesh& wall = scene.wall;
+  ScannerConfig s = scene.scanner;
   const Scan clean = SimulateScan(wall, s);
   ASSERT_GT(clean.points.size(), 1000u);
   EXPECT_EQ(clean.no_return_dir_W.size(), 0u);
