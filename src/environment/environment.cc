@@ -171,19 +171,20 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   }
   r->raw_points = raw.size();
   const std::vector<bool> inside = InsideBox(raw, p.working_area);
-  std::vector<bool> keep = inside;
-  if (crane_points_W && !crane_points_W->empty()) {
-    const std::vector<bool> far = FartherThan(raw, *crane_points_W, p.self_filter_radius);
-    for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = keep[i] && far[i];
-  }
+  std::vector<bool> far(raw.size(), true);
+  if (crane_points_W && !crane_points_W->empty()) far = FartherThan(raw, *crane_points_W, p.self_filter_radius);
+  std::vector<bool> keep(raw.size());
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = inside[i] && far[i];
   r->in_working_area = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), true));
   r->after_self_filter = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
   r->outside_working_area = r->raw_points - r->in_working_area;
   r->self_filtered = r->in_working_area - r->after_self_filter;
   if (!is_map) {
-    const std::vector<bool> lone = IsolatedReturns(raw, keep, p);
+    // Neighbours are counted among all the file's points but the crane's, as for a scan: a
+    // point at the working area's edge keeps the neighbours the crop removes.
+    const std::vector<bool> lone = IsolatedReturns(raw, far, p);
     for (std::size_t i = 0; i < keep.size(); ++i)
-      if (lone[i]) {
+      if (keep[i] && lone[i]) {
         keep[i] = false;
         ++r->outliers;
       }
