@@ -237,6 +237,7 @@ void BindRulesAndScenario(py::module_& m) {
       .def_readwrite("p_ddot_max", &ApfParams::p_ddot_max, "m/s², TCP acceleration limit; 0 disables it.")
       .def_readwrite("max_recovery_speed", &ApfParams::max_recovery_speed, "m/s.")
       .def_readwrite("stop_ramp_time", &ApfParams::stop_ramp_time, "s.")
+      .def_readwrite("goal_fade", &ApfParams::goal_fade, "m: within it of the target the end-effector repulsion fades (not in the paper); 0 is the paper's field.")
       .def("validate", &ApfParams::Validate, py::arg("where") = "controller", "Raises LoadError naming `where` and the key for bad values.");
   m.def("load_apf_params", &LoadApfParams, py::arg("path"), py::arg("section") = "controller",
         "Reads a `controller:` section. Raises LoadError naming the file and key.");

@@ -46,3 +46,6 @@ actuators:
   step: 0.001
   pendulum_length: 0.6
   pendulum_damping: 0.5   # damping ratio with the link brake most grabber links carry (0.15 free)
+
+guidance:
+  enabled: true         # a path through what the crane knows when the straight way is blocked or the APF stalls (docs/guidance.md)

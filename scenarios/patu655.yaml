@@ -48,3 +48,6 @@ actuators:
   step: 0.001
   pendulum_length: 0.75        # to the grapple's centre of mass (period 1.74 s)
   pendulum_damping: 0.5
+
+guidance:
+  enabled: true         # a path through what the crane knows when the straight way is blocked or the APF stalls (docs/guidance.md)

@@ -34,6 +34,7 @@ add_library(craneguard SHARED
   control/actuator_model.cc
   control/safety_filter.cc
   control/guidance.cc
+  control/tcp_path_search.cc
   sim/crane_sim.cc
   sim/scenario.cc
   sim/judge.cc

@@ -26,6 +26,7 @@ void ApfParams::Validate(const std::string& where) const {
   if (!(p_ddot_max >= 0) || !std::isfinite(p_ddot_max)) throw LoadError(where + ".p_ddot_max", "must be ≥ 0 (0 disables it)");
   if (!(max_recovery_speed >= 0)) throw LoadError(where + ".max_recovery_speed", "must be ≥ 0 m/s");
   if (!(stop_ramp_time >= 0 && stop_ramp_time < 10)) throw LoadError(where + ".stop_ramp_time", "must be in [0, 10) s");
+  if (!(goal_fade >= 0 && goal_fade <= 5)) throw LoadError(where + ".goal_fade", "must be in [0, 5] m (0: the paper's full repulsion)");
   if (!(d_safe >= 0) || d_safe >= rho_o) throw LoadError(where + ".d_safe", "must be in [0, rho_o)");
 }
 
@@ -34,7 +35,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   ApfParams p;
   if (!root.Has(section)) return p;
   const auto r = root.Child(section);
-  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time"});
+  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time", "goal_fade"});
   p.k_v = r.Double("k_v", p.k_v);
   p.mu = r.Double("mu", p.mu);
   p.rho_o = r.Double("rho_o", p.rho_o);
@@ -47,6 +48,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   p.p_ddot_max = r.Double("p_ddot_max", p.p_ddot_max);
   p.max_recovery_speed = r.Double("max_recovery_speed", p.max_recovery_speed);
   p.stop_ramp_time = r.Double("stop_ramp_time", p.stop_ramp_time);
+  p.goal_fade = r.Double("goal_fade", p.goal_fade);
   p.Validate(r.Where());
   return p;
 }
@@ -200,6 +202,8 @@ void ApfController::Step(const KinematicsData& kin, const std::vector<WatchedPai
       out.p_dot_repulse += v;
       ++out.end_effector_points;
     }
+    const double error = (p_WGd - p_WG).norm();
+    if (error < params_.goal_fade) out.p_dot_repulse *= (error / params_.goal_fade) * (error / params_.goal_fade);
     p_dot += out.p_dot_repulse;
   }
   // Eq. (7): bound the TCP speed.

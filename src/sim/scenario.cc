@@ -144,32 +144,19 @@ void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, 
   }
 }
 
-// How far the lowest point of the hanging load (every link below a passive joint) is below the
-// TCP at q, m: what guidance must lift over an obstacle besides the TCP itself.
-double LoadDrop(const RobotModel& model, const CollisionWorld& world, const Eigen::VectorXd& q) {
-  std::vector<bool> hanging(model.links().size(), false);
-  for (bool changed = true; changed;) {  // links below a passive joint, and everything below them
-    changed = false;
-    for (const Joint& j : model.joints()) {
-      if (j.child_link < 0 || hanging[static_cast<std::size_t>(j.child_link)]) continue;
-      if (j.passive || (j.parent_link >= 0 && hanging[static_cast<std::size_t>(j.parent_link)])) {
-        hanging[static_cast<std::size_t>(j.child_link)] = true;
-        changed = true;
-      }
-    }
+// What guidance judges a TCP position by: the crane's clearance there from what it knows (every
+// link against the environment, its unknown space and the mapped volume's wall; the load hanging
+// plumb), the configuration reached from the seed q by inverse kinematics. -inf: out of reach.
+double KnownClearance(const RobotModel& model, CollisionWorld* world, const Eigen::Vector3d& p_WG, Eigen::VectorXd* q) {
+  if (SolveTcpPosition(model, p_WG, q) > 0.02) return -std::numeric_limits<double>::infinity();
+  SetPlumbPassiveAngles(model, q);
+  if (world->Update(*q) != WorldStatus::kOk) return -std::numeric_limits<double>::infinity();
+  double clearance = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < world->pairs().size(); ++i) {
+    const PairResult& r = world->results()[i];
+    if (world->pairs()[i].link_b < 0 && r.within_margin()) clearance = std::min(clearance, FilterClearance(r));
   }
-  KinematicsData kin(model);
-  if (ComputeForwardKinematics(model, q, &kin) != KinematicsStatus::kOk) return 0.0;
-  const double tcp_z = TcpPosition(model, kin).z();
-  double lowest = tcp_z;
-  for (std::size_t l = 0; l < hanging.size(); ++l) {
-    if (!hanging[l]) continue;
-    const LinkCloud* cloud = world.link_cloud(static_cast<int>(l));
-    if (!cloud) continue;
-    const Eigen::Matrix3Xf& p = cloud->surface.cloud.points;
-    for (Eigen::Index i = 0; i < p.cols(); ++i) lowest = std::min(lowest, (kin.X_WL[l] * p.col(i).cast<double>()).z());
-  }
-  return tcp_z - lowest;
+  return clearance;
 }
 
 }  // namespace
@@ -260,13 +247,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   // Guidance above the APF: in process only, since it reads the environment cloud.
   std::unique_ptr<Guidance> guidance;
   if (world && options.avoidance && options.guidance && scenario.guidance.enabled) {
-    Eigen::Matrix3Xd points_W(3, run.environment.cloud.points.cols());
-    for (Eigen::Index i = 0; i < points_W.cols(); ++i) points_W.col(i) = run.environment.cloud.PointInW(i);
-    // The map covers the working area (scans are cropped to it): nothing above its top is known.
-    const double mapped_top_z = scene.processing.working_area.empty() ? std::numeric_limits<double>::infinity()
-                                                                      : scene.processing.working_area.max.z();
-    guidance = std::make_unique<Guidance>(scenario.guidance, std::move(points_W), LoadDrop(model, *world, q0), scenario.control_period,
-                                          mapped_top_z);
+    CollisionWorld* w = world.get();
+    guidance = std::make_unique<Guidance>(scenario.guidance, scenario.control_period, run.environment.mapped_volume_W,
+                                          scenario.controller.d_safe,
+                                          [&model, w](const Eigen::Vector3d& p, Eigen::VectorXd* q) { return KnownClearance(model, w, p, q); });
   }
 
   Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_actuated());
@@ -284,8 +268,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     failure_context.control_period = scenario.control_period;
     const std::string unreachable = world ? WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get()) : "";
     failure_context.goal_unreachable = !unreachable.empty();
-    if (guidance) guidance->Start(goal.p_WG, static_cast<int>(g));
     ComputeForwardKinematics(model, sim.q(), &judge_kin);
+    if (guidance && !failure_context.goal_unreachable)
+      guidance->Start(goal.p_WG, static_cast<int>(g), TcpPosition(model, judge_kin), sim.q(), sim.time());
     smoothness.Start(TcpPosition(model, judge_kin), goal.p_WG);
     // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
     // knows of its surroundings) is refused at once rather than tried for its time limit.
@@ -374,9 +359,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         outcome.reached = true;
         break;
       }
-      if (guidance && guidance->Observe(p_WG))
-        guidance->PlanOver(p_WG, sim.time(),
-                           [&](const Eigen::Vector3d& p) { return WhyGoalUnreachable(scenario, model, sim.q(), p, run.environment, world.get()).empty(); });
+      if (guidance && guidance->Observe(p_WG)) guidance->Plan(p_WG, sim.q(), sim.time(), "stalled");
       sim.Advance(u, scenario.control_period, &judge);
     }
     outcome.time_s = sim.time() - goal_start;

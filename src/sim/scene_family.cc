@@ -156,10 +156,25 @@ const char* KindName(ObstacleKind k) {
   return "?";
 }
 
+// The lowest point of any link's surface points at the poses in kin, m (W z).
+double LowestLinkPoint(const RobotModel& model, const KinematicsData& kin, const std::vector<Eigen::Matrix3Xd>& link_points_L) {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (int l = 0; l < model.num_links(); ++l) {
+    const Eigen::Matrix3Xd& P = link_points_L[static_cast<std::size_t>(l)];
+    if (P.cols() == 0) continue;
+    lowest = std::min(lowest, (kin.X_WL[static_cast<std::size_t>(l)] * P).row(2).minCoeff());
+  }
+  return lowest;
+}
+
 }  // namespace
 
 double DrawRange::Draw(std::mt19937_64& rng) const {
   return lo == hi ? lo : std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
+bool IsGroundObject(const SceneFamily& family, const SceneObject& object) {
+  return std::find(family.ground.begin(), family.ground.end(), object.name) != family.ground.end();
 }
 
 bool IsSceneFamilyFile(const std::string& path) {
@@ -175,7 +190,7 @@ SceneFamily SceneFamily::Load(const std::string& path) {
   const auto root = YamlReader::LoadFile(path);
   root.CheckKeys({"family"});
   const auto r = root.Child("family");
-  r.CheckKeys({"name", "base", "backend", "seed", "region", "start", "obstacles", "goals", "scanner", "hydraulics"});
+  r.CheckKeys({"name", "base", "backend", "seed", "ground", "region", "start", "obstacles", "goals", "scanner", "processing", "hydraulics"});
   SceneFamily f;
   f.file = path;
   f.name = r.String("name");
@@ -187,6 +202,20 @@ SceneFamily SceneFamily::Load(const std::string& path) {
     throw LoadError(r.Where("base"), e.what());
   }
   f.backend = r.String("backend", "");
+  if (r.Has("ground")) {
+    const auto list = r.Child("ground");
+    if (!list.IsSequence() || list.size() == 0) throw LoadError(list.Where(), "expected a list of the base scene's object names");
+    f.ground.clear();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      if (!list[i].node().IsScalar()) throw LoadError(list[i].Where(), "expected an object name");
+      f.ground.push_back(list[i].node().as<std::string>());
+    }
+  }
+  {
+    bool found = false;
+    for (const SceneObject& o : f.base_scene.objects) found = found || IsGroundObject(f, o);
+    if (!found) throw LoadError(r.Where("ground"), "no object of the base scene " + f.base.scene + " is named as ground (floor, ground by default)");
+  }
   f.seed = static_cast<uint64_t>(r.Int("seed", 1, 0, 1 << 30));
   if (r.Has("region")) {
     const auto g = r.Child("region");
@@ -244,6 +273,15 @@ SceneFamily SceneFamily::Load(const std::string& path) {
     f.dropout = ReadRange(s, "dropout", f.dropout, 0, 0.5);
     f.outliers = ReadRange(s, "outliers", f.outliers, 0, 0.1);
   }
+  if (r.Has("processing")) {
+    // The members' scan filtering where it differs from the base scene's (a scanner with
+    // spurious echoes wants the isolated-return filter).
+    const auto p = r.Child("processing");
+    p.CheckKeys({"outlier_radius", "outlier_min_neighbours"});
+    f.base_scene.processing.outlier_radius = p.Double("outlier_radius", f.base_scene.processing.outlier_radius, 0, 1, "m");
+    f.base_scene.processing.outlier_min_neighbours =
+        p.Int("outlier_min_neighbours", f.base_scene.processing.outlier_min_neighbours, 1, 100);
+  }
   if (r.Has("hydraulics")) {
     const auto h = r.Child("hydraulics");
     h.CheckKeys({"time_constant", "deadband", "pendulum_damping", "max_acceleration_factor", "command_delay"});
@@ -295,6 +333,12 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     P << mesh.vertices, sampled.cast<double>();
   }
   constexpr double kSampleSlack = 0.1;  // m: the samples are this dense on every bundled link
+  // A goal's lowest link point (the hanging load's) stays this far above d_safe over the floor,
+  // so the floor's scanned points and the clouds' sampling do not make the goal unreachable.
+  constexpr double kGoalFloorSlack = 0.15;
+  double floor_top = -std::numeric_limits<double>::infinity();
+  for (const SceneObject& o : f.base_scene.objects)
+    if (IsGroundObject(f, o) && o.mesh_W.vertices.cols() > 0) floor_top = std::max(floor_top, o.mesh_W.vertices.row(2).maxCoeff());
 
   FamilyMember m;
   std::map<std::string, int> rejected;  // why draws failed, for the error
@@ -309,7 +353,7 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     Scene scene = f.base_scene;
     scene.name = f.name;
     scene.processing.working_area = f.working_area;
-    scene.objects.erase(std::remove_if(scene.objects.begin(), scene.objects.end(), [](const SceneObject& o) { return o.name != "floor"; }),
+    scene.objects.erase(std::remove_if(scene.objects.begin(), scene.objects.end(), [&](const SceneObject& o) { return !IsGroundObject(f, o); }),
                         scene.objects.end());
 
     // The start: a TCP drawn in the region, reached from joints drawn within their limits (10 %
@@ -489,6 +533,10 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
           reject("goal candidate's links outside the working area");
           continue;
         }
+        if (LowestLinkPoint(model, kin, link_points_L) < floor_top + s.controller.d_safe + kGoalFloorSlack) {
+          reject("goal candidate's load near the floor");
+          continue;
+        }
         s.goals.push_back({p, f.goal_time_limit});
         q = q_goal;
         placed = true;
@@ -505,7 +553,7 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     {
       Scene obstacles_only = scene;
       obstacles_only.objects.erase(std::remove_if(obstacles_only.objects.begin(), obstacles_only.objects.end(),
-                                                  [](const SceneObject& o) { return o.name == "floor"; }),
+                                                  [&](const SceneObject& o) { return IsGroundObject(f, o); }),
                                    obstacles_only.objects.end());
       CollisionRules links_apart = s.collision;  // the judge pairs links unless allowed: allow every pair
       for (int a = 0; a < model.num_links(); ++a)

@@ -29,6 +29,7 @@ struct CampaignArgs {
   int only = -1;
   std::string output;
   bool list = false;
+  bool no_guidance = false;
 };
 
 void Campaign(const CampaignArgs& args) {
@@ -72,6 +73,7 @@ void Campaign(const CampaignArgs& args) {
       RunOptions options;
       options.record = args.only >= 0 && !args.output.empty();
       options.scene = &member.scene;
+      options.guidance = !args.no_guidance;
       RunResult run;
       try {
         run = RunScenario(member.scenario, options);
@@ -113,6 +115,7 @@ void AddCampaignCommand(CLI::App* app) {
   cmd->add_option("--only", args->only, "Run only member K of each family, with logs, plots and viewer to -o DIR/FAMILY")->check(CLI::Range(0, 999999));
   cmd->add_option("-o,--output", args->output, "With --only: the run folders' parent");
   cmd->add_flag("--list", args->list, "Print what each member draws, run nothing");
+  cmd->add_flag("--no-guidance", args->no_guidance, "No path search above the APF, even where the family's base scenario enables it");
   cmd->callback([args] { Campaign(*args); });
 }
 

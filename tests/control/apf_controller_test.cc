@@ -59,10 +59,22 @@ struct Fixture {
   }
 };
 
+// Where to put the obstacle so it lies `gap` below the grabber's lowest sampled point.
+Eigen::Vector3d BelowTheGrabber(double gap) {
+  Fixture probe(Eigen::Vector3d(-5, -5, 0));
+  const int grabber = probe.crane.FindLink("grabber");
+  const Eigen::Matrix3Xd p_W = probe.world->kinematics().X_WL[static_cast<std::size_t>(grabber)] *
+                               probe.world->link_cloud(grabber)->surface.cloud.points.cast<double>();
+  Eigen::Index lowest = 0;
+  p_W.row(2).minCoeff(&lowest);
+  return p_W.col(lowest) - Eigen::Vector3d(0.05, 0.05, gap);
+}
+
 ApfParams PaperOnly() {
   ApfParams p;
   p.safety_layer = false;
   p.p_ddot_max = 0;  // no ramp: the paper's equations alone
+  p.goal_fade = 0;
   return p;
 }
 
@@ -82,14 +94,7 @@ TEST(ApfController, FarFromObstaclesItIsTheTcpPController) {
 }
 
 TEST(ApfController, EndEffectorPointsAddTheirRepulsionToTheTcpVelocity) {
-  Fixture probe(Eigen::Vector3d(-5, -5, 0));
-  // Put the obstacle 0.15 m below the grabber's lowest sampled point.
-  const auto* grabber = probe.world->link_cloud(probe.crane.FindLink("grabber"));
-  const Eigen::Isometry3d& X_WG = probe.world->kinematics().X_WL[static_cast<std::size_t>(probe.crane.FindLink("grabber"))];
-  Eigen::Index lowest = 0;
-  const Eigen::Matrix3Xd p_W = X_WG * grabber->surface.cloud.points.cast<double>();
-  p_W.row(2).minCoeff(&lowest);
-  Fixture f(p_W.col(lowest) - Eigen::Vector3d(0.05, 0.05, 0.15));
+  Fixture f(BelowTheGrabber(0.15));
   ApfController controller(f.crane, PaperOnly());
   const Eigen::Vector3d p = TcpPosition(f.crane, f.world->kinematics());
   Eigen::VectorXd u(4);
@@ -105,6 +110,26 @@ TEST(ApfController, EndEffectorPointsAddTheirRepulsionToTheTcpVelocity) {
   EXPECT_TRUE(info.p_dot_repulse.isApprox(expected, 1e-12));      // eq. (6)
   EXPECT_GT(info.p_dot_repulse.z(), 0.0);                          // pushed up, away from below
   EXPECT_TRUE(info.p_dot.isApprox(BoundVelocity(expected, 0.4), 1e-12));  // eq. (7)
+}
+
+TEST(ApfController, NearTheGoalTheRepulsionFadesSoTheGoalIsWhereTheFieldSettles) {
+  // The obstacle 0.15 m below the grabber, the goal 5 cm lower than the TCP (still clear): the
+  // paper's field pushes the TCP up, away from the goal, and it settles short of it; faded, the
+  // attraction wins and the TCP goes down to the goal.
+  Fixture f(BelowTheGrabber(0.15));
+  const Eigen::Vector3d p = TcpPosition(f.crane, f.world->kinematics());
+  Eigen::VectorXd u(4);
+  ApfStepInfo paper, faded, far;
+  ApfController(f.crane, PaperOnly()).Step(*f.world, f.q, p - Eigen::Vector3d(0, 0, 0.05), true, u, &paper);
+  ApfParams fade = PaperOnly();
+  fade.goal_fade = 0.3;
+  ApfController(f.crane, fade).Step(*f.world, f.q, p - Eigen::Vector3d(0, 0, 0.05), true, u, &faded);
+  EXPECT_GT(paper.p_dot.z(), 0.0) << "the paper's field: pushed away from the goal";
+  EXPECT_LT(faded.p_dot.z(), 0.0) << "faded: towards the goal";
+  EXPECT_TRUE(faded.p_dot_repulse.isApprox(paper.p_dot_repulse * (0.05 / 0.3) * (0.05 / 0.3), 1e-9)) << "by the square of error/goal_fade";
+  // Beyond goal_fade from the goal the repulsion is the paper's.
+  ApfController(f.crane, fade).Step(*f.world, f.q, p + Eigen::Vector3d(0.4, 0, 0), true, u, &far);
+  EXPECT_TRUE(far.p_dot_repulse.isApprox(paper.p_dot_repulse, 1e-12));
 }
 
 TEST(ApfController, BodyAvoidanceLiesInTheNullSpaceOfTheTcpJacobian) {

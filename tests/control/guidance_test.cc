@@ -1,6 +1,8 @@
-// Guidance above the APF: the height it plans over a known obstacle, what counts as a stall
-// (at rest or oscillating, not creeping along a face), the plan's targets in order, refusals
-// logged with their reason, and the scenario section's checked ranges.
+// Guidance above the APF and its path search: a path around a tall obstacle and over a low wall,
+// every point of it keeping the clearance (checked densely, independently of the search's own
+// samples); no path where there is none, with the reason; the same path every time; what counts
+// as a stall (at rest or oscillating, not creeping); the target moving along the path; plans
+// logged and bounded; and the scenario section's checked ranges.
 
 #include "craneguard/control/guidance.h"
 
@@ -12,42 +14,137 @@
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
+#include "craneguard/control/tcp_path_search.h"
 
 namespace craneguard {
 namespace {
 
 using ::testing::HasSubstr;
 
-// The paper's scene as a crane knows it: a floor (z 0) and a 1 × 1 × 1.5 m box at (3.3, 0).
-Eigen::Matrix3Xd FloorAndBox() {
-  std::vector<Eigen::Vector3d> p;
-  for (double x = 1.0; x <= 5.0; x += 0.1)
-    for (double y = -2.0; y <= 2.0; y += 0.1) p.emplace_back(x, y, 0.0);
-  for (double x = 2.8; x <= 3.8; x += 0.05)
-    for (double y = -0.5; y <= 0.5; y += 0.05) p.emplace_back(x, y, 1.5);
-  Eigen::Matrix3Xd m(3, static_cast<Eigen::Index>(p.size()));
-  for (std::size_t i = 0; i < p.size(); ++i) m.col(static_cast<Eigen::Index>(i)) = p[i];
-  return m;
-}
-
 constexpr double kPeriod = 0.01;
 
-GuidanceParams On() {
-  GuidanceParams p;
-  p.enabled = true;
-  return p;
+// A world a test can reason about: the "crane" is its TCP alone, and the clearance is the exact
+// distance from the TCP to the nearest of some boxes. q carries how often it was seeded, so a
+// test can see that a path is judged in one motion.
+struct BoxWorld {
+  std::vector<Aabb> boxes;
+  double Clearance(const Eigen::Vector3d& p) const {
+    double d = std::numeric_limits<double>::infinity();
+    for (const Aabb& b : boxes) d = std::min(d, (p - p.cwiseMax(b.min).cwiseMin(b.max)).norm());
+    return d;
+  }
+  ClearanceAt Function() const {
+    return [this](const Eigen::Vector3d& p, Eigen::VectorXd* q) {
+      (*q)[0] += 1;
+      return Clearance(p);
+    };
+  }
+};
+
+Aabb Box(Eigen::Vector3d min, Eigen::Vector3d max) { return Aabb{min, max}; }
+
+const Aabb kBounds = Box({-4, -4, 0}, {4, 4, 4});
+
+// Every point of the polyline, 1 cm apart, keeps `clearance` except within `end_radius` of its ends.
+double WorstInterior(const BoxWorld& w, const std::vector<Eigen::Vector3d>& path, double end_radius) {
+  double worst = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < path.size(); ++i)
+    for (double s = 0; s <= 1.0; s += 0.01 / std::max(0.01, (path[i] - path[i - 1]).norm())) {
+      const Eigen::Vector3d p = path[i - 1] + s * (path[i] - path[i - 1]);
+      if ((p - path.front()).norm() <= end_radius || (p - path.back()).norm() <= end_radius) continue;
+      worst = std::min(worst, w.Clearance(p));
+    }
+  return worst;
 }
 
-TEST(Guidance, PlansOverTheHighestKnownPointInTheStripWithTheLoadBelow) {
-  GuidanceParams params = On();
-  Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-  double highest = 0;
-  // Across the box: its top counts.
-  EXPECT_NEAR(g.OverHeight({2.6, 1.9, 1.6}, {4.4, -0.4, 1.6}, &highest), 1.5 + params.over_clearance + 0.9, 1e-12);
-  EXPECT_DOUBLE_EQ(highest, 1.5);
-  // Beside it, farther than the corridor: only the floor.
-  EXPECT_NEAR(g.OverHeight({2.0, 1.5, 1.6}, {4.5, 1.5, 1.6}, &highest), 0.0 + params.over_clearance + 0.9, 1e-12);
-  EXPECT_DOUBLE_EQ(highest, 0.0);
+double Length(const std::vector<Eigen::Vector3d>& path) {
+  double l = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) l += (path[i] - path[i - 1]).norm();
+  return l;
+}
+
+TEST(TcpPathSearch, GoesAroundATallObstacleKeepingTheClearanceEverywhere) {
+  BoxWorld w{{Box({-0.3, -1.0, 0}, {0.3, 1.0, 4})}};  // a 4 m tall block between start and goal
+  const Eigen::Vector3d start(-2, 0.2, 1.5), goal(2, -0.1, 1.5);
+  TcpPathSearchParams params;
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(1);
+  Eigen::Vector3d blocked;
+  ASSERT_FALSE(StraightTcpPathClear(start, q, goal, params, w.Function(), &blocked));
+  EXPECT_LT(w.Clearance(blocked), params.clearance);
+  const TcpPathSearchResult r = SearchTcpPath(start, q, goal, kBounds, params, w.Function());
+  ASSERT_TRUE(r.found) << r.why;
+  EXPECT_EQ(r.path_W.front(), start);
+  EXPECT_EQ(r.path_W.back(), goal);
+  // Points a grid sample apart keep the clearance; between them a straight segment can dip by
+  // at most a quarter cell's chord.
+  EXPECT_GE(WorstInterior(w, r.path_W, params.end_radius), params.clearance - 0.25 * params.cell);
+  double max_y = 0;
+  for (const auto& p : r.path_W) max_y = std::max(max_y, std::abs(p.y()));
+  EXPECT_GT(max_y, 1.0 + params.clearance - 0.05) << "around the block's end";
+  // Around the near end (y = ±1) is about 2·√(2² + 1.25²) ≈ 4.7 m; the grid's detour adds a little.
+  EXPECT_LT(Length(r.path_W), 5.5);
+  EXPECT_LT(r.path_W.size(), 8u) << "shortened to a few corners";
+}
+
+TEST(TcpPathSearch, GoesOverALowWallThatSpansTheWholeArea) {
+  BoxWorld w{{Box({-0.2, -4, 0}, {0.2, 4, 1.4})}};
+  const Eigen::Vector3d start(-1.5, 0, 1.0), goal(1.5, 0.3, 1.0);
+  TcpPathSearchParams params;
+  const TcpPathSearchResult r = SearchTcpPath(start, Eigen::VectorXd::Zero(1), goal, kBounds, params, w.Function());
+  ASSERT_TRUE(r.found) << r.why;
+  double top = 0;
+  for (const auto& p : r.path_W) top = std::max(top, p.z());
+  EXPECT_GE(top, 1.4 + params.clearance - 1e-9);
+  EXPECT_GE(WorstInterior(w, r.path_W, params.end_radius), params.clearance - 0.25 * params.cell);
+}
+
+TEST(TcpPathSearch, SaysWhyWhenNoPathExistsAndGivesTheSamePathEveryTime) {
+  // The wall closes the whole area, floor to ceiling.
+  BoxWorld closed{{Box({-0.2, -5, -1}, {0.2, 5, 5})}};
+  TcpPathSearchParams params;
+  params.cell = 0.5;
+  const TcpPathSearchResult none =
+      SearchTcpPath({-1.5, 0, 1}, Eigen::VectorXd::Zero(1), {1.5, 0, 1}, kBounds, params, closed.Function());
+  EXPECT_FALSE(none.found);
+  EXPECT_THAT(none.why, HasSubstr("no path keeps 0.25 m"));
+  params.max_evaluations = 50;
+  const TcpPathSearchResult capped =
+      SearchTcpPath({-1.5, 0, 1}, Eigen::VectorXd::Zero(1), {1.5, 0, 1}, kBounds, params, closed.Function());
+  EXPECT_THAT(capped.why, HasSubstr("within max_evaluations 50"));
+  EXPECT_LE(capped.evaluations, 50 + 26);
+
+  BoxWorld w{{Box({-0.3, -1.0, 0}, {0.3, 1.0, 4}), Box({1.0, 0.5, 0}, {1.4, 3, 2})}};
+  const TcpPathSearchParams p;
+  const auto a = SearchTcpPath({-2, 0, 1.5}, Eigen::VectorXd::Zero(1), {2, 1, 1.5}, kBounds, p, w.Function());
+  const auto b = SearchTcpPath({-2, 0, 1.5}, Eigen::VectorXd::Zero(1), {2, 1, 1.5}, kBounds, p, w.Function());
+  ASSERT_TRUE(a.found);
+  EXPECT_EQ(a.path_W, b.path_W);
+  EXPECT_EQ(a.evaluations, b.evaluations);
+}
+
+TEST(TcpPathSearch, AvoidsPositionsOutOfReachAndStaysInItsBounds) {
+  // Out of reach beyond 3 m from the axis (x = y = 0): the detour must stay inside it.
+  BoxWorld w{{Box({-0.3, 0.5, 0}, {0.3, 4, 4})}};
+  ClearanceAt reach = [&](const Eigen::Vector3d& p, Eigen::VectorXd*) {
+    return p.head<2>().norm() > 3.0 ? -std::numeric_limits<double>::infinity() : w.Clearance(p);
+  };
+  const TcpPathSearchResult r =
+      SearchTcpPath({-2, 1.5, 1}, Eigen::VectorXd::Zero(1), {2, 1.5, 1}, Box({-4, -4, 0.5}, {4, 4, 2}), {}, reach);
+  ASSERT_TRUE(r.found) << r.why;
+  for (std::size_t i = 1; i < r.path_W.size(); ++i)
+    for (double s = 0; s <= 1; s += 0.01) {
+      const Eigen::Vector3d p = r.path_W[i - 1] + s * (r.path_W[i] - r.path_W[i - 1]);
+      EXPECT_LE(p.head<2>().norm(), 3.0 + 0.1);
+      EXPECT_GE(p.z(), 0.5 - 1e-9);
+      EXPECT_LE(p.z(), 2.0 + 1e-9);
+    }
+  EXPECT_LT(r.path_W[1].y(), 0.5) << "under the block's near end, inside the reach";
+}
+
+// Guidance with the BoxWorld as its crane.
+Guidance MakeGuidance(const BoxWorld& w, GuidanceParams params = {}) {
+  params.enabled = true;
+  return Guidance(params, kPeriod, kBounds, 0.05, w.Function());
 }
 
 // Feeds a motion until Observe reports a stall; returns the time it did, or -1.
@@ -59,109 +156,114 @@ double FirstStall(Guidance* g, Motion&& p_of_t, double t_end) {
 }
 
 TEST(Guidance, AStallIsRestOrOscillationWithoutProgressNotACreepAlongAFace) {
-  GuidanceParams params = On();
-  const Eigen::Vector3d goal(4.4, -0.4, 1.6);
+  const BoxWorld empty;
+  const Eigen::Vector3d goal(4.4, -0.4, 1.6), here(3.0, 0.9, 1.6);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(1);
+  const GuidanceParams params;
   {
-    Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-    g.Start(goal, 0);
-    const double t = FirstStall(&g, [](double) { return Eigen::Vector3d(3.0, 0.9, 1.6); }, 20);
+    Guidance g = MakeGuidance(empty);
+    g.Start(goal, 0, here, q, 0);
+    const double t = FirstStall(&g, [&](double) { return here; }, 20);
     EXPECT_NEAR(t, params.stall_window, 0.02) << "at rest: a stall once the window is full";
   }
   {
-    Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-    g.Start(goal, 0);
+    Guidance g = MakeGuidance(empty);
+    g.Start(goal, 0, here, q, 0);
     // Back and forth along y by ±0.2 m every 2 s, no nearer to the goal.
     const double t = FirstStall(&g, [](double t) { return Eigen::Vector3d(3.0, 0.9 + 0.2 * std::sin(M_PI * t), 1.6); }, 20);
     EXPECT_GT(t, 0) << "oscillating is a stall";
   }
   {
-    Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-    g.Start(goal, 0);
-    // Sliding along the box's +y face at 5 cm/s, at a constant distance from a goal straight
-    // below the path's middle: no progress, but moving steadily; the APF is left to it.
-    const Eigen::Vector3d mid_goal(3.5, -0.4, 1.6);
-    g.Start(mid_goal, 0);
+    Guidance g = MakeGuidance(empty);
+    // Sliding at 5 cm/s at a constant distance from a goal below the path's middle: no progress,
+    // but moving steadily; the APF is left to it.
+    g.Start({3.5, -0.4, 1.6}, 0, here, q, 0);
     const double t = FirstStall(&g, [](double t) { return Eigen::Vector3d(3.0 + 0.05 * t, 0.9, 1.6); }, 20);
     EXPECT_LT(t, 0) << "a steady creep is not a stall";
   }
   {
-    Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-    g.Start(goal, 0);
-    const double t = FirstStall(&g, [&](double t) { return Eigen::Vector3d(3.0, 0.9, 1.6) + 0.03 * t * (goal - Eigen::Vector3d(3.0, 0.9, 1.6)).normalized(); }, 20);
+    Guidance g = MakeGuidance(empty);
+    g.Start(goal, 0, here, q, 0);
+    const double t = FirstStall(&g, [&](double t) -> Eigen::Vector3d { return here + 0.03 * t * (goal - here).normalized(); }, 20);
     EXPECT_LT(t, 0) << "approaching the goal at 3 cm/s is progress";
   }
 }
 
-TEST(Guidance, APlanGoesUpAcrossAndDownInOrderAndIsLogged) {
-  GuidanceParams params = On();
-  Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-  const Eigen::Vector3d start(4.3, -0.2, 1.6), goal(2.6, 1.9, 1.6);
-  g.Start(goal, 1);
-  EXPECT_EQ(g.target(), goal);
-  std::vector<Eigen::Vector3d> asked;
-  ASSERT_TRUE(g.PlanOver(start, 12.5, [&](const Eigen::Vector3d& p) {
-    asked.push_back(p);
-    return true;
-  }));
-  const double z = 1.5 + params.over_clearance + 0.9;
-  ASSERT_EQ(asked.size(), 2u);
-  EXPECT_TRUE(g.target().isApprox(Eigen::Vector3d(start.x(), start.y(), z)));
+TEST(Guidance, ABlockedStraightWayIsPlannedAtTheStartAndTheTargetRunsAlongThePath) {
+  BoxWorld w{{Box({-0.3, -1.0, 0}, {0.3, 1.0, 4})}};
+  const Eigen::Vector3d start(-2, 0.2, 1.5), goal(2, -0.1, 1.5);
+  Guidance g = MakeGuidance(w);
+  g.Start(goal, 1, start, Eigen::VectorXd::Zero(1), 12.5);
   ASSERT_EQ(g.events().size(), 1u);
   EXPECT_EQ(g.events()[0].goal, 1);
   EXPECT_DOUBLE_EQ(g.events()[0].t, 12.5);
-  EXPECT_THAT(g.events()[0].what, HasSubstr("over the obstacle"));
-  ASSERT_EQ(g.events()[0].via.size(), 2u);
-  // Reaching each intermediate target (within via_tolerance) moves on to the next.
-  g.Observe(Eigen::Vector3d(start.x(), start.y(), z - 0.05));
-  EXPECT_TRUE(g.target().isApprox(Eigen::Vector3d(goal.x(), goal.y(), z)));
+  EXPECT_THAT(g.events()[0].what, HasSubstr("the straight way does not keep 0.25 m"));
+  EXPECT_THAT(g.events()[0].what, HasSubstr("around"));
+  ASSERT_GE(g.path().size(), 3u);
+  EXPECT_EQ(g.events()[0].via.size(), g.path().size() - 2);
   EXPECT_FALSE(g.on_final_target());
-  g.Observe(Eigen::Vector3d(goal.x() + 0.1, goal.y(), z));
-  EXPECT_EQ(g.target(), goal);
+  EXPECT_NEAR((g.target() - start).norm(), g.params().lookahead, 1e-9) << "lookahead along the first segment";
+  // Walk the TCP along the path: the target stays lookahead ahead of it, on the path, and ends
+  // at the goal.
+  const std::vector<Eigen::Vector3d> path = g.path();
+  for (std::size_t i = 1; i < path.size(); ++i)
+    for (double s = 0; s <= 1; s += 0.02) {
+      const Eigen::Vector3d p = path[i - 1] + s * (path[i] - path[i - 1]);
+      g.Observe(p);
+      if (!g.on_final_target()) {
+        EXPECT_LE((g.target() - p).norm(), g.params().lookahead + 1e-9);
+        EXPECT_GE(w.Clearance(g.target()), 0.25 - 0.25 * 0.3);
+      }
+    }
   EXPECT_TRUE(g.on_final_target());
+  EXPECT_EQ(g.target(), goal);
+
+  // A clear straight way plans nothing: the goal is the target.
+  const BoxWorld nothing;
+  Guidance open = MakeGuidance(nothing);
+  open.Start(goal, 0, start, Eigen::VectorXd::Zero(1), 0);
+  EXPECT_TRUE(open.events().empty());
+  EXPECT_EQ(open.target(), goal);
+  EXPECT_TRUE(open.on_final_target());
 }
 
-TEST(Guidance, RefusalsSayWhyAndThePlanCountIsBounded) {
-  GuidanceParams params = On();
-  params.max_plans = 1;
-  Guidance g(params, FloorAndBox(), 0.9, kPeriod);
-  const Eigen::Vector3d start(4.3, -0.2, 1.6), goal(2.6, 1.9, 1.6);
-  g.Start(goal, 0);
-  EXPECT_FALSE(g.PlanOver(start, 1.0, [](const Eigen::Vector3d&) { return false; }));
-  EXPECT_EQ(g.target(), goal) << "an unreachable plan leaves the goal as the target";
-  EXPECT_THAT(g.events().back().what, HasSubstr("cannot reach"));
-  EXPECT_FALSE(g.PlanOver(start, 2.0, [](const Eigen::Vector3d&) { return true; }));
-  EXPECT_THAT(g.events().back().what, HasSubstr("max_plans 1"));
-  // Already higher than the strip needs: going over is no help, and it says so.
-  Guidance high(On(), FloorAndBox(), 0.9, kPeriod);
-  high.Start(goal, 0);
-  EXPECT_FALSE(high.PlanOver(Eigen::Vector3d(4.3, -0.2, 3.5), 1.0, [](const Eigen::Vector3d&) { return true; }));
-  EXPECT_THAT(high.events().back().what, HasSubstr("does not help"));
-}
-
-TEST(Guidance, NeverPlansOverAnObstacleThatReachesTheTopOfTheMap) {
-  // The scan is cropped at 1.7 m: the box's top (1.5 m) is within over_clearance of it, so the
-  // box may go on above what the map shows.
-  Guidance g(On(), FloorAndBox(), 0.9, kPeriod, 1.7);
-  g.Start({2.6, 1.9, 1.6}, 0);
-  EXPECT_FALSE(g.PlanOver(Eigen::Vector3d(4.3, -0.2, 1.6), 1.0, [](const Eigen::Vector3d&) { return true; }));
-  EXPECT_THAT(g.events().back().what, HasSubstr("height is unknown"));
-  Guidance roomy(On(), FloorAndBox(), 0.9, kPeriod, 2.2);
-  roomy.Start({2.6, 1.9, 1.6}, 0);
-  EXPECT_TRUE(roomy.PlanOver(Eigen::Vector3d(4.3, -0.2, 1.6), 1.0, [](const Eigen::Vector3d&) { return true; }));
+TEST(Guidance, FailedSearchesAreLoggedWithTheReasonAndThePlanCountIsBounded) {
+  BoxWorld closed{{Box({-0.2, -5, -1}, {0.2, 5, 5})}};
+  GuidanceParams params;
+  params.max_plans = 2;
+  params.cell = 0.5;
+  Guidance g = MakeGuidance(closed, params);
+  const Eigen::Vector3d start(-1.5, 0, 1), goal(1.5, 0, 1);
+  g.Start(goal, 0, start, Eigen::VectorXd::Zero(1), 0);
+  ASSERT_EQ(g.events().size(), 1u);
+  EXPECT_THAT(g.events()[0].what, HasSubstr("no path keeps"));
+  EXPECT_THAT(g.events()[0].what, HasSubstr("the APF goes on alone"));
+  EXPECT_EQ(g.target(), goal) << "no path: the goal stays the target";
+  EXPECT_FALSE(g.Plan(start, Eigen::VectorXd::Zero(1), 5, "stalled"));
+  EXPECT_FALSE(g.Plan(start, Eigen::VectorXd::Zero(1), 9, "stalled"));
+  EXPECT_THAT(g.events().back().what, HasSubstr("max_plans 2"));
+  // plan_at_start off: nothing at the start, even with the way blocked.
+  params.plan_at_start = false;
+  Guidance lazy = MakeGuidance(closed, params);
+  lazy.Start(goal, 0, start, Eigen::VectorXd::Zero(1), 0);
+  EXPECT_TRUE(lazy.events().empty());
 }
 
 TEST(Guidance, TheScenarioSectionChecksItsRangesAndNamesTheKey) {
   const std::string path = (std::filesystem::temp_directory_path() / "craneguard_guidance_test.yaml").string();
-  {
-    std::ofstream f(path);
-    f << "guidance:\n  stall_window: 0.1\n";
-  }
-  try {
-    LoadGuidanceParams(path);
-    ADD_FAILURE() << "no error";
-  } catch (const LoadError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("guidance.stall_window"));
-    EXPECT_THAT(e.what(), HasSubstr(path));
+  for (const char* bad : {"stall_window: 0.1", "cell: 0.01", "clearance: -1", "lookahead: 9", "max_evaluations: 2", "max_plans: 11"}) {
+    {
+      std::ofstream f(path);
+      f << "guidance:\n  " << bad << "\n";
+    }
+    try {
+      LoadGuidanceParams(path);
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const LoadError& e) {
+      const std::string key = std::string(bad).substr(0, std::string(bad).find(':'));
+      EXPECT_THAT(e.what(), HasSubstr("guidance." + key));
+      EXPECT_THAT(e.what(), HasSubstr(path));
+    }
   }
   {
     std::ofstream f(path);
@@ -170,12 +272,13 @@ TEST(Guidance, TheScenarioSectionChecksItsRangesAndNamesTheKey) {
   EXPECT_THROW(LoadGuidanceParams(path), LoadError);
   {
     std::ofstream f(path);
-    f << "guidance:\n  enabled: true\n  max_plans: 3\n";
+    f << "guidance:\n  enabled: true\n  max_plans: 3\n  clearance: 0.3\n";
   }
   const GuidanceParams p = LoadGuidanceParams(path);
   EXPECT_TRUE(p.enabled);
   EXPECT_FALSE(GuidanceParams{}.enabled) << "off unless a scenario asks";
   EXPECT_EQ(p.max_plans, 3);
+  EXPECT_DOUBLE_EQ(p.clearance, 0.3);
   std::filesystem::remove(path);
 }
 

@@ -7,6 +7,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/kinematics/kinematics.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/judge.h"
@@ -27,10 +28,11 @@ std::vector<std::string> BundledFamilies() {
 
 bool InRange(double v, const DrawRange& r) { return v >= r.lo - 1e-12 && v <= r.hi + 1e-12; }
 
-// Scene objects that are not the floor: what the family placed.
-Scene ObstaclesOnly(Scene scene) {
-  scene.objects.erase(std::remove_if(scene.objects.begin(), scene.objects.end(), [](const SceneObject& o) { return o.name == "floor"; }),
-                      scene.objects.end());
+// Scene objects that are not the ground: what the family placed.
+Scene ObstaclesOnly(const SceneFamily& family, Scene scene) {
+  scene.objects.erase(
+      std::remove_if(scene.objects.begin(), scene.objects.end(), [&](const SceneObject& o) { return IsGroundObject(family, o); }),
+      scene.objects.end());
   return scene;
 }
 
@@ -67,13 +69,30 @@ TEST(SceneFamily, EveryBundledFamilyDrawsFeasibleDeterministicMembersWithinItsRa
       CollisionRules links_apart = m.scenario.collision;  // only links against obstacles
       for (int a = 0; a < model.num_links(); ++a)
         for (int b = a + 1; b < model.num_links(); ++b) links_apart.allowed.push_back({model.link(a).name, model.link(b).name});
-      Judge obstacles(model, ObstaclesOnly(m.scene), links_apart, 2.0);
+      Judge obstacles(model, ObstaclesOnly(family, m.scene), links_apart, 2.0);
       EXPECT_GE(obstacles.Evaluate(q0, 0), family.start_clearance - 1e-6) << m.description;
       EXPECT_GT(Judge(model, m.scene, m.scenario.collision, 2.0).Evaluate(q0, 0), 0.0) << m.description;
 
-      // Each goal: no obstacle's surface nearer than the family's goal distance.
-      for (const auto& g : m.scenario.goals)
-        for (const SceneObject& o : ObstaclesOnly(m.scene).objects) EXPECT_GE(TrueDistance(o, g.p_WG), family.goal_distance.lo - 1e-6) << m.description;
+      // Each goal: no obstacle's surface nearer than the family's goal distance, and the crane
+      // there (load hanging plumb) with every link's true surface ≥ d_safe + 0.15 m above the
+      // floor's top (z 0 in every bundled scene), so the floor never makes a goal unreachable.
+      Eigen::VectorXd q = q0;
+      for (const auto& g : m.scenario.goals) {
+        for (const SceneObject& o : ObstaclesOnly(family, m.scene).objects) EXPECT_GE(TrueDistance(o, g.p_WG), family.goal_distance.lo - 1e-6) << m.description;
+        ASSERT_LT(SolveTcpPosition(model, g.p_WG, &q), 0.011);
+        SetPlumbPassiveAngles(model, &q);
+        KinematicsData kin(model);
+        ComputeForwardKinematics(model, q, &kin);
+        double lowest = std::numeric_limits<double>::infinity();
+        for (int l = 0; l < model.num_links(); ++l)
+          if (l != model.root_link() && !model.link(l).collision_mesh.empty())
+            lowest = std::min(lowest, (kin.X_WL[static_cast<std::size_t>(l)] * model.link(l).collision_mesh.vertices).row(2).minCoeff());
+        EXPECT_GE(lowest, m.scenario.controller.d_safe + 0.15 - 1e-6) << m.description;
+      }
+      // The ground stays: the PATU yard's is named "ground", the Hiab scene's "floor".
+      EXPECT_EQ(m.scene.objects.size() - ObstaclesOnly(family, m.scene).objects.size(), 1u) << m.description;
+      // The outlier families switch the isolated-return filter on.
+      if (family.outliers.hi > 0) EXPECT_GT(m.scene.processing.outlier_radius, 0.0) << "a scanner with echoes and no filter";
     }
     EXPECT_NE(DrawFamilyMember(family, model, 0).description, DrawFamilyMember(family, model, 1).description);
   }
@@ -109,6 +128,9 @@ TEST(SceneFamily, BadValuesAreErrorsNamingTheKey) {
       {obstacles + "  hydraulics: {time_constant: [0.1, 5]}\n", "hydraulics.time_constant"},
       {obstacles + "  region: {radius: [3, 2]}\n", "region.radius"},
       {obstacles + "  colour: red\n", "colour"},
+      {obstacles + "  processing: {outlier_radius: 2}\n", "processing.outlier_radius"},
+      {obstacles + "  processing: {min_spacing: 0.1}\n", "min_spacing"},
+      {obstacles + "  ground: [lawn]\n", "family.ground"},
   };
   for (const Case& c : cases) {
     const std::string path = WriteFamily(dir, c.body);

@@ -39,6 +39,12 @@ struct ApfParams {
   /// When the distance data cannot be trusted (stale, late, lost, disagreeing) the command ramps
   /// linearly from its last value to zero over this time rather than jumping, s.
   double stop_ramp_time = 0.3;
+  /// Within this distance of the target the end-effector points' repulsion fades with the square
+  /// of the distance (not in the paper), m; 0 keeps the paper's full repulsion. Without it a goal
+  /// within ρ_O of an obstacle or the floor is not where the field has its minimum: the TCP comes
+  /// to rest where attraction and repulsion balance, up to ~0.1 m short. Faded, attraction
+  /// (linear in the error) always wins near the goal; the safety filter still keeps d_safe.
+  double goal_fade = 0.3;
 
   /// @throws LoadError naming `where` and the key for non-positive or inconsistent values.
   void Validate(const std::string& where) const;

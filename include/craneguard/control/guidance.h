@@ -1,36 +1,35 @@
 #pragma once
 // Guidance above the potential field. The APF with its safety filter is local: with the goal
-// behind an obstacle it stalls against the obstacle (or against the filter's d_safe). A crane
-// operator then lifts the load over it. Guidance watches the progress towards the target; when
-// it stalls it plans intermediate targets over the obstacles between the TCP and the goal, from
-// what the crane knows of its surroundings (the environment cloud, in W): straight up until the
-// hanging load clears the highest known point in a strip along the path, across at that height,
-// then down to the goal. The APF and the safety filter stay the executors, and they keep
-// everything clear on the way; guidance only chooses targets. Every choice is deterministic (it
-// depends on the cloud and the TCP only) and logged as an event.
+// behind an obstacle it stalls against the obstacle (or against the filter's d_safe), or snakes
+// along its face. A crane operator lifts the load over it, or swings around it. Guidance does
+// the same: when the straight way to the goal does not keep its clearance, or when progress
+// stalls, it searches a TCP path through what the crane knows (control/tcp_path_search.h: every
+// link judged, the load hanging plumb) and steers the controller along it to a point `lookahead`
+// ahead of the TCP. The APF and the safety filter stay the executors and keep everything clear;
+// guidance only chooses the target. Every choice is deterministic (it depends on the map, the
+// crane and the TCP only) and logged as an event. docs/guidance.md.
 
-#include <algorithm>
-#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "craneguard/control/tcp_path_search.h"
+#include "craneguard/geometry/box.h"
+
 namespace craneguard {
 
 struct GuidanceParams {
-  /// Off by default: on the pole scene, the configuration the crane ends in after going over
-  /// the box brought the extension within 2 mm of the pole's top, which lies above the mapped
-  /// volume (the working area ends at 2.2 m) and which the crane therefore cannot see. Until the
-  /// space above the map is handled, guidance is a scenario's explicit choice.
   bool enabled = false;
-  double stall_window = 4.0;    ///< s: less than stall_progress towards the target in this time is a stall, [0.5, 60]
+  bool plan_at_start = true;    ///< search a path at a goal's start when the straight way does not keep `clearance`
+  double stall_window = 4.0;    ///< s: less than stall_progress towards the goal in this time is a stall, [0.5, 60]
   double stall_progress = 0.05; ///< m, [0.001, 1]
-  double corridor = 0.6;        ///< m: half-width of the strip along the path whose points the load must clear, [0, 5]
-  double over_clearance = 0.35; ///< m between the highest point in the strip and the load's lowest point, [0, 5]
-  double via_tolerance = 0.15;  ///< m: an intermediate target counts as reached within this, [0.01, 1]
-  int max_plans = 2;            ///< plans per goal, [0, 10]
+  double cell = 0.3;            ///< m, the path search's grid, [0.1, 2]
+  double clearance = 0.25;      ///< m every link keeps from what the crane knows along the path, [0, 2]
+  double lookahead = 0.6;       ///< m along the path ahead of the TCP that the controller steers to, [0.05, 5]
+  int max_evaluations = 6000;   ///< crane positions one search judges, [10, 1000000]
+  int max_plans = 3;            ///< searches per goal, [0, 10]
 
   /// @throws LoadError naming `where` and the key when a value is outside its range.
   void Validate(const std::string& where) const;
@@ -43,116 +42,71 @@ struct GuidanceEvent {
   double t = 0;         ///< s, simulation (or controller) time
   int goal = -1;        ///< the goal's index
   std::string what;     ///< one line: what was seen and what was chosen
-  std::vector<Eigen::Vector3d> via;  ///< the intermediate targets chosen (W, m); empty: none
+  std::vector<Eigen::Vector3d> via;  ///< the path's corners between the TCP and the goal (W, m); empty: none
 };
 
 class Guidance {
  public:
-  /// `points_W`: what the crane knows of its surroundings (W, m). `load_drop`: how far the lowest
-  /// point of the hanging load is below the TCP, m. `mapped_top_z`: the top of the volume the
-  /// map covers (the working area's), m: an obstacle that reaches it may go on above it, so
-  /// the load is never planned over it (+inf: no ceiling).
-  Guidance(const GuidanceParams& params, Eigen::Matrix3Xd points_W, double load_drop, double control_period,
-           double mapped_top_z = std::numeric_limits<double>::infinity());
+  /// `bounds`: the volume the TCP path stays in (the mapped volume; empty: unbounded).
+  /// `end_clearance`: what a path keeps near its ends, which may lie near things (the safety
+  /// filter's d_safe). `clearance_at`: the crane's clearance with the TCP at a point (see
+  /// ClearanceAt); it is called only from Start and Plan.
+  Guidance(const GuidanceParams& params, double control_period, Aabb bounds, double end_clearance, ClearanceAt clearance_at);
 
-  /// A new goal: the target is the goal itself until a stall.
-  void Start(const Eigen::Vector3d& goal, int goal_index);
+  /// A new goal from the TCP at p_WG in configuration q: the goal itself is the target, unless
+  /// plan_at_start and the straight way does not keep the clearance; then a path is searched.
+  void Start(const Eigen::Vector3d& goal, int goal_index, const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t);
 
   /// The target this cycle's controller steers to.
-  const Eigen::Vector3d& target() const { return targets_[static_cast<std::size_t>(next_)]; }
-  bool on_final_target() const { return next_ + 1 == static_cast<int>(targets_.size()); }
+  const Eigen::Vector3d& target() const { return target_; }
+  bool on_final_target() const { return on_final_; }
+  /// The path being followed, from where it was planned to the goal (just the goal: none).
+  const std::vector<Eigen::Vector3d>& path() const { return path_; }
 
-  /// One cycle's TCP position: moves on when an intermediate target is reached, and returns true
-  /// when the crane has stalled on the way to the current target and a plan may help: less than
-  /// stall_progress nearer to it over the stall window, while at rest (under 2·stall_progress of
-  /// travel) or oscillating (travel more than three times the displacement). Creeping along a
-  /// face towards a corner is neither, and is left to the APF.
+  /// One cycle's TCP position: moves the target along the path, and returns true when the crane
+  /// has stalled: less than stall_progress nearer to the goal (along the path) over the stall
+  /// window, while at rest (under 2·stall_progress of travel) or oscillating (travel more than
+  /// three times the displacement). A steady creep is neither, and is left to the APF.
+  /// Allocation-free.
   bool Observe(const Eigen::Vector3d& p_WG);
 
-  /// Plans over the obstacles between p_WG and the goal. `reachable(p)` says whether the crane can
-  /// hold its TCP at p clear of everything it knows. Returns whether intermediate targets were
-  /// set; either way the decision is logged in events().
-  template <typename Reachable>
-  bool PlanOver(const Eigen::Vector3d& p_WG, double t, Reachable&& reachable);
+  /// Searches a path from the TCP at p_WG (configuration q) to the goal and follows it when one is
+  /// found. Returns whether a path was set; either way the decision is logged in events().
+  bool Plan(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const char* because);
 
-  /// The height the TCP must reach to carry the load over the strip from `from` to `to`, m.
-  double OverHeight(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double* highest_point_z) const;
+  /// Whether the straight segment from p_WG to the goal keeps the clearance (samples every cell/2).
+  bool StraightWayClear(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, Eigen::Vector3d* blocked_at) const;
 
   const std::vector<GuidanceEvent>& events() const { return events_; }
   const GuidanceParams& params() const { return params_; }
 
  private:
   void ResetWatch();
+  void Follow(std::vector<Eigen::Vector3d> path);
+  double Remaining(const Eigen::Vector3d& p_WG) const;  // to the goal, along the path
+  void Log(double t, std::string what, std::vector<Eigen::Vector3d> via = {});
 
   GuidanceParams params_;
-  Eigen::Matrix3Xd points_W_;
-  double load_drop_;
-  double mapped_top_z_;
+  Aabb bounds_;
+  double end_clearance_;
+  ClearanceAt clearance_at_;
   struct Sample {
     Eigen::Vector3d p_WG;
-    double distance;  // to the target
-    double step;      // travel since the sample before
+    double remaining;  // to the goal, along the path
+    double step;       // travel since the sample before
   };
   std::vector<Sample> ring_;  // the stall window, one sample a cycle
   std::size_t ring_next_ = 0, ring_filled_ = 0;
-  double path_ = 0;  // travel over the samples in the ring
-  std::vector<Eigen::Vector3d> targets_;  // intermediate targets, then the goal
-  int next_ = 0;
+  double travel_ = 0;  // over the samples in the ring
+  std::vector<Eigen::Vector3d> path_;    // planned from, corners, goal (or just the goal)
+  std::vector<double> arc_;              // arc length at each path point
+  std::size_t segment_ = 0;              // the segment the TCP was last projected on
+  double s_ = 0;                         // the TCP's projection, arc length
+  Eigen::Vector3d target_ = Eigen::Vector3d::Zero();
+  bool on_final_ = true;
   int goal_index_ = -1;
   int plans_ = 0;
   std::vector<GuidanceEvent> events_;
 };
-
-template <typename Reachable>
-bool Guidance::PlanOver(const Eigen::Vector3d& p_WG, double t, Reachable&& reachable) {
-  GuidanceEvent e;
-  e.t = t;
-  e.goal = goal_index_;
-  const Eigen::Vector3d goal = targets_.back();
-  if (plans_ >= params_.max_plans) {
-    e.what = "stalled again; no plan left for this goal (max_plans " + std::to_string(params_.max_plans) + ")";
-    events_.push_back(e);
-    ResetWatch();
-    return false;
-  }
-  ++plans_;
-  double highest = 0;
-  const double z = std::max({OverHeight(p_WG, goal, &highest), p_WG.z(), goal.z()});
-  const Eigen::Vector3d up(p_WG.x(), p_WG.y(), z), across(goal.x(), goal.y(), z);
-  auto fmt = [](double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.2f", v);
-    return std::string(b);
-  };
-  if (highest + params_.over_clearance > mapped_top_z_) {
-    e.what = "stalled; the obstacle in the strip reaches " + fmt(highest) + " m, within " + fmt(params_.over_clearance) +
-             " m of the mapped volume's top (" + fmt(mapped_top_z_) + " m): its height is unknown, so not over it";
-    events_.push_back(e);
-    ResetWatch();
-    return false;
-  }
-  if (z <= p_WG.z() + params_.via_tolerance) {
-    e.what = "stalled at height " + fmt(p_WG.z()) + " m, already above the strip's highest point (" + fmt(highest) +
-             " m): going over does not help";
-    events_.push_back(e);
-    ResetWatch();
-    return false;
-  }
-  if (!reachable(up) || !reachable(across)) {
-    e.what = "stalled; over the obstacle needs the TCP at " + fmt(z) + " m (highest point " + fmt(highest) +
-             " m), which the crane cannot reach clear of what it knows";
-    events_.push_back(e);
-    ResetWatch();
-    return false;
-  }
-  targets_.assign({up, across, goal});
-  next_ = 0;
-  e.what = "stalled; over the obstacle: up to " + fmt(z) + " m (highest point in the strip " + fmt(highest) +
-           " m, load " + fmt(load_drop_) + " m below the TCP), across, down to the goal";
-  e.via = {up, across};
-  events_.push_back(e);
-  ResetWatch();
-  return true;
-}
 
 }  // namespace craneguard

@@ -52,7 +52,10 @@ struct SceneFamily {
   std::string name;
   std::string file;
   Scenario base;  ///< the crane, controller, collision rules and nominal hydraulics
-  Scene base_scene;  ///< its floor (objects named "floor" are kept), scanner and processing
+  Scene base_scene;  ///< its ground (the objects named in `ground`), scanner and processing
+  /// The base scene's objects every member keeps (its floor or ground); the rest are replaced
+  /// by what the family draws.
+  std::vector<std::string> ground = {"floor", "ground"};
   uint64_t seed = 1;
   std::string backend;  ///< overrides the base's backend when not empty
   // Where things are drawn: radius from the slew axis (W z axis through the crane's base) and
@@ -96,6 +99,9 @@ struct FamilyMember {
 /// (the run still refuses a goal the scan makes unreachable, with its reason).
 /// @throws LoadError when no feasible layout is found in 200 draws (the family's ranges are wrong).
 FamilyMember DrawFamilyMember(const SceneFamily& family, const RobotModel& model, int index);
+
+/// Whether a scene object is one of the family's ground objects (kept from the base scene).
+bool IsGroundObject(const SceneFamily& family, const SceneObject& object);
 
 /// True when the YAML file is a family (its top key is `family:`), not a scenario.
 bool IsSceneFamilyFile(const std::string& path);
