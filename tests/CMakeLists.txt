@@ -145,4 +145,4 @@ craneguard_test(message_auth_test server/message_auth_test.cc)
 # The hydraulics sweep's --jobs threads give the table one thread gives (the tsan preset runs it).
 add_test(NAME hydraulics_sweep.jobs_2_equals_jobs_1
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/hydraulics_jobs_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
-set_tests_properties(hydraulics_sweep.jobs_2_equals_jobs_1 PROPERTIES TIMEOUT 600)
+set_tests_properties(hydraulics_sweep.jobs_2_equals_jobs_1 PROPERTIES TIMEOUT 900)  # under TSan each run also searches a path at its start
