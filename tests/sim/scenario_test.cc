@@ -39,6 +39,29 @@ TEST(PaperScenario, ReachesBothGoalsWithoutTouchingTheObstacle) {
   EXPECT_FALSE(run.collided);
   EXPECT_GT(run.judge_min_clearance, 0.0);
   ExpectWithinTheAccelerationLimit(run, "paper");
+  // Guidance plans round the box at each goal's start (the straight way passes within 0.25 m of
+  // it) and the crane follows the path without snaking along the face.
+  ASSERT_EQ(run.guidance_events.size(), 2u);
+  for (int g = 0; g < 2; ++g) {
+    EXPECT_EQ(run.guidance_events[static_cast<std::size_t>(g)].goal, g);
+    EXPECT_FALSE(run.guidance_events[static_cast<std::size_t>(g)].via.empty());
+    EXPECT_EQ(run.goals[static_cast<std::size_t>(g)].smoothness.approach_retreat_cycles, 0) << "goal " << g;
+    EXPECT_LT(run.goals[static_cast<std::size_t>(g)].smoothness.path_ratio, 1.25) << "goal " << g;
+  }
+}
+
+TEST(PaperScenario, WithoutGuidanceTheFieldSnakesAlongTheBoxsFace) {
+  // The measure the issue asked for, before guidance: the same run, the paper's field and the
+  // safety filter alone, approaches and retreats along the face.
+  const Scenario s = Scenario::Load(PaperScenario());
+  RunOptions options;
+  options.record = false;
+  options.guidance = false;
+  const RunResult run = RunScenario(s, options);
+  ASSERT_EQ(run.goals.size(), 2u) << run.failure;
+  EXPECT_TRUE(run.guidance_events.empty());
+  EXPECT_GE(run.goals[0].smoothness.approach_retreat_cycles + run.goals[1].smoothness.approach_retreat_cycles, 2);
+  EXPECT_FALSE(run.collided);
 }
 
 TEST(PaperScenario, WithoutAvoidanceTheStraightRunCollides) {
