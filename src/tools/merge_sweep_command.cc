@@ -21,6 +21,7 @@ struct MergeArgs {
   std::string csv;
   std::string records;
   bool json = false;
+  bool partial = false;
 };
 
 nlohmann::json ReadDocument(const std::string& path) {
@@ -73,9 +74,12 @@ void Merge(const MergeArgs& args) {
     }
   }
   const std::size_t expected = static_cast<std::size_t>(meta.runs) * meta.variants.size();
-  if (records.size() != expected)
-    throw ArgumentError("merge-sweep: " + std::to_string(records.size()) + " of " + std::to_string(expected) +
-                        " runs present: a shard is missing");
+  if (records.size() != expected) {
+    const std::string present = std::to_string(records.size()) + " of " + std::to_string(expected) + " runs present";
+    if (!args.partial) throw ArgumentError("merge-sweep: " + present + ": a shard is missing (--partial: the table of those present)");
+    // A campaign still running on a batch engine: the table of the shards done so far.
+    std::cerr << "merge-sweep: partial: " << present << "; the table counts those only\n";
+  }
   std::sort(records.begin(), records.end(), [](const SweepRecord& a, const SweepRecord& b) { return a.run < b.run; });
   // Within a run the variants keep their table order.
   std::stable_sort(records.begin(), records.end(), [&](const SweepRecord& a, const SweepRecord& b) {
@@ -95,6 +99,7 @@ void AddMergeSweepCommand(CLI::App* app) {
   cmd->add_option("--csv", args->csv, "Write one row per run, as simulate --sweep --csv does");
   cmd->add_option("--records", args->records, "Write the merged records (one unsharded document)");
   cmd->add_flag("--json", args->json, "Print the table as JSON");
+  cmd->add_flag("--partial", args->partial, "Accept shards that do not cover the sweep (a campaign still running): the table of the runs present");
   cmd->callback([args] { Merge(*args); });
 }
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A campaign over two scene families run as 2 shards through GNU parallel (scripts/campaign) and
-# merged gives the table of the same campaign run in one process; a scenario-only option on a
-# family file is refused.
+# merged gives the table of the same campaign run in one process; one shard alone merges only
+# with --partial; a scenario-only option on a family file is refused.
 #   sharded_campaign_test.sh CRANEGUARD SOURCE_DIR
 set -euo pipefail
 cg=$1 src=$2
@@ -32,6 +32,12 @@ for v in one["variants"]:
     assert v["goals"] >= 3 and v["goals_reached"] <= v["goals"], v
 print("sharded == unsharded:", json.dumps(untimed(sharded)["variants"]))
 PY
+# One shard alone is refused, unless --partial asks for the table of the runs present.
+if "$cg" merge-sweep "$work/shards/shard-1-of-2.json" > /dev/null 2> "$work/err"; then echo "merged one shard of two"; exit 1; fi
+grep -q "a shard is missing" "$work/err"
+"$cg" merge-sweep "$work/shards/shard-1-of-2.json" --partial > "$work/partial.txt" 2> "$work/err"
+grep -q "partial: 4 of 6 runs present" "$work/err"
+grep -q "| boxes | 2 |" "$work/partial.txt"
 if "$cg" simulate "$work/boxes.yaml" 2> "$work/err"; then echo "simulate ran a family file"; exit 1; fi
 grep -q "craneguard campaign" "$work/err"
 echo "ok"
