@@ -238,6 +238,8 @@ void BindRulesAndScenario(py::module_& m) {
       .def_readwrite("max_recovery_speed", &ApfParams::max_recovery_speed, "m/s.")
       .def_readwrite("stop_ramp_time", &ApfParams::stop_ramp_time, "s.")
       .def_readwrite("goal_fade", &ApfParams::goal_fade, "m: within it of the target the end-effector repulsion fades (not in the paper); 0 is the paper's field.")
+      .def_readwrite("joint_limit_gain", &ApfParams::joint_limit_gain, "1/s: joints within joint_limit_band of a limit are pushed back in the null space of the TCP task (not in the paper); 0 leaves it out.")
+      .def_readwrite("joint_limit_band", &ApfParams::joint_limit_band, "fraction of each joint's range, in (0, 0.5)")
       .def("validate", &ApfParams::Validate, py::arg("where") = "controller", "Raises LoadError naming `where` and the key for bad values.");
   m.def("load_apf_params", &LoadApfParams, py::arg("path"), py::arg("section") = "controller",
         "Reads a `controller:` section. Raises LoadError naming the file and key.");

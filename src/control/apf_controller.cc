@@ -27,6 +27,8 @@ void ApfParams::Validate(const std::string& where) const {
   if (!(max_recovery_speed >= 0)) throw LoadError(where + ".max_recovery_speed", "must be ≥ 0 m/s");
   if (!(stop_ramp_time >= 0 && stop_ramp_time < 10)) throw LoadError(where + ".stop_ramp_time", "must be in [0, 10) s");
   if (!(goal_fade >= 0 && goal_fade <= 5)) throw LoadError(where + ".goal_fade", "must be in [0, 5] m (0: the paper's full repulsion)");
+  if (!(joint_limit_gain >= 0 && joint_limit_gain <= 10)) throw LoadError(where + ".joint_limit_gain", "must be in [0, 10] 1/s (0: no joint-limit term)");
+  if (!(joint_limit_band > 0 && joint_limit_band < 0.5)) throw LoadError(where + ".joint_limit_band", "must be in (0, 0.5), a fraction of each joint's range");
   if (!(d_safe >= 0) || d_safe >= rho_o) throw LoadError(where + ".d_safe", "must be in [0, rho_o)");
 }
 
@@ -35,7 +37,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   ApfParams p;
   if (!root.Has(section)) return p;
   const auto r = root.Child(section);
-  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time", "goal_fade"});
+  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time", "goal_fade", "joint_limit_gain", "joint_limit_band"});
   p.k_v = r.Double("k_v", p.k_v);
   p.mu = r.Double("mu", p.mu);
   p.rho_o = r.Double("rho_o", p.rho_o);
@@ -49,6 +51,8 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   p.max_recovery_speed = r.Double("max_recovery_speed", p.max_recovery_speed);
   p.stop_ramp_time = r.Double("stop_ramp_time", p.stop_ramp_time);
   p.goal_fade = r.Double("goal_fade", p.goal_fade);
+  p.joint_limit_gain = r.Double("joint_limit_gain", p.joint_limit_gain);
+  p.joint_limit_band = r.Double("joint_limit_band", p.joint_limit_band);
   p.Validate(r.Where());
   return p;
 }
@@ -237,6 +241,22 @@ void ApfController::Step(const KinematicsData& kin, const std::vector<WatchedPai
       q_dot += N * (DampedPseudoInverse(J_O, params_.damping) * v);  // eq. (11)
       ++out.body_points;
     }
+  }
+
+  // Not in the paper: joints inside their limit band are pushed back out, in the null space only.
+  if (avoidance && params_.joint_limit_gain > 0) {
+    JointVector push = JointVector::Zero(n);
+    for (const Joint& joint : model.joints()) {
+      const int a = joint.actuated_index;
+      if (a < 0 || !std::isfinite(q_lo_[a]) || !std::isfinite(q_hi_[a])) continue;
+      const double band = params_.joint_limit_band * (q_hi_[a] - q_lo_[a]);
+      const double qa = q[joint.q_index];
+      if (qa < q_lo_[a] + band) push[a] = params_.joint_limit_gain * (q_lo_[a] + band - qa);
+      else if (qa > q_hi_[a] - band) push[a] = params_.joint_limit_gain * (q_hi_[a] - band - qa);
+      else continue;
+      ++out.joints_near_limit;
+    }
+    if (out.joints_near_limit > 0) q_dot += N * push;
   }
 
   // Joint limits: never drive past a position limit within one period; scale to speed limits.

@@ -21,6 +21,7 @@ void GuidanceParams::Validate(const std::string& where) const {
   check("lookahead", lookahead, 0.05, 5);
   check("max_evaluations", max_evaluations, 10, 1000000);
   check("max_plans", max_plans, 0, 10);
+  check("self_clearance", self_clearance, 0, 1);
 }
 
 GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
@@ -29,7 +30,7 @@ GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
   if (!root.Has("guidance")) return p;
   const auto r = root.Child("guidance");
   r.CheckKeys({"enabled", "plan_at_start", "stall_window", "stall_progress", "cell", "clearance", "lookahead", "max_evaluations",
-               "max_plans"});
+               "max_plans", "self_clearance"});
   p.enabled = r.Bool("enabled", p.enabled);
   p.plan_at_start = r.Bool("plan_at_start", p.plan_at_start);
   p.stall_window = r.Double("stall_window", p.stall_window, 0.5, 60, "s");
@@ -39,6 +40,7 @@ GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
   p.lookahead = r.Double("lookahead", p.lookahead, 0.05, 5, "m");
   p.max_evaluations = r.Int("max_evaluations", p.max_evaluations, 10, 1000000);
   p.max_plans = r.Int("max_plans", p.max_plans, 0, 10);
+  p.self_clearance = r.Double("self_clearance", p.self_clearance, 0, 1, "m");
   return p;
 }
 

@@ -147,14 +147,20 @@ void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, 
 // What guidance judges a TCP position by: the crane's clearance there from what it knows (every
 // link against the environment, its unknown space and the mapped volume's wall; the load hanging
 // plumb), the configuration reached from the seed q by inverse kinematics. -inf: out of reach.
-double KnownClearance(const RobotModel& model, CollisionWorld* world, const Eigen::Vector3d& p_WG, Eigen::VectorXd* q) {
+// With guidance.self_clearance > 0 the links' distances to each other count too, shifted onto
+// the environment's scale: a position passes when every link keeps `clearance` from the
+// environment and `self_clearance` from the other links.
+double KnownClearance(const RobotModel& model, const GuidanceParams& guidance, CollisionWorld* world, const Eigen::Vector3d& p_WG,
+                      Eigen::VectorXd* q) {
   if (SolveTcpPosition(model, p_WG, q) > 0.02) return -std::numeric_limits<double>::infinity();
   SetPlumbPassiveAngles(model, q);
   if (world->Update(*q) != WorldStatus::kOk) return -std::numeric_limits<double>::infinity();
   double clearance = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
-    if (world->pairs()[i].link_b < 0 && r.within_margin()) clearance = std::min(clearance, FilterClearance(r));
+    if (!r.within_margin()) continue;
+    if (world->pairs()[i].link_b < 0) clearance = std::min(clearance, FilterClearance(r));
+    else if (guidance.self_clearance > 0) clearance = std::min(clearance, FilterClearance(r) - guidance.self_clearance + guidance.clearance);
   }
   return clearance;
 }
@@ -250,7 +256,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     CollisionWorld* w = world.get();
     guidance = std::make_unique<Guidance>(scenario.guidance, scenario.control_period, run.environment.mapped_volume_W,
                                           scenario.controller.d_safe,
-                                          [&model, w](const Eigen::Vector3d& p, Eigen::VectorXd* q) { return KnownClearance(model, w, p, q); });
+                                          [&model, &scenario, w](const Eigen::Vector3d& p, Eigen::VectorXd* q) {
+                                            return KnownClearance(model, scenario.guidance, w, p, q);
+                                          });
   }
 
   Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_actuated());

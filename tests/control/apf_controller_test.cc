@@ -169,6 +169,50 @@ TEST(ApfController, RespectsJointPositionAndSpeedLimits) {
     if (j.actuated_index >= 0) EXPECT_LE(std::abs(u[j.actuated_index]), j.max_velocity + 1e-12) << j.name;
 }
 
+// The telescope at its lower limit, the TCP at its goal: with the joint-limit term the crane
+// moves only in the null space of the TCP task, the telescope leaves its band and the TCP stays.
+TEST(ApfController, TheJointLimitTermMovesAJointOffItsLimitInTheNullSpaceOnly) {
+  Fixture f(Eigen::Vector3d(-5, -5, 0));
+  const Joint& telescope = f.crane.joint(f.crane.FindJoint("telescope"));
+  Eigen::VectorXd q = f.q;
+  q[telescope.q_index] = 0.0;
+  f.world->Update(q);
+  const Eigen::Vector3d p_WG0 = TcpPosition(f.crane, f.world->kinematics());
+  ApfParams params = PaperOnly();
+  Eigen::VectorXd u(4);
+  ApfStepInfo info;
+  ApfController(f.crane, params).Step(*f.world, q, p_WG0, true, u, &info);
+  EXPECT_EQ(info.joints_near_limit, 0) << "off by default: the paper's controller";
+  EXPECT_LT(u.norm(), 1e-12);
+
+  params.joint_limit_gain = 1.0;
+  params.joint_limit_band = 0.1;  // 0.12 m of the telescope's 1.2 m
+  ApfController controller(f.crane, params);
+  controller.Step(*f.world, q, p_WG0, true, u, &info);
+  EXPECT_EQ(info.joints_near_limit, 1) << "only the telescope is inside its band";
+  EXPECT_GT(u[telescope.actuated_index], 1e-3);
+  Eigen::Matrix3Xd J_G(3, 4);
+  ComputeTcpJacobian(f.crane, f.world->kinematics(), J_G);
+  EXPECT_LT((J_G * u).norm(), 1e-6 * u.norm()) << "in N(J_G): the TCP does not move";
+
+  // Integrated over 8 s: the telescope comes most of the way to the band's edge (it approaches
+  // the edge exponentially, as the push is proportional to the depth in the band), the TCP
+  // stays put, and the push fades as the joint leaves the band.
+  const double first_push = u[telescope.actuated_index];
+  double worst_tcp_drift = 0;
+  for (int i = 0; i < 800; ++i) {
+    controller.Step(*f.world, q, p_WG0, true, u, &info);
+    for (const Joint& j : f.crane.joints())
+      if (j.actuated_index >= 0) q[j.q_index] += u[j.actuated_index] * params.control_period;
+    f.world->Update(q);
+    worst_tcp_drift = std::max(worst_tcp_drift, (TcpPosition(f.crane, f.world->kinematics()) - p_WG0).norm());
+  }
+  EXPECT_GT(q[telescope.q_index], 0.10) << "most of the way out of the 0.12 m band";
+  EXPECT_LE(q[telescope.q_index], 0.12 + 1e-9) << "no farther than the band's edge";
+  EXPECT_LT(worst_tcp_drift, 0.005);
+  EXPECT_LT(u[telescope.actuated_index], 0.1 * first_push);
+}
+
 // Untrusted distance data: the command ramps linearly to zero over stop_ramp_time, never a jump,
 // and when the data returns the TCP ramp resumes from what is still commanded.
 TEST(ApfController, StopStepRampsTheCommandDownWithoutAJump) {
@@ -215,7 +259,8 @@ TEST(ApfParams, BadValuesNameTheKey) {
   const std::string dir = test::TempDir("apf_params");
   for (const auto& [line, key] : std::vector<std::pair<std::string, std::string>>{
            {"mu: -1", "controller.mu"}, {"k_v: 0", "controller.k_v"}, {"d_safe: 0.5", "controller.d_safe"},
-           {"gain: 3", "controller.gain"}, {"p_dot_max: .nan", "controller.p_dot_max"}}) {
+           {"gain: 3", "controller.gain"}, {"p_dot_max: .nan", "controller.p_dot_max"},
+           {"joint_limit_gain: -1", "controller.joint_limit_gain"}, {"joint_limit_band: 0.5", "controller.joint_limit_band"}}) {
     std::ofstream(dir + "/c.yaml") << "controller:\n  " << line << "\n";
     try {
       LoadApfParams(dir + "/c.yaml");

@@ -251,7 +251,8 @@ TEST(Guidance, FailedSearchesAreLoggedWithTheReasonAndThePlanCountIsBounded) {
 
 TEST(Guidance, TheScenarioSectionChecksItsRangesAndNamesTheKey) {
   const std::string path = (std::filesystem::temp_directory_path() / "craneguard_guidance_test.yaml").string();
-  for (const char* bad : {"stall_window: 0.1", "cell: 0.01", "clearance: -1", "lookahead: 9", "max_evaluations: 2", "max_plans: 11"}) {
+  for (const char* bad : {"stall_window: 0.1", "cell: 0.01", "clearance: -1", "lookahead: 9", "max_evaluations: 2", "max_plans: 11",
+                          "self_clearance: 1.5"}) {
     {
       std::ofstream f(path);
       f << "guidance:\n  " << bad << "\n";
@@ -272,13 +273,15 @@ TEST(Guidance, TheScenarioSectionChecksItsRangesAndNamesTheKey) {
   EXPECT_THROW(LoadGuidanceParams(path), LoadError);
   {
     std::ofstream f(path);
-    f << "guidance:\n  enabled: true\n  max_plans: 3\n  clearance: 0.3\n";
+    f << "guidance:\n  enabled: true\n  max_plans: 3\n  clearance: 0.3\n  self_clearance: 0.15\n";
   }
   const GuidanceParams p = LoadGuidanceParams(path);
   EXPECT_TRUE(p.enabled);
   EXPECT_FALSE(GuidanceParams{}.enabled) << "off unless a scenario asks";
   EXPECT_EQ(p.max_plans, 3);
   EXPECT_DOUBLE_EQ(p.clearance, 0.3);
+  EXPECT_DOUBLE_EQ(p.self_clearance, 0.15);
+  EXPECT_EQ(GuidanceParams{}.self_clearance, 0.0) << "links judged against the environment only unless asked";
   std::filesystem::remove(path);
 }
 

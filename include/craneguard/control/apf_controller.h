@@ -45,6 +45,16 @@ struct ApfParams {
   /// to rest where attraction and repulsion balance, up to ~0.1 m short. Faded, attraction
   /// (linear in the error) always wins near the goal; the safety filter still keeps d_safe.
   double goal_fade = 0.3;
+  /// Joint-limit avoidance in the null space of the TCP task (not in the paper), 1/s; 0 (the
+  /// default) leaves it out. A joint within `joint_limit_band` of a position limit is driven back
+  /// towards the band's edge at this rate (m/s or rad/s per m or rad inside the band), projected
+  /// into the null space, so the TCP's motion is unchanged. Why: the damped pseudo-inverse of
+  /// eq. (8) lets a joint run into its limit (the telescope retracts to 0 m while the TCP is pulled
+  /// in); at the limit the crane has lost its one redundant degree of freedom, and neither the
+  /// body points' null-space term (eq. 11) nor the safety filter can use it any more.
+  double joint_limit_gain = 0;
+  /// The band, as a fraction of each joint's range (lower to upper), in (0, 0.5).
+  double joint_limit_band = 0.1;
 
   /// @throws LoadError naming `where` and the key for non-positive or inconsistent values.
   void Validate(const std::string& where) const;
@@ -72,6 +82,7 @@ struct ApfStepInfo {
   bool acceleration_needed_for_safety = false;
   bool velocity_scaled = false;
   bool safety_stop = false;  ///< the constraints could not all be met: the task was dropped this cycle
+  int joints_near_limit = 0;  ///< joints the joint-limit term pushed back this cycle
 };
 
 /// Repulsive velocity of eq. (5): μ(1/ρ − 1/ρ_O)(1/ρ²)·n̂ for ρ ≤ ρ_O, else 0. n̂ points from

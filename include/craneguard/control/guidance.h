@@ -30,6 +30,12 @@ struct GuidanceParams {
   double lookahead = 0.6;       ///< m along the path ahead of the TCP that the controller steers to, [0.05, 5]
   int max_evaluations = 6000;   ///< crane positions one search judges, [10, 1000000]
   int max_plans = 3;            ///< searches per goal, [0, 10]
+  /// m the links keep from each other along the path, [0, 1]; 0 (the default) judges links
+  /// against what the crane knows only. Near the path's ends it relaxes by clearance − d_safe,
+  /// as the environment's clearance does. Why: an "around" path may pull the TCP in closer than
+  /// the crane can fold without its own links meeting; the executor (the self pairs' repulsion
+  /// and safety filter) then holds it short of the path.
+  double self_clearance = 0;
 
   /// @throws LoadError naming `where` and the key when a value is outside its range.
   void Validate(const std::string& where) const;
