@@ -27,6 +27,9 @@ add_library(craneguard SHARED
   environment/occupancy_map.cc
   environment/environment.cc
   environment/unknown_space.cc
+  environment/observed_space.cc
+  environment/ray_caster.cc
+  environment/spinning_lidar.cc
   environment/octree_keys.cc
   world/collision_world.cc
   world/mapped_volume.cc
@@ -39,6 +42,7 @@ add_library(craneguard SHARED
   sim/scenario.cc
   sim/judge.cc
   sim/scene_family.cc
+  sim/live_perception.cc
   sim/failure_reason.cc
   sim/motion_smoothness.cc
   server/protocol.cc

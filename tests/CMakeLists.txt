@@ -130,6 +130,7 @@ craneguard_test(motion_smoothness_test sim/motion_smoothness_test.cc)
 craneguard_test(scene_family_test sim/scene_family_test.cc)
 add_dependencies(scene_family_test craneguard_backend_fcl)
 craneguard_test(unknown_space_test environment/unknown_space_test.cc)
+craneguard_test(observed_space_test environment/observed_space_test.cc)
 # A slice of the hydraulics proof sweep (craneguard hydraulics, README): the hardest corner on
 # the paper scene, compensated and not; any collision fails it. (The pole scene refuses its first
 # goal at once since the working area maps the pole's whole shadow: no motion to judge.)

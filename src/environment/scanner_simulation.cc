@@ -5,70 +5,10 @@
 #include <limits>
 #include <random>
 
-#include <embree3/rtcore.h>
-
 #include "craneguard/common/error.h"
+#include "craneguard/environment/ray_caster.h"
 
 namespace craneguard {
-namespace {
-
-// Owns an Embree device and a committed scene of one triangle mesh.
-class RayCaster {
- public:
-  explicit RayCaster(const TriangleMesh& mesh) {
-    device_ = rtcNewDevice("threads=1");
-    if (!device_) throw ArgumentError("Embree: cannot create a device");
-    scene_ = rtcNewScene(device_);
-    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                          3 * sizeof(float), mesh.num_vertices()));
-    auto* t = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                             3 * sizeof(unsigned), mesh.num_triangles()));
-    for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i)
-      for (int k = 0; k < 3; ++k) v[3 * i + k] = static_cast<float>(mesh.vertices(k, i));
-    for (Eigen::Index i = 0; i < mesh.triangles.cols(); ++i)
-      for (int k = 0; k < 3; ++k) t[3 * i + k] = static_cast<unsigned>(mesh.triangles(k, i));
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(scene_, geom);
-    rtcReleaseGeometry(geom);
-    rtcCommitScene(scene_);
-  }
-  ~RayCaster() {
-    rtcReleaseScene(scene_);
-    rtcReleaseDevice(device_);
-  }
-  RayCaster(const RayCaster&) = delete;
-  RayCaster& operator=(const RayCaster&) = delete;
-
-  /// Distance along the unit direction to the first hit, or +inf.
-  double Cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double max_range) const {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    RTCRayHit rh;
-    rh.ray.org_x = static_cast<float>(origin.x());
-    rh.ray.org_y = static_cast<float>(origin.y());
-    rh.ray.org_z = static_cast<float>(origin.z());
-    rh.ray.dir_x = static_cast<float>(dir.x());
-    rh.ray.dir_y = static_cast<float>(dir.y());
-    rh.ray.dir_z = static_cast<float>(dir.z());
-    rh.ray.tnear = 0.0f;
-    rh.ray.tfar = static_cast<float>(max_range);
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.flags = 0;
-    rh.ray.time = 0.0f;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene_, &context, &rh);
-    return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? std::numeric_limits<double>::infinity() : rh.ray.tfar;
-  }
-
- private:
-  RTCDevice device_ = nullptr;
-  RTCScene scene_ = nullptr;
-};
-
-}  // namespace
-
 void Scan::Append(const Scan& other) {
   // The joined returns are as noisy as the noisier part (unknown if either part's is).
   if (points.empty() && origins_W.empty()) {
@@ -87,14 +27,34 @@ void Scan::Append(const Scan& other) {
   encoder_angle.insert(encoder_angle.end(), other.encoder_angle.begin(), other.encoder_angle.end());
   no_return_dir_W.insert(no_return_dir_W.end(), other.no_return_dir_W.begin(), other.no_return_dir_W.end());
   for (int32_t l : other.no_return_line) no_return_line.push_back(l + line0);
+  // Per-beam free ranges stay aligned with the beams: a part without them takes +inf (the map's own limit).
+  if (!no_return_range_m.empty() || !other.no_return_range_m.empty()) {
+    no_return_range_m.resize(no_return_dir_W.size() - other.no_return_dir_W.size(), std::numeric_limits<float>::infinity());
+    if (other.no_return_range_m.empty())
+      no_return_range_m.resize(no_return_dir_W.size(), std::numeric_limits<float>::infinity());
+    else
+      no_return_range_m.insert(no_return_range_m.end(), other.no_return_range_m.begin(), other.no_return_range_m.end());
+  }
   rays += other.rays;
 }
 
+namespace {
+Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const ScanLineCallback& on_line);
+}  // namespace
+
 Scan SimulateScan(const TriangleMesh& world_W, const ScannerConfig& s) { return SimulateScanWithProgress(world_W, s, {}); }
+
+Scan SimulateScan(const RayCaster& caster, const ScannerConfig& s) { return SimulateTiltingScan(caster, s, {}); }
 
 Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& s, const ScanLineCallback& on_line) {
   CG_THROW_UNLESS(!world_W.empty(), "the scene has no triangles to scan");
   const RayCaster caster(world_W);
+  return SimulateTiltingScan(caster, s, on_line);
+}
+
+namespace {
+
+Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const ScanLineCallback& on_line) {
   std::mt19937_64 rng(s.seed);
   std::normal_distribution<double> noise(0.0, s.range_noise_sigma > 0 ? s.range_noise_sigma : 1.0);
   // Dropouts and outliers draw from their own stream, so a scan without them is the same scan as
@@ -122,7 +82,7 @@ Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& 
       const double theta = first_beam + b * s.angular_resolution;
       const Eigen::Vector3d dir_W = R_WT * Eigen::Vector3d(std::cos(theta), std::sin(theta), 0.0);
       ++scan.rays;
-      const double hit = caster.Cast(p_WO, dir_W, s.max_range + 5 * s.range_noise_sigma);
+      const double hit = caster.Cast(p_WO, dir_W, s.max_range + 5 * s.range_noise_sigma).range;
       bool dropped = false;
       double spurious = -1.0;
       if (defects && std::isfinite(hit)) {
@@ -148,5 +108,7 @@ Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& 
   scan.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
   return scan;
 }
+
+}  // namespace
 
 }  // namespace craneguard

@@ -158,7 +158,7 @@ TriangleMesh Scene::CombinedMesh() const {
 Scene LoadScene(const std::string& path) {
   const YamlReader root_file = YamlReader::LoadFile(path);
   const YamlReader root = root_file.Has("scene") ? root_file.Child("scene") : root_file;
-  root.CheckKeys({"name", "objects", "scanner", "processing"});
+  root.CheckKeys({"name", "objects", "scanner", "processing", "declared_free"});
   Scene scene;
   scene.file = path;
   scene.name = root.String("name", "scene");
@@ -167,6 +167,18 @@ Scene LoadScene(const std::string& path) {
   for (std::size_t i = 0; i < objects.size(); ++i) scene.objects.push_back(ReadObject(objects[i], static_cast<int>(i)));
   if (root.Has("scanner")) scene.scanner = ReadScanner(root.Child("scanner"));
   if (root.Has("processing")) scene.processing = ReadProcessing(root.Child("processing"));
+  if (root.Has("declared_free")) {
+    const auto list = root.Child("declared_free");
+    if (!list.IsSequence()) throw LoadError(list.Where(), "expected a list of boxes {min: [x, y, z], max: [x, y, z]}");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const auto b = list[i];
+      b.CheckKeys({"min", "max"});
+      const Aabb box{b.Vector3("min"), b.Vector3("max")};
+      if (box.empty() || !box.min.allFinite() || !box.max.allFinite())
+        throw LoadError(b.Where(), "a declared-free box needs finite corners with min below max on every axis");
+      scene.declared_free.push_back(box);
+    }
+  }
   const Eigen::Vector3d p_WO = scene.scanner.X_WS.translation();
   for (const auto& o : scene.objects) {
     if (o.type != "plane" && Inside(o.mesh_W, p_WO))

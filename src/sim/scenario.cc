@@ -21,7 +21,7 @@ namespace craneguard {
 
 Scenario Scenario::Load(const std::string& path) {
   const auto root = internal::YamlReader::LoadFile(path);
-  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance"});
+  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance", "perception"});
   const auto r = root.Child("scenario");
   r.CheckKeys({"name", "model", "scene", "environment", "start", "goals", "control_period"});
   Scenario s;
@@ -72,6 +72,9 @@ Scenario Scenario::Load(const std::string& path) {
   s.controller.control_period = s.control_period;
   s.actuators = LoadActuatorParams(path);
   s.guidance = LoadGuidanceParams(path);
+  s.perception = LoadPerceptionParams(path);
+  if (s.perception.enabled && !s.environment.empty())
+    throw LoadError(r.Where("environment.file"), "a scenario with a perception section builds its map from its scanners, not from a file");
   return s;
 }
 
@@ -97,7 +100,9 @@ std::string Xyz(const Eigen::Vector3d& v) {
 // (grabber hanging plumb) would be closer than d_safe to what it knows of its surroundings
 // (obstacles, unknown space and the mapped volume's boundary alike). Why, or "" when it can.
 std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model, const Eigen::VectorXd& q_now,
-                               const Eigen::Vector3d& goal, const EnvironmentModel& environment, CollisionWorld* world) {
+                               const Eigen::Vector3d& goal, const EnvironmentModel& environment, CollisionWorld* world,
+                               bool* only_unobserved = nullptr) {
+  if (only_unobserved) *only_unobserved = false;
   Eigen::VectorXd q = q_now;
   const double miss = SolveTcpPosition(model, goal, &q);
   std::ostringstream why;
@@ -114,9 +119,11 @@ std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
     if (world->pairs()[i].link_b >= 0 || !r.within_margin() || !(FilterClearance(r) < scenario.controller.d_safe)) continue;
+    const bool unknown = !(r.clearance_terms & kTermMappedBoundary) && r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= scanned;
     const char* what = (r.clearance_terms & kTermMappedBoundary) ? "the mapped volume's boundary"
-                       : (r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= scanned) ? "unknown space (a shadow cell)"
-                                                                                           : "a scanned obstacle";
+                       : unknown ? (scenario.perception.enabled ? "space no scanner has observed" : "unknown space (a shadow cell)")
+                                 : "a scanned obstacle";
+    if (only_unobserved) *only_unobserved = unknown;
     why << "there, link '" << model.link(world->pairs()[i].link_a).name << "' would be " << FilterClearance(r) << " m (certified) from "
         << what << " at " << Xyz(r.p_WCb) << ", less than d_safe " << scenario.controller.d_safe << " m";
     return why.str();
@@ -203,8 +210,20 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::unique_ptr<CollisionWorld> world;
   std::unique_ptr<ServerClient> client;
   std::unique_ptr<RemoteWorld> remote;
+  std::unique_ptr<LivePerception> perception;
+  const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   if (options.server.empty()) {
-    run.environment = options.environment ? *options.environment : BuildScenarioEnvironment(scenario, scene);
+    const bool live = scenario.perception.enabled;
+    if (live) {
+      // The live map needs the world's link clouds for its self-filter, and the world needs an
+      // environment: it starts with a single point far outside the working area, replaced by
+      // the map's first version before any query.
+      run.environment = EnvironmentModel{};
+      run.environment.cloud.points = (scene.processing.working_area.max.array() + 1e3).cast<float>().matrix();
+      run.environment.mapped_volume_W = scene.processing.working_area;
+    } else {
+      run.environment = options.environment ? *options.environment : BuildScenarioEnvironment(scenario, scene);
+    }
     BackendConfig distance = scenario.distance;
     if (!options.backend.empty() && options.backend != distance.backend) {
       distance.backend = options.backend;
@@ -213,6 +232,13 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     world = std::make_unique<CollisionWorld>(model, scenario.collision,
                                              EnvironmentGeometry(run.environment),
                                              CreateBackend(distance));
+    if (live) {
+      std::vector<const LinkCloud*> clouds;
+      for (int l = 0; l < model.num_links(); ++l) clouds.push_back(world->link_cloud(l));
+      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, q0);
+      run.environment = perception->Environment();
+      world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
+    }
     world->SetMappedVolume(run.environment.mapped_volume_W);
     run.backend = world->backend().name();
   } else {
@@ -246,7 +272,6 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   SmoothnessMeter smoothness(v_max, scenario.collision.environment_margin);
   Eigen::VectorXd q_dot_actuated = Eigen::VectorXd::Zero(model.num_actuated());
 
-  const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   if (world) CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller, scenario.actuators);
@@ -274,7 +299,13 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     FailureContext failure_context;
     failure_context.goal = goal.p_WG;
     failure_context.control_period = scenario.control_period;
-    const std::string unreachable = world ? WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get()) : "";
+    bool only_unobserved = false;
+    std::string unreachable =
+        world ? WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get(), &only_unobserved) : "";
+    // With scanners on the crane, a goal in space not yet observed is not refused: the crane
+    // approaches through observed-free space, and its scanners look there on the way.
+    const bool deferred = !unreachable.empty() && only_unobserved && perception && !scenario.perception.scanners.empty();
+    if (deferred) unreachable.clear();
     failure_context.goal_unreachable = !unreachable.empty();
     ComputeForwardKinematics(model, sim.q(), &judge_kin);
     if (guidance && !failure_context.goal_unreachable)
@@ -368,7 +399,18 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         break;
       }
       if (guidance && guidance->Observe(p_WG)) guidance->Plan(p_WG, sim.q(), sim.time(), "stalled");
+      const double t_a = sim.time();
+      const Eigen::VectorXd q_a = sim.q();
       sim.Advance(u, scenario.control_period, &judge);
+      if (perception && perception->Advance(t_a, sim.time(), q_a, sim.q())) {
+        run.environment = perception->Environment();
+        world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
+      }
+    }
+    if (!outcome.reached && deferred && world) {
+      // Still not reached: refused if what blocks it is still unobserved (or now seen occupied).
+      unreachable = WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get());
+      failure_context.goal_unreachable = !unreachable.empty();
     }
     outcome.time_s = sim.time() - goal_start;
     outcome.smoothness = smoothness.goal();
@@ -384,6 +426,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     }
   }
   if (guidance) run.guidance_events = guidance->events();
+  if (perception) run.perception = perception->stats();
   std::vector<GoalSmoothness> goal_smoothness;
   for (const GoalOutcome& g : run.goals) goal_smoothness.push_back(g.smoothness);
   run.smoothness = CombineSmoothness(goal_smoothness);

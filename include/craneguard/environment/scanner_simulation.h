@@ -22,6 +22,9 @@ struct Scan {
   /// their scan line. The map may take them as free space up to a chosen range.
   std::vector<Eigen::Vector3f> no_return_dir_W;
   std::vector<int32_t> no_return_line;
+  /// Optional, one per no-return beam: how far (m) that beam is known to have crossed free space
+  /// (a return the self-filter removed: free up to the crane). Empty: the map's no-return range.
+  std::vector<float> no_return_range_m;
   /// The range error of these returns (from the scanner's configuration; unknown when NaN).
   RangeNoise range_noise;
 
@@ -35,5 +38,10 @@ struct Scan {
 /// Occlusion is real: a beam stops at the first surface it meets.
 /// @throws ArgumentError when `world_W` has no triangles.
 Scan SimulateScan(const TriangleMesh& world_W, const ScannerConfig& scanner);
+
+class RayCaster;
+/// The same sweep against a caster that may hold the crane's links at their poses: their returns
+/// are in the scan (a real scanner reports them); the self-filter removes them.
+Scan SimulateScan(const RayCaster& caster, const ScannerConfig& scanner);
 
 }  // namespace craneguard

@@ -84,6 +84,10 @@ struct Scene {
   std::vector<SceneObject> objects;
   ScannerConfig scanner;
   EnvironmentProcessing processing;
+  /// Boxes in W the site knows to be free (`declared_free: [{min, max}, …]`): the live map
+  /// (docs/perception.md) counts them free until a scan sees something there. Nothing else is
+  /// free by implication.
+  std::vector<Aabb> declared_free;
 
   /// Every object's surface in one mesh, in W.
   TriangleMesh CombinedMesh() const;

@@ -14,6 +14,7 @@
 #include "craneguard/sim/crane_sim.h"
 #include "craneguard/sim/failure_reason.h"
 #include "craneguard/sim/judge.h"
+#include "craneguard/sim/live_perception.h"
 #include "craneguard/sim/motion_smoothness.h"
 #include "craneguard/world/collision_world.h"
 
@@ -45,6 +46,9 @@ struct Scenario {
   CollisionRules collision;
   ApfParams controller;
   GuidanceParams guidance;  ///< the optional `guidance:` section
+  /// The optional `perception:` section: scanners on the crane and the live map, where the crane
+  /// moves only through space observed free (docs/perception.md). Absent: one scan before the run.
+  PerceptionParams perception;
   ActuatorParams actuators;
   Eigen::Vector3d start_tcp = Eigen::Vector3d::Zero();
   std::vector<double> start_seed;  ///< optional actuated joint values to start the IK from
@@ -140,6 +144,7 @@ struct RunResult {
   uint32_t stop_flags = 0;             ///< protocol::SafetyFlag bits seen in those cycles
   std::vector<GuidanceEvent> guidance_events;  ///< every plan guidance made or refused, in time order
   GoalSmoothness smoothness;           ///< the goals' smoothness combined (CombineSmoothness)
+  PerceptionStats perception;          ///< with a `perception:` section: the live map's merges and counts
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs

@@ -1,0 +1,130 @@
+#pragma once
+/// @file
+/// The live map of the working area: which space the scanners have observed free, which they saw
+/// occupied, and which no scan has observed yet (docs/perception.md).
+///
+/// A dense grid of cells over the working area, each with OctoMap's occupancy model (a log-odds
+/// value per cell, hits and misses with OctoMap's default probabilities, clamped so a cell can
+/// change its state again after a bounded number of contrary observations). Every beam of a scan
+/// batch is traced from its own sensor origin (3D DDA): the cells it crosses are observed free,
+/// its end cell occupied, as octomap::OcTree::insertPointCloud does per batch (a cell hit and
+/// crossed in one batch counts as hit).
+///
+/// "Observed free, or not entered": the environment the distance backends see is every occupied
+/// cell and every *unobserved* cell that borders free space (the frontier: the first unobserved
+/// space a link coming from free space could touch), never-observed and shadow cells alike. Free
+/// is only what a scan observed, or what the site declares free (DeclareFree): nothing is free by
+/// implication. The grid is updated incrementally: a batch changes only the cells its beams
+/// cross, and only those and their neighbours are re-examined.
+///
+/// Not real-time (a batch allocates in its lists); one writer at a time.
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/geometry/box.h"
+#include "craneguard/geometry/point_cloud.h"
+
+namespace craneguard {
+
+/// The cells one grid may hold (a working area that needs more must use a coarser resolution).
+inline constexpr std::size_t kMaxObservedSpaceCells = 16u * 1024u * 1024u;
+
+/// OctoMap's default sensor model (octomap::OccupancyOcTreeBase): hit 0.7, miss 0.4, clamped to
+/// [0.1192, 0.971], occupied above 0.5, as log-odds.
+struct OccupancyModel {
+  float log_odds_hit = 0.8473f;    ///< log(0.7 / 0.3)
+  float log_odds_miss = -0.4055f;  ///< log(0.4 / 0.6)
+  float clamp_min = -2.0f;         ///< log-odds of 0.1192
+  float clamp_max = 3.5f;          ///< log-odds of 0.971
+};
+
+/// What a cell is, as the crane may use it.
+enum class ObservedState : uint8_t {
+  kUnobserved,  ///< no scan has crossed or hit it, and nobody declared it free
+  kFree,        ///< observed free (or declared free and never observed occupied)
+  kOccupied,    ///< observed occupied
+};
+
+struct ObservedSpaceCounts {
+  std::size_t cells = 0;
+  std::size_t free = 0;        ///< observed free (declared-free cells not counted)
+  std::size_t occupied = 0;
+  std::size_t declared_free = 0;  ///< declared free and never observed
+  std::size_t unobserved = 0;
+  std::size_t frontier = 0;    ///< unobserved cells bordering free space: the environment's unobserved points
+};
+
+/// What one batch did.
+struct ObservedSpaceUpdate {
+  std::size_t beams = 0;          ///< traced (returns and no-return beams)
+  std::size_t cells_crossed = 0;  ///< cell visits of every beam in the grid
+  std::size_t changed = 0;        ///< cells whose state changed
+};
+
+class ObservedSpace {
+ public:
+  /// A grid over `area` (W) with cells of `resolution` m: ceil(extent / resolution) cells along
+  /// each axis, the first one's corner at area.min.
+  /// @throws ArgumentError for an empty or non-finite area, a resolution outside [0.005, 10] m,
+  ///         or more than kMaxObservedSpaceCells cells.
+  ObservedSpace(const Aabb& area, double resolution, OccupancyModel model = {});
+
+  /// Traces every beam of the scan from the origin of its line. Returns beyond `max_range` (m,
+  /// > 0) and no-return beams (up to `no_return_range`, 0: not at all) carve free space only.
+  /// Points not finite, or lines without a finite origin, are skipped.
+  ObservedSpaceUpdate Insert(const Scan& scan, double max_range, double no_return_range);
+
+  /// Declares every cell whose centre lies in `box_W` free until a scan sees it occupied.
+  void DeclareFree(const Aabb& box_W);
+  /// Declares free every cell whose centre lies within `radius` of one of the points (W).
+  void DeclareFreeNear(const Eigen::Matrix3Xd& points_W, double radius);
+
+  ObservedState StateAt(const Eigen::Vector3d& p_W) const;  ///< kUnobserved outside the grid
+  bool IsFrontierAt(const Eigen::Vector3d& p_W) const;
+
+  /// The environment points: centres of the occupied cells, then of the frontier cells, in W.
+  /// `occupied_count` (may be null) receives how many come first.
+  PointCloud EnvironmentCloud(std::size_t* occupied_count = nullptr) const;
+
+  ObservedSpaceCounts Counts() const;
+  const Aabb& area() const { return area_; }
+  double resolution() const { return resolution_; }
+  /// The farthest any point of a cell is from its centre: how far the environment cloud's
+  /// points may be from the surface they stand for.
+  double cell_half_diagonal() const { return 0.5 * std::sqrt(3.0) * resolution_; }
+  Eigen::Vector3i dims() const { return dims_; }
+
+ private:
+  using Index = int64_t;
+  Index ToIndex(int i, int j, int k) const { return (static_cast<Index>(k) * dims_.y() + j) * dims_.x() + i; }
+  bool CellOf(const Eigen::Vector3d& p_W, Eigen::Vector3i* c) const;
+  Eigen::Vector3f Centre(Index idx) const;
+  ObservedState State(Index idx) const;
+  bool IsFreeForFrontier(Index idx) const { return State(idx) == ObservedState::kFree; }
+  void Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, ObservedSpaceUpdate* u);
+  void Reclassify(Index idx);            // frontier membership from the current states
+  void ReclassifyAround(const std::vector<Index>& changed);  // the cells and their face neighbours
+  void Commit(ObservedSpaceUpdate* u);   // applies the batch's hits and misses
+  static void ListInsert(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
+  static void ListErase(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
+
+  Aabb area_;
+  double resolution_;
+  OccupancyModel model_;
+  Eigen::Vector3i dims_;
+  std::vector<float> log_odds_;        // per cell; meaningful only once observed
+  std::vector<uint8_t> flags_;         // kObserved | kDeclaredFree | kFrontier
+  std::vector<uint32_t> hit_stamp_, miss_stamp_;  // the batch that last hit / crossed the cell
+  uint32_t batch_ = 0;
+  std::vector<Index> batch_hits_, batch_misses_;
+  std::vector<Index> occupied_, frontier_;       // lists of cells, for the cloud
+  std::vector<int32_t> occupied_slot_, frontier_slot_;  // per cell: its place in the list, -1
+};
+
+}  // namespace craneguard

@@ -1,0 +1,110 @@
+#pragma once
+/// @file
+/// What the crane sees while it runs (docs/perception.md): the scene's fixed scanner, taken once
+/// at the start with the crane standing in its beams, and lidars mounted on the crane's links,
+/// fired in time as the crane moves. Every return goes through the self-filter against the
+/// crane's own links, then into the live map (environment/observed_space.h), whose occupied and
+/// unobserved-frontier cells are the environment the distance backends see: the crane may move
+/// only through space observed free (or declared free).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "craneguard/environment/environment.h"
+#include "craneguard/environment/observed_space.h"
+#include "craneguard/environment/ray_caster.h"
+#include "craneguard/environment/spinning_lidar.h"
+#include "craneguard/kinematics/kinematics.h"
+#include "craneguard/model/surface_sampler.h"
+
+namespace craneguard {
+
+/// A lidar on one of the crane's links.
+struct MountedLidar {
+  std::string name;
+  std::string link;                                        ///< the link it is bolted to
+  Eigen::Isometry3d X_LS = Eigen::Isometry3d::Identity();  ///< its frame S on that link
+  SpinningLidarConfig lidar;
+};
+
+/// The scenario's `perception:` section (docs/scenario.md lists every key with unit and range).
+struct PerceptionParams {
+  bool enabled = false;          ///< the section is present: the live map replaces the one-scan environment
+  double resolution = 0.05;      ///< m, the live map's cell, [0.02, 0.5]
+  /// m beyond the link clouds' covering radius: a return this close to a link is the crane's own,
+  /// [0, 0.5]. It also bounds what the crane can see of things touching it.
+  double self_filter_padding = 0.05;
+  /// m: the space within this distance of the crane's links at the start is declared free (the
+  /// start check of the site: the crane stands in clear space), [0, 2]. Beyond it, only what the
+  /// scanners observe is free. It must exceed half the thickest link (the links' insides are
+  /// never observed).
+  double start_free = 0.3;
+  double merge_period = 0.1;     ///< s between merges of the lidars' returns into the map, [0.01, 2]
+  double map_max_range = 12.0;   ///< m: farther returns only carve free space up to it, (0, 200]
+  bool no_return_as_free = true; ///< beams with no echo carve free space up to map_max_range
+  std::vector<MountedLidar> scanners;
+
+  /// @throws LoadError naming `where` and the key when a value is outside its range.
+  void Validate(const std::string& where) const;
+};
+
+/// The optional `perception:` section of a scenario file. @throws LoadError naming the key.
+PerceptionParams LoadPerceptionParams(const std::string& yaml_file);
+
+struct PerceptionStats {
+  int merges = 0;
+  std::size_t returns = 0;          ///< every return the scanners gave
+  std::size_t self_filtered = 0;    ///< of them, the crane's own
+  std::vector<double> merge_seconds;  ///< per merge: map insertion and the environment cloud
+  ObservedSpaceCounts counts;       ///< the map after the last merge
+};
+
+class LivePerception {
+ public:
+  /// `link_clouds`: the collision world's sampled links (the self-filter's model of the crane).
+  /// `q0`: every joint at the start. Takes the fixed scan and one revolution of every lidar at q0.
+  /// @throws LoadError for a scanner on an unknown link; ArgumentError for a bad grid.
+  LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
+                 const std::vector<const LinkCloud*>& link_clouds, const Eigen::VectorXd& q0);
+
+  /// Fires every lidar over [t0, t1) with the links moving from q_a (at t0) to q_b (at t1),
+  /// linearly in joint space, and merges when a merge period has passed. True when the map
+  /// changed (Environment() is new).
+  bool Advance(double t0, double t1, const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b);
+
+  /// The environment from the map as it stands: occupied cells, then unobserved frontier cells
+  /// (EnvironmentModel::unknown.shadow_cells counts those), with the grid's cell bound.
+  const EnvironmentModel& Environment() const { return environment_; }
+  const ObservedSpace& map() const { return space_; }
+  const PerceptionStats& stats() const { return stats_; }
+  /// How many of the environment's points come first as observed occupied cells.
+  std::size_t occupied_points() const { return occupied_points_; }
+
+ private:
+  void PoseLinks(const Eigen::VectorXd& q);
+  bool OnCrane(const Eigen::Vector3d& p_W) const;
+  Scan SelfFilter(const Scan& scan);
+  void Rebuild();
+
+  PerceptionParams params_;
+  const RobotModel* model_;
+  ObservedSpace space_;
+  std::vector<int> mesh_links_;  // model link of each caster mesh
+  std::unique_ptr<RayCaster> caster_;
+  std::vector<SpinningLidar> lidars_;
+  std::vector<int> lidar_link_;
+  KinematicsData kin_, kin_t_;
+  struct CraneBody;
+  std::vector<std::shared_ptr<CraneBody>> bodies_;
+  Scan pending_;
+  double next_merge_t_ = 0;
+  RangeNoise noise_;
+  EnvironmentModel environment_;
+  std::size_t occupied_points_ = 0;
+  PerceptionStats stats_;
+};
+
+}  // namespace craneguard

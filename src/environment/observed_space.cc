@@ -1,0 +1,344 @@
+#include "craneguard/environment/observed_space.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard {
+namespace {
+
+constexpr uint8_t kObserved = 1;
+constexpr uint8_t kDeclaredFree = 2;
+constexpr uint8_t kFrontier = 4;
+
+// Clips the segment a→b to the box (slab method); false when it misses the box. t0/t1 are the
+// kept part's parameters along a→b.
+bool Clip(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, double* t0_out, double* t1_out) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = b - a;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(d[i]) < 1e-12) {
+      if (a[i] < box.min[i] || a[i] > box.max[i]) return false;
+      continue;
+    }
+    double lo = (box.min[i] - a[i]) / d[i], hi = (box.max[i] - a[i]) / d[i];
+    if (lo > hi) std::swap(lo, hi);
+    t0 = std::max(t0, lo);
+    t1 = std::min(t1, hi);
+    if (t0 > t1) return false;
+  }
+  *t0_out = t0;
+  *t1_out = t1;
+  return true;
+}
+
+}  // namespace
+
+ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel model)
+    : area_(area), resolution_(resolution), model_(model) {
+  if (area.empty() || !area.min.allFinite() || !area.max.allFinite())
+    throw ArgumentError("the observed-space grid needs a finite, non-empty working area");
+  if (!(resolution >= 0.005 && resolution <= 10.0))
+    throw ArgumentError("the observed-space resolution must be in [0.005, 10] m, got " + std::to_string(resolution));
+  double cells = 1;
+  for (int i = 0; i < 3; ++i) {
+    const double n = std::max(1.0, std::ceil((area.max[i] - area.min[i]) / resolution - 1e-9));
+    cells *= n;
+    if (!(cells <= static_cast<double>(kMaxObservedSpaceCells)))
+      throw ArgumentError("the working area at " + std::to_string(resolution) + " m would need more than " +
+                          std::to_string(kMaxObservedSpaceCells) + " cells (coarsen the map or crop the area)");
+    dims_[i] = static_cast<int>(n);
+  }
+  const auto n = static_cast<std::size_t>(cells);
+  log_odds_.assign(n, 0.0f);
+  flags_.assign(n, 0);
+  hit_stamp_.assign(n, 0);
+  miss_stamp_.assign(n, 0);
+  occupied_slot_.assign(n, -1);
+  frontier_slot_.assign(n, -1);
+}
+
+bool ObservedSpace::CellOf(const Eigen::Vector3d& p_W, Eigen::Vector3i* c) const {
+  if (!p_W.allFinite()) return false;
+  for (int i = 0; i < 3; ++i) {
+    const double f = std::floor((p_W[i] - area_.min[i]) / resolution_);
+    if (f < 0 || f >= dims_[i]) return false;
+    (*c)[i] = static_cast<int>(f);
+  }
+  return true;
+}
+
+Eigen::Vector3f ObservedSpace::Centre(Index idx) const {
+  const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / (static_cast<Index>(dims_.x()) * dims_.y());
+  return Eigen::Vector3f(static_cast<float>(area_.min.x() + (static_cast<double>(i) + 0.5) * resolution_),
+                         static_cast<float>(area_.min.y() + (static_cast<double>(j) + 0.5) * resolution_),
+                         static_cast<float>(area_.min.z() + (static_cast<double>(k) + 0.5) * resolution_));
+}
+
+ObservedState ObservedSpace::State(Index idx) const {
+  const uint8_t f = flags_[static_cast<std::size_t>(idx)];
+  if (f & kObserved) return log_odds_[static_cast<std::size_t>(idx)] > 0.0f ? ObservedState::kOccupied : ObservedState::kFree;
+  return (f & kDeclaredFree) ? ObservedState::kFree : ObservedState::kUnobserved;
+}
+
+ObservedState ObservedSpace::StateAt(const Eigen::Vector3d& p_W) const {
+  Eigen::Vector3i c;
+  return CellOf(p_W, &c) ? State(ToIndex(c.x(), c.y(), c.z())) : ObservedState::kUnobserved;
+}
+
+bool ObservedSpace::IsFrontierAt(const Eigen::Vector3d& p_W) const {
+  Eigen::Vector3i c;
+  return CellOf(p_W, &c) && (flags_[static_cast<std::size_t>(ToIndex(c.x(), c.y(), c.z()))] & kFrontier);
+}
+
+void ObservedSpace::ListInsert(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx) {
+  int32_t& s = (*slot)[static_cast<std::size_t>(idx)];
+  if (s >= 0) return;
+  s = static_cast<int32_t>(list->size());
+  list->push_back(idx);
+}
+
+void ObservedSpace::ListErase(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx) {
+  int32_t& s = (*slot)[static_cast<std::size_t>(idx)];
+  if (s < 0) return;
+  const Index last = list->back();
+  (*list)[static_cast<std::size_t>(s)] = last;
+  (*slot)[static_cast<std::size_t>(last)] = s;
+  list->pop_back();
+  s = -1;
+}
+
+void ObservedSpace::ReclassifyAround(const std::vector<Index>& changed) {
+  const Index sx = 1, sy = dims_.x(), sz = static_cast<Index>(dims_.x()) * dims_.y();
+  for (Index idx : changed) {
+    Reclassify(idx);
+    const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / sz;
+    if (i > 0) Reclassify(idx - sx);
+    if (i + 1 < dims_.x()) Reclassify(idx + sx);
+    if (j > 0) Reclassify(idx - sy);
+    if (j + 1 < dims_.y()) Reclassify(idx + sy);
+    if (k > 0) Reclassify(idx - sz);
+    if (k + 1 < dims_.z()) Reclassify(idx + sz);
+  }
+}
+
+void ObservedSpace::Reclassify(Index idx) {
+  const auto u = static_cast<std::size_t>(idx);
+  bool frontier = false;
+  if (State(idx) == ObservedState::kUnobserved) {
+    const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / (static_cast<Index>(dims_.x()) * dims_.y());
+    const Index sx = 1, sy = dims_.x(), sz = static_cast<Index>(dims_.x()) * dims_.y();
+    frontier = (i > 0 && IsFreeForFrontier(idx - sx)) || (i + 1 < dims_.x() && IsFreeForFrontier(idx + sx)) ||
+               (j > 0 && IsFreeForFrontier(idx - sy)) || (j + 1 < dims_.y() && IsFreeForFrontier(idx + sy)) ||
+               (k > 0 && IsFreeForFrontier(idx - sz)) || (k + 1 < dims_.z() && IsFreeForFrontier(idx + sz));
+  }
+  if (frontier) {
+    flags_[u] |= kFrontier;
+    ListInsert(&frontier_, &frontier_slot_, idx);
+  } else {
+    flags_[u] &= static_cast<uint8_t>(~kFrontier);
+    ListErase(&frontier_, &frontier_slot_, idx);
+  }
+}
+
+void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, ObservedSpaceUpdate* u) {
+  double t0 = 0, t1 = 1;
+  if (!Clip(o, end, area_, &t0, &t1)) return;
+  const Eigen::Vector3d d = end - o;
+  const Eigen::Vector3d a = o + t0 * d;
+  // The end cell is hit (a return inside the grid) or, for a beam that ends inside the grid
+  // without a return (its range limit), left alone; a beam leaving the grid crosses its last cell.
+  const bool ends_inside = t1 >= 1.0;
+  Eigen::Vector3i c, e;
+  for (int i = 0; i < 3; ++i) {
+    c[i] = std::clamp(static_cast<int>(std::floor((a[i] - area_.min[i]) / resolution_)), 0, dims_[i] - 1);
+    const double pe = o[i] + t1 * d[i];
+    e[i] = std::clamp(static_cast<int>(std::floor((pe - area_.min[i]) / resolution_)), 0, dims_[i] - 1);
+  }
+  Eigen::Vector3i step;
+  Eigen::Vector3d t_max, t_delta;
+  for (int i = 0; i < 3; ++i) {
+    step[i] = d[i] > 0 ? 1 : (d[i] < 0 ? -1 : 0);
+    if (step[i] == 0) {
+      t_max[i] = t_delta[i] = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    const double boundary = area_.min[i] + (c[i] + (step[i] > 0 ? 1 : 0)) * resolution_;
+    t_max[i] = (boundary - o[i]) / d[i];
+    t_delta[i] = resolution_ / std::abs(d[i]);
+  }
+  const int max_steps = dims_.sum() + 3;
+  for (int n = 0; n < max_steps; ++n) {
+    const Index idx = ToIndex(c.x(), c.y(), c.z());
+    const bool last = c == e;
+    ++u->cells_crossed;
+    if (!last || !ends_inside) {
+      const auto s = static_cast<std::size_t>(idx);
+      if (hit_stamp_[s] != batch_ && miss_stamp_[s] != batch_) {
+        miss_stamp_[s] = batch_;
+        batch_misses_.push_back(idx);
+      }
+    }
+    if (last) break;
+    int axis = 0;
+    if (t_max[1] < t_max[axis]) axis = 1;
+    if (t_max[2] < t_max[axis]) axis = 2;
+    if (t_max[axis] > t1) break;
+    c[axis] += step[axis];
+    if (c[axis] < 0 || c[axis] >= dims_[axis]) break;
+    t_max[axis] += t_delta[axis];
+  }
+}
+
+ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, double no_return_range) {
+  ObservedSpaceUpdate u;
+  if (++batch_ == 0) {  // the stamps wrapped: clear them so no old batch matches
+    std::fill(hit_stamp_.begin(), hit_stamp_.end(), 0u);
+    std::fill(miss_stamp_.begin(), miss_stamp_.end(), 0u);
+    batch_ = 1;
+  }
+  batch_hits_.clear();
+  batch_misses_.clear();
+  const auto line_origin = [&scan](int32_t line, Eigen::Vector3d* o) {
+    if (line < 0 || static_cast<std::size_t>(line) >= scan.origins_W.size()) return false;
+    *o = scan.origins_W[static_cast<std::size_t>(line)];
+    return o->allFinite();
+  };
+  // Pass 1: the returns' end cells (a cell hit in this batch is not also crossed).
+  const Eigen::Index n = scan.points.points.cols();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Vector3d o;
+    if (static_cast<std::size_t>(i) >= scan.line.size() || !line_origin(scan.line[static_cast<std::size_t>(i)], &o)) continue;
+    const Eigen::Vector3d p = scan.points.PointInW(i);
+    if (!p.allFinite() || !((p - o).norm() <= max_range)) continue;
+    Eigen::Vector3i c;
+    if (!CellOf(p, &c)) continue;
+    const Index idx = ToIndex(c.x(), c.y(), c.z());
+    if (hit_stamp_[static_cast<std::size_t>(idx)] != batch_) {
+      hit_stamp_[static_cast<std::size_t>(idx)] = batch_;
+      batch_hits_.push_back(idx);
+    }
+  }
+  // Pass 2: every beam's crossed cells.
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Vector3d o;
+    if (static_cast<std::size_t>(i) >= scan.line.size() || !line_origin(scan.line[static_cast<std::size_t>(i)], &o)) continue;
+    Eigen::Vector3d p = scan.points.PointInW(i);
+    if (!p.allFinite()) continue;
+    const double range = (p - o).norm();
+    if (range > max_range) p = o + max_range * (p - o) / range;
+    ++u.beams;
+    Trace(o, p, &u);
+  }
+  // No-return beams carve up to the map's no-return range, or up to their own known free range
+  // (a return the self-filter removed), whichever is shorter.
+  const bool per_beam = scan.no_return_range_m.size() == scan.no_return_dir_W.size();
+  for (std::size_t k = 0; k < scan.no_return_dir_W.size() && k < scan.no_return_line.size(); ++k) {
+    double range = no_return_range;
+    if (per_beam) range = std::min(range > 0 ? range : std::numeric_limits<double>::infinity(),
+                                   static_cast<double>(scan.no_return_range_m[k]));
+    if (!(range > 0) || !std::isfinite(range)) continue;
+    Eigen::Vector3d o;
+    if (!line_origin(scan.no_return_line[k], &o)) continue;
+    const Eigen::Vector3d dir = scan.no_return_dir_W[k].cast<double>();
+    if (!dir.allFinite() || !(dir.norm() > 0.5)) continue;
+    ++u.beams;
+    Trace(o, o + range * dir.normalized(), &u);
+  }
+  Commit(&u);
+  return u;
+}
+
+void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
+  std::vector<Index> changed;
+  const auto apply = [&](Index idx, float delta) {
+    const auto s = static_cast<std::size_t>(idx);
+    const ObservedState before = State(idx);
+    const float base = (flags_[s] & kObserved) ? log_odds_[s] : 0.0f;
+    log_odds_[s] = std::clamp(base + delta, model_.clamp_min, model_.clamp_max);
+    flags_[s] |= kObserved;
+    if (State(idx) != before) changed.push_back(idx);
+  };
+  for (Index idx : batch_hits_) apply(idx, model_.log_odds_hit);
+  for (Index idx : batch_misses_) apply(idx, model_.log_odds_miss);
+  for (Index idx : changed) {
+    if (State(idx) == ObservedState::kOccupied) ListInsert(&occupied_, &occupied_slot_, idx);
+    else ListErase(&occupied_, &occupied_slot_, idx);
+  }
+  ReclassifyAround(changed);
+  u->changed = changed.size();
+}
+
+void ObservedSpace::DeclareFree(const Aabb& box_W) {
+  const Aabb in = box_W.Intersection(area_);
+  if (in.empty()) return;
+  Eigen::Vector3i lo, hi;
+  for (int a = 0; a < 3; ++a) {
+    // Cells whose centre lies in the box.
+    lo[a] = std::max(0, static_cast<int>(std::ceil((in.min[a] - area_.min[a]) / resolution_ - 0.5)));
+    hi[a] = std::min(dims_[a] - 1, static_cast<int>(std::floor((in.max[a] - area_.min[a]) / resolution_ - 0.5)));
+  }
+  std::vector<Index> changed;
+  for (int k = lo.z(); k <= hi.z(); ++k)
+    for (int j = lo.y(); j <= hi.y(); ++j)
+      for (int i = lo.x(); i <= hi.x(); ++i) {
+        const Index idx = ToIndex(i, j, k);
+        if (flags_[static_cast<std::size_t>(idx)] & kDeclaredFree) continue;
+        flags_[static_cast<std::size_t>(idx)] |= kDeclaredFree;
+        changed.push_back(idx);
+      }
+  ReclassifyAround(changed);
+}
+
+void ObservedSpace::DeclareFreeNear(const Eigen::Matrix3Xd& points_W, double radius) {
+  if (!(radius >= 0)) return;
+  const int reach = static_cast<int>(std::ceil(radius / resolution_)) + 1;
+  std::vector<Index> changed;
+  for (Eigen::Index p = 0; p < points_W.cols(); ++p) {
+    const Eigen::Vector3d x = points_W.col(p);
+    if (!x.allFinite()) continue;
+    Eigen::Vector3i c;
+    for (int a = 0; a < 3; ++a) c[a] = static_cast<int>(std::floor((x[a] - area_.min[a]) / resolution_));
+    for (int k = std::max(0, c.z() - reach); k <= std::min(dims_.z() - 1, c.z() + reach); ++k)
+      for (int j = std::max(0, c.y() - reach); j <= std::min(dims_.y() - 1, c.y() + reach); ++j)
+        for (int i = std::max(0, c.x() - reach); i <= std::min(dims_.x() - 1, c.x() + reach); ++i) {
+          const Index idx = ToIndex(i, j, k);
+          if (flags_[static_cast<std::size_t>(idx)] & kDeclaredFree) continue;
+          if ((Centre(idx).cast<double>() - x).norm() > radius) continue;
+          flags_[static_cast<std::size_t>(idx)] |= kDeclaredFree;
+          changed.push_back(idx);
+        }
+  }
+  ReclassifyAround(changed);
+}
+
+PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
+  PointCloud cloud;
+  cloud.points.resize(3, static_cast<Eigen::Index>(occupied_.size() + frontier_.size()));
+  Eigen::Index c = 0;
+  for (Index idx : occupied_) cloud.points.col(c++) = Centre(idx);
+  for (Index idx : frontier_) cloud.points.col(c++) = Centre(idx);
+  if (occupied_count) *occupied_count = occupied_.size();
+  return cloud;
+}
+
+ObservedSpaceCounts ObservedSpace::Counts() const {
+  ObservedSpaceCounts n;
+  n.cells = flags_.size();
+  for (std::size_t s = 0; s < flags_.size(); ++s) {
+    if (flags_[s] & kObserved) {
+      if (log_odds_[s] > 0.0f) ++n.occupied;
+      else ++n.free;
+    } else if (flags_[s] & kDeclaredFree) {
+      ++n.declared_free;
+    } else {
+      ++n.unobserved;
+    }
+  }
+  n.frontier = frontier_.size();
+  return n;
+}
+
+}  // namespace craneguard
