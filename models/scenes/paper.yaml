@@ -36,3 +36,7 @@ scene:
     min_spacing: 0.03              # the paper: no two points within 3 cm
     octomap_resolution: 0.05
     self_filter_radius: 0.08
+  # The crane's slewing column and its surroundings, which no scanner on the crane can see behind
+  # the column: the site keeps them clear (the live map takes them as free; docs/perception.md).
+  declared_free:
+    - {min: [-0.7, -0.7, 0.06], max: [0.7, 0.7, 2.3]}

@@ -324,6 +324,13 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
   return cloud;
 }
 
+std::vector<Eigen::Vector3d> ObservedSpace::DeclaredFreeCentres() const {
+  std::vector<Eigen::Vector3d> c;
+  for (std::size_t s = 0; s < flags_.size(); ++s)
+    if ((flags_[s] & kDeclaredFree) && !(flags_[s] & kObserved)) c.push_back(Centre(static_cast<Index>(s)).cast<double>());
+  return c;
+}
+
 ObservedSpaceCounts ObservedSpace::Counts() const {
   ObservedSpaceCounts n;
   n.cells = flags_.size();

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 #include "craneguard/environment/cloud_filters.h"
+#include "craneguard/sim/judge.h"
 #include "geometry/cloud_kd_tree.h"
 
 namespace craneguard {
@@ -100,7 +103,8 @@ struct LivePerception::CraneBody {
 };
 
 LivePerception::LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
-                               const std::vector<const LinkCloud*>& link_clouds, const Eigen::VectorXd& q0)
+                               const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
+                               const Eigen::VectorXd& q0)
     : params_(params), model_(&model), space_(scene.processing.working_area, params.resolution), kin_(model), kin_t_(model) {
   std::vector<TriangleMesh> meshes;
   for (int l = 0; l < model.num_links(); ++l) {
@@ -136,13 +140,15 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   // The start: the site's declared-free space, the crane's own surroundings, the fixed scanner's
   // sweep with the crane standing in its beams, and one revolution of every lidar.
   for (const Aabb& box : scene.declared_free) space_.DeclareFree(box);
+  CheckDeclaredFree(scene, "declared_free (scene '" + scene.file + "')");
   PoseLinks(q0);
   if (params.start_free > 0) {
-    std::vector<float> xyz;
     for (const auto& b : bodies_) {
+      if (std::find(start_free_links.begin(), start_free_links.end(), b->link) == start_free_links.end()) continue;
       const Eigen::Matrix3Xd p = kin_.X_WL[static_cast<std::size_t>(b->link)] * b->points_L.cast<double>();
       space_.DeclareFreeNear(p, params.start_free);
     }
+    CheckDeclaredFree(scene, "perception.start_free");
   }
   const double no_return = params.no_return_as_free ? params.map_max_range : 0.0;
   space_.Insert(SelfFilter(SimulateScan(*caster_, scene.scanner)), params.map_max_range, no_return);
@@ -156,6 +162,27 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
+}
+
+// A simulation knows the true scene: what a scenario declares free must be free, or the run would
+// trust a false statement. Every declared cell must lie clear of every object by more than the
+// cell's half-diagonal (the whole cell is free).
+void LivePerception::CheckDeclaredFree(const Scene& scene, const std::string& key) {
+  const std::vector<Eigen::Vector3d> cells = space_.DeclaredFreeCentres();
+  const double half = space_.cell_half_diagonal();
+  for (const SceneObject& object : scene.objects) {
+    const Aabb box = Aabb::Of(object.mesh_W.vertices.cast<float>()).Inflated(half);
+    for (const Eigen::Vector3d& c : cells) {
+      if (!box.Contains(c)) continue;
+      const double d = Judge::SignedPointDistance(object.mesh_W, c);
+      if (d > half) continue;
+      std::ostringstream why;
+      why << std::setprecision(3) << "declares free the cell at (" << c.x() << ", " << c.y() << ", " << c.z() << "), "
+          << (d < 0 ? "inside" : "within " + std::to_string(d) + " m of") << " the scene's '" << object.name
+          << "': what is declared free must be free (make it smaller, or the declared boxes clear of every object)";
+      throw LoadError(key, why.str());
+    }
+  }
 }
 
 void LivePerception::PoseLinks(const Eigen::VectorXd& q) {

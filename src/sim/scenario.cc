@@ -235,7 +235,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     if (live) {
       std::vector<const LinkCloud*> clouds;
       for (int l = 0; l < model.num_links(); ++l) clouds.push_back(world->link_cloud(l));
-      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, q0);
+      std::vector<int> watched;
+      for (const WatchedPair& p : world->pairs())
+        if (p.link_b < 0) watched.push_back(p.link_a);
+      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0);
       run.environment = perception->Environment();
       world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
     }

@@ -85,6 +85,9 @@ class ObservedSpace {
   /// Declares free every cell whose centre lies within `radius` of one of the points (W).
   void DeclareFreeNear(const Eigen::Matrix3Xd& points_W, double radius);
 
+  /// Centres of the cells declared free and not observed (W).
+  std::vector<Eigen::Vector3d> DeclaredFreeCentres() const;
+
   ObservedState StateAt(const Eigen::Vector3d& p_W) const;  ///< kUnobserved outside the grid
   bool IsFrontierAt(const Eigen::Vector3d& p_W) const;
 

@@ -66,9 +66,13 @@ class LivePerception {
  public:
   /// `link_clouds`: the collision world's sampled links (the self-filter's model of the crane).
   /// `q0`: every joint at the start. Takes the fixed scan and one revolution of every lidar at q0.
-  /// @throws LoadError for a scanner on an unknown link; ArgumentError for a bad grid.
+  /// @throws LoadError for a scanner on an unknown link, or when what is declared free (the
+  ///         scene's declared_free, start_free) is not free in the true scene; ArgumentError for a bad grid.
+  /// `start_free_links`: the links whose surroundings at q0 are declared free (those watched
+  /// against the environment; the base and column stand on the ground).
   LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
-                 const std::vector<const LinkCloud*>& link_clouds, const Eigen::VectorXd& q0);
+                 const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
+                 const Eigen::VectorXd& q0);
 
   /// Fires every lidar over [t0, t1) with the links moving from q_a (at t0) to q_b (at t1),
   /// linearly in joint space, and merges when a merge period has passed. True when the map
@@ -84,6 +88,7 @@ class LivePerception {
   std::size_t occupied_points() const { return occupied_points_; }
 
  private:
+  void CheckDeclaredFree(const Scene& scene, const std::string& key);
   void PoseLinks(const Eigen::VectorXd& q);
   bool OnCrane(const Eigen::Vector3d& p_W) const;
   Scan SelfFilter(const Scan& scan);

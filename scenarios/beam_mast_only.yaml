@@ -1,0 +1,51 @@
+# The paper's experiment under an overhead beam the mast scanner cannot see, with the mast scan
+# alone: unobserved space is entered only where the one-scan map calls it free (today's risk).
+scenario:
+  name: paper_beam
+  model: ../models/hiab_xs033/crane.urdf
+  scene: ../models/scenes/paper_beam.yaml
+  environment: {cloud: scan}       # the filtered scan, ~5500 points (cloud: voxels for the map's)
+  start:
+    tcp: [2.6, 1.9, 1.6]
+    seed: [0.6, 0.5, -1.2, 0.3]    # slew, lift, fold, telescope: elbow up, as the crane works
+  goals:
+    - {tcp: [4.4, -0.4, 1.6], time_limit: 60}
+    - {tcp: [2.6, 1.9, 1.6], time_limit: 60}
+  control_period: 0.01             # the paper's 10 ms
+
+distance:
+  backend: eobb
+  margin: 0.3
+  delta_x: 0.3
+
+collision:
+  environment_links: [grabber, rotator, swing_link, extension, jib, boom]
+  self_collision: true
+  allowed: [[rotator, extension]]  # the rotator hangs 5 cm under the extension's lug by design
+  environment_margin: 0.3
+  self_margin: 0.2
+  points_per_link: 1000            # the paper's 1000 points per part
+
+controller:
+  k_v: 0.6            # 1/s
+  mu: 0.004           # m^3/s
+  rho_o: 0.3          # m, = the margin
+  p_dot_max: 0.35     # m/s
+  damping: 0.05
+  goal_tolerance: 0.05
+  safety_layer: true
+  d_safe: 0.08        # m: the clouds sit within ~6 cm of the true surfaces
+  p_ddot_max: 0.5     # m/s^2, TCP acceleration limit (keeps the grabber from swinging)
+
+actuators:
+  time_constant: 0.12
+  deadband: 0.05
+  deadband_compensation: true
+  max_acceleration_factor: 2.0
+  command_delay: 0.01
+  step: 0.001
+  pendulum_length: 0.6
+  pendulum_damping: 0.5   # damping ratio with the link brake most grabber links carry (0.15 free)
+
+guidance:
+  enabled: true         # a path through what the crane knows when the straight way is blocked or the APF stalls (docs/guidance.md)

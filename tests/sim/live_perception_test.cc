@@ -1,0 +1,111 @@
+// Scanners on the crane and the live map: lidars fire in time from the moving links, the crane's
+// own returns are filtered, and a run moves only through space observed (or declared) free.
+
+#include "craneguard/sim/live_perception.h"
+
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/model/urdf_loader.h"
+#include "craneguard/sim/scenario.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+TEST(SpinningLidar, EachColumnIsCastFromThePoseAtItsOwnTime) {
+  // A wall 5 m ahead along x; the sensor moves along y at 2 m/s during one revolution.
+  TriangleMesh wall;
+  wall.vertices.resize(3, 4);
+  wall.vertices << 5, 5, 5, 5, -50, 50, 50, -50, -50, -50, 50, 50;
+  wall.triangles.resize(3, 2);
+  wall.triangles << 0, 0, 1, 2, 2, 3;
+  const RayCaster caster(wall);
+  SpinningLidarConfig c;
+  c.range_noise_sigma = 0;
+  c.range_resolution = 0;
+  SpinningLidar lidar(c);
+  Scan scan;
+  const auto pose = [](double t) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(0, 2.0 * t, 1.0);
+    return X;
+  };
+  const int fired = lidar.Fire(0.0, 0.1, pose, caster, &scan);
+  EXPECT_EQ(fired, c.columns_per_revolution());
+  ASSERT_EQ(scan.origins_W.size(), static_cast<std::size_t>(fired));
+  for (int k = 0; k < fired; k += 97)
+    EXPECT_NEAR(scan.origins_W[static_cast<std::size_t>(k)].y(), 2.0 * k * c.firing_period(), 1e-9) << "column " << k;
+  ASSERT_GT(scan.points.size(), 0u);
+  for (Eigen::Index i = 0; i < scan.points.points.cols(); ++i) EXPECT_NEAR(scan.points.points(0, i), 5.0, 1e-3);
+  // The next call goes on where this one stopped: no column twice, none skipped.
+  Scan more;
+  EXPECT_EQ(lidar.Fire(0.1, 0.15, pose, caster, &more), fired / 2);
+}
+
+TEST(SpinningLidar, ValuesOutsideTheirRangesAreRefused) {
+  SpinningLidarConfig c;
+  c.beams = 0;
+  EXPECT_THROW(SpinningLidar{c}, ArgumentError);
+  c = {};
+  c.rotation_rate_hz = 0;
+  EXPECT_THROW(SpinningLidar{c}, ArgumentError);
+}
+
+Scenario LoadAt(const std::string& rel) { return Scenario::Load(test::SourcePath(rel)); }
+
+TEST(LivePerception, WhatIsDeclaredFreeMustBeFreeInTheTrueScene) {
+  // The beam is 0.13 m from the jib at the start: a start_free of 0.3 m would declare part of it free.
+  Scenario s = LoadAt("scenarios/beam_lidar.yaml");
+  s.perception.start_free = 0.3;
+  RunOptions options;
+  options.record = false;
+  try {
+    RunScenario(s, options);
+    FAIL() << "a false declaration must not run";
+  } catch (const LoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("perception.start_free"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'beam'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LivePerception, OneScanMissesTheBeamAboveItsTopLineAndTheLiveMapDoesNot) {
+  RunOptions options;
+  options.record = false;
+  // The one-scan map of today leaves the beam's cells free: the booms run into it.
+  const RunResult blind = RunScenario(LoadAt("scenarios/beam_mast_only.yaml"), options);
+  EXPECT_TRUE(blind.collided) << "the hazard this scene shows: " << blind.judge_min_clearance;
+  // With the lidars and the live map: no contact, never within d_safe; the goal under the beam
+  // is refused because the crane there would be within d_safe of what the lidars saw.
+  const Scenario s = LoadAt("scenarios/beam_lidar.yaml");
+  const RunResult seen = RunScenario(s, options);
+  EXPECT_FALSE(seen.collided);
+  EXPECT_GE(seen.judge_min_clearance, s.controller.d_safe);
+  EXPECT_GT(seen.perception.counts.occupied, 0u);
+  EXPECT_GT(seen.perception.self_filtered, 0u) << "the lidars see the crane itself";
+  if (!seen.goals.empty() && !seen.goals[0].reached) EXPECT_EQ(seen.reason, FailureReason::kGoalUnreachable) << seen.failure;
+  // The mast scanner alone with the live map: where it cannot see, the crane stops or refuses.
+  Scenario mast = s;
+  mast.perception.scanners.clear();
+  const RunResult mast_only = RunScenario(mast, options);
+  EXPECT_FALSE(mast_only.collided);
+  EXPECT_GE(mast_only.judge_min_clearance, s.controller.d_safe);
+}
+
+#ifndef CRANEGUARD_SANITIZED
+TEST(LivePerception, TheCraneWithItsOwnLidarsReachesThePapersGoalsThroughObservedSpace) {
+  const Scenario s = LoadAt("scenarios/paper_lidar.yaml");
+  RunOptions options;
+  options.record = false;
+  const RunResult run = RunScenario(s, options);
+  ASSERT_EQ(run.goals.size(), 2u) << run.failure;
+  EXPECT_TRUE(run.goals[0].reached);
+  EXPECT_TRUE(run.goals[1].reached);
+  EXPECT_FALSE(run.collided);
+  EXPECT_GE(run.judge_min_clearance, s.controller.d_safe);
+  EXPECT_GT(run.perception.merges, 100) << "the map is merged while the crane runs";
+}
+#endif
+
+}  // namespace
+}  // namespace craneguard
