@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "time_stats.h"
 #include "option_ranges.h"
 #include "json_util.h"
 #include "object_loading.h"
@@ -126,6 +127,15 @@ void Run(const SimulateArgs& args) {
             << run.environment.unknown.never_observed_cells << " never-observed frontier cells left free\n"
             << "  mapped volume (the working area, nothing scanned beyond): a link within its margin of the boundary in "
             << run.mapped_boundary_cycles << " cycles";
+  if (run.perception.merges > 0) {
+    const TimeStats merge = Summarize(run.perception.merge_seconds);
+    const ObservedSpaceCounts& c = run.perception.counts;
+    std::cout << "\n  live map: " << run.perception.merges << " merges, each " << merge.median * 1e3 << " ms median, "
+              << merge.p99 * 1e3 << " ms p99, " << merge.max * 1e3 << " ms max (one core); " << run.perception.returns
+              << " returns, " << run.perception.self_filtered << " of them the crane's own; cells: " << c.free << " observed free, "
+              << c.occupied << " occupied, " << c.declared_free << " declared free, " << c.unobserved << " unobserved ("
+              << c.frontier << " at the frontier, the environment's unobserved points)";
+  }
   if (run.mapped_boundary_cycles > 0) std::cout << ", closest " << run.min_mapped_boundary_clearance << " m certified";
   std::cout << "\n"
             << "  TCP path " << run.path_length << " m in " << run.cycles << " cycles\n"
