@@ -13,27 +13,6 @@ constexpr uint8_t kObserved = 1;
 constexpr uint8_t kDeclaredFree = 2;
 constexpr uint8_t kFrontier = 4;
 
-// Clips the segment a→b to the box (slab method); false when it misses the box. t0/t1 are the
-// kept part's parameters along a→b.
-bool Clip(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, double* t0_out, double* t1_out) {
-  double t0 = 0.0, t1 = 1.0;
-  const Eigen::Vector3d d = b - a;
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(d[i]) < 1e-12) {
-      if (a[i] < box.min[i] || a[i] > box.max[i]) return false;
-      continue;
-    }
-    double lo = (box.min[i] - a[i]) / d[i], hi = (box.max[i] - a[i]) / d[i];
-    if (lo > hi) std::swap(lo, hi);
-    t0 = std::max(t0, lo);
-    t1 = std::min(t1, hi);
-    if (t0 > t1) return false;
-  }
-  *t0_out = t0;
-  *t1_out = t1;
-  return true;
-}
-
 }  // namespace
 
 ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel model)
@@ -145,7 +124,7 @@ void ObservedSpace::Reclassify(Index idx) {
 
 void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, ObservedSpaceUpdate* u) {
   double t0 = 0, t1 = 1;
-  if (!Clip(o, end, area_, &t0, &t1)) return;
+  if (!ClipSegmentToBox(o, end, area_, &t0, &t1)) return;
   const Eigen::Vector3d d = end - o;
   const Eigen::Vector3d a = o + t0 * d;
   // The end cell is hit (a return inside the grid) or, for a beam that ends inside the grid

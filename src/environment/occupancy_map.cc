@@ -19,24 +19,13 @@ namespace craneguard {
 
 namespace {
 
-// Clips the segment from a to b to the box (slab method); false when it misses the box.
+// The part of the segment from a to b inside the box; false when it misses the box.
 bool ClipSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, Eigen::Vector3d* a_out,
                  Eigen::Vector3d* b_out) {
-  double t0 = 0.0, t1 = 1.0;
-  const Eigen::Vector3d d = b - a;
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(d[i]) < 1e-12) {
-      if (a[i] < box.min[i] || a[i] > box.max[i]) return false;
-      continue;
-    }
-    double lo = (box.min[i] - a[i]) / d[i], hi = (box.max[i] - a[i]) / d[i];
-    if (lo > hi) std::swap(lo, hi);
-    t0 = std::max(t0, lo);
-    t1 = std::min(t1, hi);
-    if (t0 > t1) return false;
-  }
-  *a_out = a + t0 * d;
-  *b_out = a + t1 * d;
+  double t0 = 0, t1 = 1;
+  if (!ClipSegmentToBox(a, b, box, &t0, &t1)) return false;
+  *a_out = a + t0 * (b - a);
+  *b_out = a + t1 * (b - a);
   return true;
 }
 

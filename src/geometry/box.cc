@@ -1,5 +1,6 @@
 #include "craneguard/geometry/box.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace craneguard {
@@ -46,6 +47,25 @@ Aabb OverlapBoundsInFrameOf(const Obb& a, const Obb& b) noexcept {
   const Eigen::Vector3d e_A = X_AB.linear().cwiseAbs() * b.box_F.half_size();
   const Aabb b_in_a{c_A - e_A, c_A + e_A};
   return a.box_F.Intersection(b_in_a);
+}
+
+bool ClipSegmentToBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, double* t0_out, double* t1_out) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = b - a;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(d[i]) < 1e-12) {
+      if (a[i] < box.min[i] || a[i] > box.max[i]) return false;
+      continue;
+    }
+    double lo = (box.min[i] - a[i]) / d[i], hi = (box.max[i] - a[i]) / d[i];
+    if (lo > hi) std::swap(lo, hi);
+    t0 = std::max(t0, lo);
+    t1 = std::min(t1, hi);
+    if (t0 > t1) return false;
+  }
+  *t0_out = t0;
+  *t1_out = t1;
+  return true;
 }
 
 }  // namespace craneguard

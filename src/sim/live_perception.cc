@@ -217,6 +217,8 @@ Scan LivePerception::SelfFilter(const Scan& scan) {
   out.no_return_dir_W = scan.no_return_dir_W;
   out.no_return_line = scan.no_return_line;
   out.no_return_range_m.assign(out.no_return_dir_W.size(), std::numeric_limits<float>::infinity());
+  double keep = 0;  // the largest removal radius: a removed return's beam is free up to it short
+  for (const auto& b : bodies_) keep = std::max(keep, b->filter_radius);
   std::vector<float> xyz;
   xyz.reserve(3 * scan.points.size());
   for (Eigen::Index i = 0; i < scan.points.points.cols(); ++i) {
@@ -231,8 +233,6 @@ Scan LivePerception::SelfFilter(const Scan& scan) {
     ++stats_.self_filtered;
     const Eigen::Vector3d o = scan.origins_W[static_cast<std::size_t>(line)];
     const double range = (p - o).norm();
-    double keep = 0;
-    for (const auto& b : bodies_) keep = std::max(keep, b->filter_radius);
     if (range > keep && range > 0) {
       out.no_return_dir_W.push_back(((p - o) / range).cast<float>());
       out.no_return_line.push_back(line);

@@ -25,6 +25,10 @@ struct Aabb {
   static Aabb Of(const Eigen::Matrix3Xf& points);
 };
 
+/// Clips the segment a→b to the box (slab method): false when it misses the box; else t0 ≤ t1
+/// in [0, 1] are the kept part's parameters along a→b.
+bool ClipSegmentToBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box, double* t0, double* t1);
+
 /// An oriented box: the AABB `box_F` of frame F placed in W by X_WF (an EOBB when box_F is inflated).
 struct Obb {
   Eigen::Isometry3d X_WF = Eigen::Isometry3d::Identity();
