@@ -65,7 +65,8 @@ string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.pl
        ${testdata}/scans/pcl/bun0.pcd ${testdata}/scans/pcl/milk.pcd ${CMAKE_CURRENT_SOURCE_DIR}/seeds/organized.pcd)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
        ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 

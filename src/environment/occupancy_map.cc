@@ -170,10 +170,8 @@ PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, b
   };
   for (auto it = tree.begin_leafs_bbx(window->lo, window->hi), end = tree.end_leafs_bbx(); it != end; ++it) {
     if (!tree.isNodeOccupied(*it)) continue;
-    const internal::KeyBox in = internal::LeafKeys(tree, it).Intersection(window->keys);
-    for (int64_t i = in.lo[0]; i <= in.hi[0]; ++i)
-      for (int64_t j = in.lo[1]; j <= in.hi[1]; ++j)
-        for (int64_t k = in.lo[2]; k <= in.hi[2]; ++k) add(tree.keyToCoord(internal::MakeKey(i, j, k)));
+    internal::ForEachKey(internal::LeafKeys(tree, it).Intersection(window->keys),
+                         [&](const octomap::OcTreeKey& key) { add(tree.keyToCoord(key)); });
   }
   for (const auto& k : unknown) add(tree.keyToCoord(k));
   PointCloud cloud;

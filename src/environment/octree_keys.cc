@@ -95,12 +95,9 @@ KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_
     const KeyBox leaf = LeafKeys(tree, it);
     for (int axis = 0; axis < 3; ++axis)
       for (const KeyBox& face : OuterFaces(leaf, axis, window.keys))
-        for (int64_t i = face.lo[0]; i <= face.hi[0]; ++i)
-          for (int64_t j = face.lo[1]; j <= face.hi[1]; ++j)
-            for (int64_t k = face.lo[2]; k <= face.hi[2]; ++k) {
-              const octomap::OcTreeKey key = MakeKey(i, j, k);
-              if (tree.search(key) == nullptr) frontier.insert(key);
-            }
+        ForEachKey(face, [&](const octomap::OcTreeKey& key) {
+          if (tree.search(key) == nullptr) frontier.insert(key);
+        });
   }
   return frontier;
 }

@@ -48,6 +48,17 @@ KeyBox LeafKeys(const octomap::OcTree& tree, const octomap::OcTree::leaf_bbx_ite
 
 octomap::OcTreeKey MakeKey(int64_t x, int64_t y, int64_t z);
 
+/// Calls f(key) for every key of the box, and never loops when it is empty: a box empty along one
+/// axis but 2^16 wide along the others (the outer face of a coarse leaf at the key space's edge)
+/// would otherwise spin through 2^32 empty inner loops.
+template <class F>
+void ForEachKey(const KeyBox& box, F&& f) {
+  if (box.Count() == 0) return;
+  for (int64_t i = box.lo[0]; i <= box.hi[0]; ++i)
+    for (int64_t j = box.lo[1]; j <= box.hi[1]; ++j)
+      for (int64_t k = box.lo[2]; k <= box.hi[2]; ++k) f(MakeKey(i, j, k));
+}
+
 /// The unknown cells inside the window that share a face with a free leaf: the frontier of what
 /// the scanner saw. `budget` cells at most, else LoadError naming `source`.
 KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source);

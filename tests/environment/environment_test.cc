@@ -11,6 +11,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/environment/cloud_filters.h"
 #include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/environment/unknown_space.h"
 #include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/model/surface_sampler.h"
 #include "craneguard/model/urdf_loader.h"
@@ -387,6 +388,30 @@ TEST(LoadOctoMap, AMapReachingTheKeySpaceEdgeOrTooLargeToExpandIsAnErrorNotACras
   EXPECT_EQ(OccupiedVoxelCentres(*LoadOctoMap(full_map), small, false).size(), 10u * 5u * 3u);
   // A resolution no crane map has.
   EXPECT_THAT(ErrorOfLoad(WholeKeySpaceMap(dir + "/fine.bt", "1e-30", 0xaa), options), AllOf(HasSubstr("fine.bt"), HasSubstr("resolution 1e-30")));
+}
+
+TEST(LoadOctoMap, AFreeLeafWhoseOuterFacesLieBeyondTheKeySpaceHasNoFrontierAndEndsAtOnce) {
+  // One free root leaf (a full .ot stores a leaf as its log-odds and an empty child mask): its six
+  // outer faces lie just outside the key space, empty along one axis and 65536 cells wide along
+  // the other two. Walking such a face cell by cell took minutes before finding nothing.
+  const std::string path = test::TempDir("root_leaf_octomap") + "/root_leaf.ot";
+  const float log_odds = -2.0f;
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "# Octomap OcTree file\nid OcTree\nsize 1\nres 0.4\ndata\n";
+    f.write(reinterpret_cast<const char*>(&log_odds), sizeof log_odds);
+    f.put('\0');
+  }
+  const auto tree = LoadOctoMap(path);
+  ASSERT_EQ(tree->size(), 1u);
+  const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
+  const Aabb yard{Eigen::Vector3d(-10, -10, -1), Eigen::Vector3d(10, 10, 10)};
+  for (const Aabb& area : {everywhere, yard}) {
+    EXPECT_TRUE(OccupiedVoxelCentres(*tree, area, true).empty());
+    UnknownSpaceReport report;
+    EXPECT_TRUE(UnknownSpaceCentres(*tree, area, {Eigen::Vector3d(0, 0, 2)}, UnknownSpace::kShadow, &report).empty());
+    EXPECT_EQ(report.frontier_cells, 0u);
+  }
 }
 
 }  // namespace
