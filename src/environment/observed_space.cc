@@ -29,12 +29,15 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
       throw ArgumentError("the working area at " + std::to_string(resolution) + " m would need more than " +
                           std::to_string(kMaxObservedSpaceCells) + " cells (coarsen the map or crop the area)");
     dims_[i] = static_cast<int>(n);
+    bricks_[i] = (dims_[i] + kBrickMask) >> kBrickBits;
   }
-  const auto n = static_cast<std::size_t>(cells);
+  cells_ = static_cast<std::size_t>(cells);
+  // Padded to whole bricks: at most (1 + 7/n)³ of the cells, n ≥ 1 bricks along each axis.
+  const std::size_t n = static_cast<std::size_t>(bricks_.x()) * static_cast<std::size_t>(bricks_.y()) *
+                        static_cast<std::size_t>(bricks_.z()) << (3 * kBrickBits);
   log_odds_.assign(n, 0.0f);
   flags_.assign(n, 0);
-  hit_stamp_.assign(n, 0);
-  miss_stamp_.assign(n, 0);
+  stamp_.assign(n, 0);
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
 }
@@ -49,11 +52,20 @@ bool ObservedSpace::CellOf(const Eigen::Vector3d& p_W, Eigen::Vector3i* c) const
   return true;
 }
 
+Eigen::Vector3i ObservedSpace::Coords(Index idx) const {
+  const Index brick = idx >> (3 * kBrickBits);
+  const int local = static_cast<int>(idx & ((Index{1} << (3 * kBrickBits)) - 1));
+  const Index bi = brick % bricks_.x(), bj = (brick / bricks_.x()) % bricks_.y(), bk = brick / (static_cast<Index>(bricks_.x()) * bricks_.y());
+  return Eigen::Vector3i(static_cast<int>(bi << kBrickBits) | (local & kBrickMask),
+                         static_cast<int>(bj << kBrickBits) | ((local >> kBrickBits) & kBrickMask),
+                         static_cast<int>(bk << kBrickBits) | (local >> (2 * kBrickBits)));
+}
+
 Eigen::Vector3f ObservedSpace::Centre(Index idx) const {
-  const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / (static_cast<Index>(dims_.x()) * dims_.y());
-  return Eigen::Vector3f(static_cast<float>(area_.min.x() + (static_cast<double>(i) + 0.5) * resolution_),
-                         static_cast<float>(area_.min.y() + (static_cast<double>(j) + 0.5) * resolution_),
-                         static_cast<float>(area_.min.z() + (static_cast<double>(k) + 0.5) * resolution_));
+  const Eigen::Vector3i c = Coords(idx);
+  return Eigen::Vector3f(static_cast<float>(area_.min.x() + (static_cast<double>(c.x()) + 0.5) * resolution_),
+                         static_cast<float>(area_.min.y() + (static_cast<double>(c.y()) + 0.5) * resolution_),
+                         static_cast<float>(area_.min.z() + (static_cast<double>(c.z()) + 0.5) * resolution_));
 }
 
 ObservedState ObservedSpace::State(Index idx) const {
@@ -90,16 +102,15 @@ void ObservedSpace::ListErase(std::vector<Index>* list, std::vector<int32_t>* sl
 }
 
 void ObservedSpace::ReclassifyAround(const std::vector<Index>& changed) {
-  const Index sx = 1, sy = dims_.x(), sz = static_cast<Index>(dims_.x()) * dims_.y();
   for (Index idx : changed) {
     Reclassify(idx);
-    const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / sz;
-    if (i > 0) Reclassify(idx - sx);
-    if (i + 1 < dims_.x()) Reclassify(idx + sx);
-    if (j > 0) Reclassify(idx - sy);
-    if (j + 1 < dims_.y()) Reclassify(idx + sy);
-    if (k > 0) Reclassify(idx - sz);
-    if (k + 1 < dims_.z()) Reclassify(idx + sz);
+    const Eigen::Vector3i c = Coords(idx);
+    for (int a = 0; a < 3; ++a)
+      for (int d : {-1, 1}) {
+        Eigen::Vector3i n = c;
+        n[a] += d;
+        if (n[a] >= 0 && n[a] < dims_[a]) Reclassify(ToIndex(n.x(), n.y(), n.z()));
+      }
   }
 }
 
@@ -107,11 +118,16 @@ void ObservedSpace::Reclassify(Index idx) {
   const auto u = static_cast<std::size_t>(idx);
   bool frontier = false;
   if (State(idx) == ObservedState::kUnobserved) {
-    const Index i = idx % dims_.x(), j = (idx / dims_.x()) % dims_.y(), k = idx / (static_cast<Index>(dims_.x()) * dims_.y());
-    const Index sx = 1, sy = dims_.x(), sz = static_cast<Index>(dims_.x()) * dims_.y();
-    frontier = (i > 0 && IsFreeForFrontier(idx - sx)) || (i + 1 < dims_.x() && IsFreeForFrontier(idx + sx)) ||
-               (j > 0 && IsFreeForFrontier(idx - sy)) || (j + 1 < dims_.y() && IsFreeForFrontier(idx + sy)) ||
-               (k > 0 && IsFreeForFrontier(idx - sz)) || (k + 1 < dims_.z() && IsFreeForFrontier(idx + sz));
+    const Eigen::Vector3i c = Coords(idx);
+    for (int a = 0; a < 3 && !frontier; ++a)
+      for (int d : {-1, 1}) {
+        Eigen::Vector3i n = c;
+        n[a] += d;
+        if (n[a] >= 0 && n[a] < dims_[a] && IsFreeForFrontier(ToIndex(n.x(), n.y(), n.z()))) {
+          frontier = true;
+          break;
+        }
+      }
   }
   if (frontier) {
     flags_[u] |= kFrontier;
@@ -130,17 +146,17 @@ void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, 
   // The end cell is hit (a return inside the grid) or, for a beam that ends inside the grid
   // without a return (its range limit), left alone; a beam leaving the grid crosses its last cell.
   const bool ends_inside = t1 >= 1.0;
-  Eigen::Vector3i c, e;
+  int c[3], remaining[3], step[3];
+  double t_max[3], t_delta[3];
   for (int i = 0; i < 3; ++i) {
     c[i] = std::clamp(static_cast<int>(std::floor((a[i] - area_.min[i]) / resolution_)), 0, dims_[i] - 1);
     const double pe = o[i] + t1 * d[i];
-    e[i] = std::clamp(static_cast<int>(std::floor((pe - area_.min[i]) / resolution_)), 0, dims_[i] - 1);
-  }
-  Eigen::Vector3i step;
-  Eigen::Vector3d t_max, t_delta;
-  for (int i = 0; i < 3; ++i) {
-    step[i] = d[i] > 0 ? 1 : (d[i] < 0 ? -1 : 0);
-    if (step[i] == 0) {
+    const int e = std::clamp(static_cast<int>(std::floor((pe - area_.min[i]) / resolution_)), 0, dims_[i] - 1);
+    // Steps toward the end cell only, and exactly as many as there are cells between: the walk
+    // ends in the end cell even where rounding would let a t_max comparison overshoot it.
+    step[i] = e > c[i] ? 1 : (e < c[i] ? -1 : 0);
+    remaining[i] = std::abs(e - c[i]);
+    if (step[i] == 0 || d[i] == 0) {
       t_max[i] = t_delta[i] = std::numeric_limits<double>::infinity();
       continue;
     }
@@ -148,34 +164,46 @@ void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, 
     t_max[i] = (boundary - o[i]) / d[i];
     t_delta[i] = resolution_ / std::abs(d[i]);
   }
-  const int max_steps = dims_.sum() + 3;
-  for (int n = 0; n < max_steps; ++n) {
-    const Index idx = ToIndex(c.x(), c.y(), c.z());
-    const bool last = c == e;
-    ++u->cells_crossed;
-    if (!last || !ends_inside) {
-      const auto s = static_cast<std::size_t>(idx);
-      if (hit_stamp_[s] != batch_ && miss_stamp_[s] != batch_) {
-        miss_stamp_[s] = batch_;
+  const int steps = remaining[0] + remaining[1] + remaining[2];
+  u->cells_crossed += static_cast<std::size_t>(steps) + 1;
+  // The walk in scalars (Amanatides and Woo): indexed arrays would keep the cell, its counters and
+  // the boundary distances in memory, one store-to-load chain per step. An axis with no cells
+  // left gets an infinite boundary distance and is never chosen again.
+  int cx = c[0], cy = c[1], cz = c[2];
+  int rx = remaining[0], ry = remaining[1], rz = remaining[2];
+  const int sx = step[0], sy = step[1], sz = step[2];
+  constexpr double kNever = std::numeric_limits<double>::infinity();
+  double tx = rx > 0 ? t_max[0] : kNever, ty = ry > 0 ? t_max[1] : kNever, tz = rz > 0 ? t_max[2] : kNever;
+  const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
+  const uint32_t crossed = 2 * batch_;
+  uint32_t* const stamp = stamp_.data();
+  for (int n = 0;; ++n) {
+    if (n < steps || !ends_inside) {
+      const Index idx = ToIndex(cx, cy, cz);
+      uint32_t& s = stamp[idx];
+      if (s < crossed) {  // neither hit nor crossed in this batch yet
+        s = crossed;
         batch_misses_.push_back(idx);
       }
     }
-    if (last) break;
-    int axis = 0;
-    if (t_max[1] < t_max[axis]) axis = 1;
-    if (t_max[2] < t_max[axis]) axis = 2;
-    if (t_max[axis] > t1) break;
-    c[axis] += step[axis];
-    if (c[axis] < 0 || c[axis] >= dims_[axis]) break;
-    t_max[axis] += t_delta[axis];
+    if (n == steps) break;
+    if (tx <= ty && tx <= tz) {
+      cx += sx;
+      tx = --rx > 0 ? tx + dx : kNever;
+    } else if (ty <= tz) {
+      cy += sy;
+      ty = --ry > 0 ? ty + dy : kNever;
+    } else {
+      cz += sz;
+      tz = --rz > 0 ? tz + dz : kNever;
+    }
   }
 }
 
 ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, double no_return_range) {
   ObservedSpaceUpdate u;
-  if (++batch_ == 0) {  // the stamps wrapped: clear them so no old batch matches
-    std::fill(hit_stamp_.begin(), hit_stamp_.end(), 0u);
-    std::fill(miss_stamp_.begin(), miss_stamp_.end(), 0u);
+  if (++batch_ >= (1u << 31)) {  // the stamps would wrap: clear them so no old batch matches
+    std::fill(stamp_.begin(), stamp_.end(), 0u);
     batch_ = 1;
   }
   batch_hits_.clear();
@@ -195,8 +223,8 @@ ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, do
     Eigen::Vector3i c;
     if (!CellOf(p, &c)) continue;
     const Index idx = ToIndex(c.x(), c.y(), c.z());
-    if (hit_stamp_[static_cast<std::size_t>(idx)] != batch_) {
-      hit_stamp_[static_cast<std::size_t>(idx)] = batch_;
+    if (stamp_[static_cast<std::size_t>(idx)] != 2 * batch_ + 1) {
+      stamp_[static_cast<std::size_t>(idx)] = 2 * batch_ + 1;
       batch_hits_.push_back(idx);
     }
   }
@@ -305,24 +333,23 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
 
 std::vector<Eigen::Vector3d> ObservedSpace::DeclaredFreeCentres() const {
   std::vector<Eigen::Vector3d> c;
-  for (std::size_t s = 0; s < flags_.size(); ++s)
+  for (std::size_t s = 0; s < flags_.size(); ++s)  // padding cells have no flags
     if ((flags_[s] & kDeclaredFree) && !(flags_[s] & kObserved)) c.push_back(Centre(static_cast<Index>(s)).cast<double>());
   return c;
 }
 
 ObservedSpaceCounts ObservedSpace::Counts() const {
   ObservedSpaceCounts n;
-  n.cells = flags_.size();
-  for (std::size_t s = 0; s < flags_.size(); ++s) {
+  n.cells = cells_;
+  for (std::size_t s = 0; s < flags_.size(); ++s) {  // padding cells have no flags
     if (flags_[s] & kObserved) {
       if (log_odds_[s] > 0.0f) ++n.occupied;
       else ++n.free;
     } else if (flags_[s] & kDeclaredFree) {
       ++n.declared_free;
-    } else {
-      ++n.unobserved;
     }
   }
+  n.unobserved = cells_ - n.occupied - n.free - n.declared_free;
   n.frontier = frontier_.size();
   return n;
 }

@@ -99,6 +99,10 @@ struct LivePerception::CraneBody {
   Eigen::Vector3d centre_L = Eigen::Vector3d::Zero();
   double radius = 0;  // bounding sphere of the points about centre_L
   double filter_radius = 0;  // covering radius + padding
+  // Where the link stands now (PoseLinks): most returns are far from most links, and the sphere
+  // test in W rejects them without transforming the point.
+  Eigen::Isometry3d X_LW = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d centre_W = Eigen::Vector3d::Zero();
   explicit CraneBody(const Eigen::Matrix3Xf& p) : points_L(p) {}
 };
 
@@ -191,13 +195,18 @@ void LivePerception::PoseLinks(const Eigen::VectorXd& q) {
   poses.reserve(mesh_links_.size());
   for (int l : mesh_links_) poses.push_back(kin_.X_WL[static_cast<std::size_t>(l)]);
   caster_->SetLinkPoses(poses);
+  for (const auto& b : bodies_) {
+    const Eigen::Isometry3d& X_WL = kin_.X_WL[static_cast<std::size_t>(b->link)];
+    b->X_LW = X_WL.inverse();
+    b->centre_W = X_WL * b->centre_L;
+  }
 }
 
 bool LivePerception::OnCrane(const Eigen::Vector3d& p_W) const {
   for (const auto& b : bodies_) {
-    const Eigen::Vector3d p_L = kin_.X_WL[static_cast<std::size_t>(b->link)].inverse() * p_W;
-    if ((p_L - b->centre_L).norm() > b->radius + b->filter_radius) continue;
-    const Eigen::Vector3f q = p_L.cast<float>();
+    const double reach = b->radius + b->filter_radius;
+    if ((p_W - b->centre_W).squaredNorm() > reach * reach) continue;
+    const Eigen::Vector3f q = (b->X_LW * p_W).cast<float>();
     unsigned index;
     float d_sq;
     b->tree.knnSearch(q.data(), 1, &index, &d_sq);
@@ -262,7 +271,9 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   if (t1 + 1e-9 < next_merge_t_) return false;
   next_merge_t_ += params_.merge_period * std::max(1.0, std::floor((t1 - next_merge_t_) / params_.merge_period + 1));
   const double start = SteadySeconds();
-  space_.Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0);
+  const ObservedSpaceUpdate u = space_.Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0);
+  stats_.beams_traced += u.beams;
+  stats_.cells_crossed += u.cells_crossed;
   pending_ = Scan{};
   Rebuild();
   stats_.merge_seconds.push_back(SteadySeconds() - start);

@@ -406,8 +406,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       const Eigen::VectorXd q_a = sim.q();
       sim.Advance(u, scenario.control_period, &judge);
       if (perception && perception->Advance(t_a, sim.time(), q_a, sim.q())) {
+        const double started = SteadySeconds();
         run.environment = perception->Environment();
         world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
+        perception->RecordBackendUpdate(SteadySeconds() - started);
       }
     }
     if (!outcome.reached && deferred && world) {

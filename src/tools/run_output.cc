@@ -72,6 +72,20 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"min_point_distance_m", std::isfinite(run.min_point_distance) ? nlohmann::json(run.min_point_distance) : nlohmann::json(nullptr)}};
   j["unknown_space"] = {{"shadow_cells", run.environment.unknown.shadow_cells},
                         {"never_observed_cells", run.environment.unknown.never_observed_cells}};
+  if (run.perception.merges > 0) {
+    const PerceptionStats& p = run.perception;
+    const TimeStats m = Summarize(p.merge_seconds), b = Summarize(p.backend_update_seconds);
+    j["live_map"] = {{"merges", p.merges},
+                     {"merge_ms", {{"median", m.median * 1e3}, {"p99", m.p99 * 1e3}, {"max", m.max * 1e3}}},
+                     {"backend_update_ms", {{"median", b.median * 1e3}, {"p99", b.p99 * 1e3}, {"max", b.max * 1e3}}},
+                     {"returns", p.returns},
+                     {"self_filtered", p.self_filtered},
+                     {"beams_traced", p.beams_traced},
+                     {"cells_crossed", p.cells_crossed},
+                     {"cells", {{"observed_free", p.counts.free}, {"occupied", p.counts.occupied},
+                                {"declared_free", p.counts.declared_free}, {"unobserved", p.counts.unobserved},
+                                {"frontier", p.counts.frontier}}}};
+  }
   j["mapped_volume"] = {{"boundary_cycles", run.mapped_boundary_cycles},
                         {"min_clearance_m", std::isfinite(run.min_mapped_boundary_clearance) ? nlohmann::json(run.min_mapped_boundary_clearance) : nlohmann::json(nullptr)}};
   j["stop_cycles"] = run.stop_cycles;

@@ -129,10 +129,14 @@ void Run(const SimulateArgs& args) {
             << run.mapped_boundary_cycles << " cycles";
   if (run.perception.merges > 0) {
     const TimeStats merge = Summarize(run.perception.merge_seconds);
+    const TimeStats backend = Summarize(run.perception.backend_update_seconds);
     const ObservedSpaceCounts& c = run.perception.counts;
     std::cout << "\n  live map: " << run.perception.merges << " merges, each " << merge.median * 1e3 << " ms median, "
-              << merge.p99 * 1e3 << " ms p99, " << merge.max * 1e3 << " ms max (one core); " << run.perception.returns
-              << " returns, " << run.perception.self_filtered << " of them the crane's own; cells: " << c.free << " observed free, "
+              << merge.p99 * 1e3 << " ms p99, " << merge.max * 1e3 << " ms max (one core), then the backend "
+              << backend.median * 1e3 << " ms median, " << backend.p99 * 1e3 << " ms p99, " << backend.max * 1e3 << " ms max; "
+              << run.perception.returns
+              << " returns, " << run.perception.self_filtered << " of them the crane's own; " << run.perception.beams_traced
+              << " beams traced through " << run.perception.cells_crossed << " cells; cells: " << c.free << " observed free, "
               << c.occupied << " occupied, " << c.declared_free << " declared free, " << c.unobserved << " unobserved ("
               << c.frontier << " at the frontier, the environment's unobserved points)";
   }

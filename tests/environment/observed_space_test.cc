@@ -4,6 +4,7 @@
 
 #include "craneguard/environment/observed_space.h"
 
+#include <array>
 #include <random>
 #include <set>
 
@@ -134,6 +135,45 @@ TEST(ObservedSpace, IncrementalUpdatesMatchAFullRecomputationOnRandomBeams) {
   EXPECT_GT(m.Counts().free, 100u);
   EXPECT_GT(m.Counts().occupied, 10u);
   ExpectConsistent(m);
+}
+
+TEST(ObservedSpace, ABeamObservesExactlyTheCellsItPassesThrough) {
+  // 23 × 13 × 11 cells: not whole bricks of the storage, so the padding is exercised too.
+  const Aabb area{Eigen::Vector3d(-0.3, 0.1, -0.2), Eigen::Vector3d(1.31, 1.01, 0.57)};
+  const double res = 0.07;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.6, 1.6);
+  for (int beam = 0; beam < 200; ++beam) {
+    ObservedSpace m(area, res);
+    ASSERT_EQ(m.dims(), Eigen::Vector3i(23, 13, 11));
+    const Eigen::Vector3d o(u(rng), u(rng), u(rng)), p(u(rng), u(rng), u(rng));
+    m.Insert(OneBeam(o, p), 100, 0);
+    // Brute force: the cells a fine walk along the segment (inside the area) visits.
+    std::set<std::array<int, 3>> walked;
+    const int samples = 20000;
+    for (int k = 0; k <= samples; ++k) {
+      const Eigen::Vector3d x = o + (p - o) * (static_cast<double>(k) / samples);
+      if (!area.Contains(x)) continue;
+      std::array<int, 3> c{};
+      for (int a = 0; a < 3; ++a) c[static_cast<std::size_t>(a)] = static_cast<int>(std::floor((x[a] - area.min[a]) / res));
+      walked.insert(c);
+    }
+    std::size_t observed = 0;
+    for (int k = 0; k < 11; ++k)
+      for (int j = 0; j < 13; ++j)
+        for (int i = 0; i < 23; ++i) {
+          const Eigen::Vector3d centre = area.min + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          const bool seen = m.StateAt(centre) != ObservedState::kUnobserved;
+          observed += seen;
+          if (walked.count({i, j, k})) EXPECT_TRUE(seen) << "beam " << beam << ": cell " << i << " " << j << " " << k << " crossed, not observed";
+        }
+    // A face-connected walk may add a cell where the segment passes within 1/20000 of an edge.
+    EXPECT_LE(observed, walked.size() + 2) << "beam " << beam << " observed cells it does not cross";
+    const ObservedSpaceCounts n = m.Counts();
+    EXPECT_EQ(n.cells, 23u * 13u * 11u);
+    EXPECT_EQ(n.free + n.occupied + n.declared_free + n.unobserved, n.cells);
+    EXPECT_EQ(n.free + n.occupied, observed);
+  }
 }
 
 TEST(ObservedSpace, BadGridsAreRefused) {

@@ -105,7 +105,17 @@ class ObservedSpace {
 
  private:
   using Index = int64_t;
-  Index ToIndex(int i, int j, int k) const { return (static_cast<Index>(k) * dims_.y() + j) * dims_.x() + i; }
+  // Cells are stored in bricks of 8×8×8 (each brick contiguous, x fastest inside it): a beam's
+  // next cell is then almost always in the same 2 KB of each per-cell array, where a row-major
+  // grid jumps a whole x–y plane (a new page) at every step in z.
+  static constexpr int kBrickBits = 3;
+  static constexpr int kBrick = 1 << kBrickBits;
+  static constexpr int kBrickMask = kBrick - 1;
+  Index ToIndex(int i, int j, int k) const {
+    const Index brick = (static_cast<Index>(k >> kBrickBits) * bricks_.y() + (j >> kBrickBits)) * bricks_.x() + (i >> kBrickBits);
+    return (brick << (3 * kBrickBits)) | (((k & kBrickMask) << (2 * kBrickBits)) | ((j & kBrickMask) << kBrickBits) | (i & kBrickMask));
+  }
+  Eigen::Vector3i Coords(Index idx) const;
   bool CellOf(const Eigen::Vector3d& p_W, Eigen::Vector3i* c) const;
   Eigen::Vector3f Centre(Index idx) const;
   ObservedState State(Index idx) const;
@@ -121,9 +131,12 @@ class ObservedSpace {
   double resolution_;
   OccupancyModel model_;
   Eigen::Vector3i dims_;
+  Eigen::Vector3i bricks_;  // bricks along each axis (the last ones padded)
+  std::size_t cells_ = 0;   // in the grid, padding not counted
   std::vector<float> log_odds_;        // per cell; meaningful only once observed
   std::vector<uint8_t> flags_;         // kObserved | kDeclaredFree | kFrontier
-  std::vector<uint32_t> hit_stamp_, miss_stamp_;  // the batch that last hit / crossed the cell
+  // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
+  std::vector<uint32_t> stamp_;
   uint32_t batch_ = 0;
   std::vector<Index> batch_hits_, batch_misses_;
   std::vector<Index> occupied_, frontier_;       // lists of cells, for the cloud

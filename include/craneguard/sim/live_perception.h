@@ -58,7 +58,11 @@ struct PerceptionStats {
   int merges = 0;
   std::size_t returns = 0;          ///< every return the scanners gave
   std::size_t self_filtered = 0;    ///< of them, the crane's own
+  std::size_t beams_traced = 0;     ///< beams traced into the map (returns and no-return beams)
+  std::size_t cells_crossed = 0;    ///< cell visits of those beams (the map's cost)
   std::vector<double> merge_seconds;  ///< per merge: map insertion and the environment cloud
+  /// per merge: the distance backend taking the new environment (the rest of "batch to query-ready")
+  std::vector<double> backend_update_seconds;
   ObservedSpaceCounts counts;       ///< the map after the last merge
 };
 
@@ -84,6 +88,8 @@ class LivePerception {
   const EnvironmentModel& Environment() const { return environment_; }
   const ObservedSpace& map() const { return space_; }
   const PerceptionStats& stats() const { return stats_; }
+  /// The caller's time to hand the new environment to its distance backend, for the stats.
+  void RecordBackendUpdate(double seconds) { stats_.backend_update_seconds.push_back(seconds); }
   /// How many of the environment's points come first as observed occupied cells.
   std::size_t occupied_points() const { return occupied_points_; }
 
