@@ -61,13 +61,13 @@ perception:                 # the live map: the crane moves only through space o
       pose: {xyz: [1.90, 0.0, 0.25]}
       beams: 32
       elevation_deg: [-45, 45]
-      azimuth_step_deg: 0.35
+      azimuth_step_deg: 0.7 
       max_range: 50
     - name: tip_lidar
       link: extension
       pose: {xyz: [1.40, 0.0, 0.20]}
       beams: 32
       elevation_deg: [-45, 45]
-      azimuth_step_deg: 0.35
+      azimuth_step_deg: 0.7 
       max_range: 50
       seed: 2

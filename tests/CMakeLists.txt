@@ -117,7 +117,8 @@ find_program(CRANEGUARD_CHROMIUM chromium)
 find_program(CRANEGUARD_CHROMEDRIVER chromedriver)
 if(CRANEGUARD_CHROMIUM AND CRANEGUARD_CHROMEDRIVER AND EXISTS /usr/share/javascript/three/three.min.js)
   add_test(NAME viewer.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.py
-    --cli $<TARGET_FILE:craneguard_cli> --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viewer_test)
+    --cli $<TARGET_FILE:craneguard_cli> --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viewer_test
+    --live-scenario scenarios/paper_lidar.yaml)
   set_tests_properties(viewer.browser PROPERTIES TIMEOUT 600)
 else()
   message(STATUS "viewer.browser test skipped: chromium, chromium-driver or libjs-three missing (scripts/install-deps)")

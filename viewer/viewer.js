@@ -96,6 +96,70 @@
   const occupied = voxels(data.occupied, 0xb5835a, 0.85);
   const unknown = voxels(data.unknown, 0x8a94a6, 0.25);
 
+  // The live map over time (runs with lidars on the crane): each row a cell shown as one kind
+  // from map_from until map_to. Per kind one point set, refilled with the rows alive at a frame.
+  const mapCells = data.map_cells || 0;
+  const mapXyz = f32(data.map_xyz), mapKind = f32(data.map_kind), mapFrom = f32(data.map_from), mapTo = f32(data.map_to);
+  const mapKinds = [
+    { name: 'observed free', color: 0x5fbf6a, size: 0.035, opacity: 0.35 },
+    { name: 'declared free', color: 0x4c8bd6, size: 0.035, opacity: 0.5 },
+    { name: 'occupied', color: 0xe05a3c, size: 0.05, opacity: 0.95 },
+    { name: 'unobserved frontier', color: 0xd8c25a, size: 0.04, opacity: 0.6 },
+  ];
+  const mapLayers = mapKinds.map((k, kind) => {
+    let n = 0;
+    for (let i = 0; i < mapCells; ++i) if (mapKind[i] === kind) ++n;
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * Math.max(n, 1)), 3));
+    geometry.setDrawRange(0, 0);
+    const points = new THREE.Points(geometry, new THREE.PointsMaterial({
+      color: k.color, size: Math.max(k.size, data.map_resolution || 0), transparent: k.opacity < 1, opacity: k.opacity,
+      depthWrite: k.opacity >= 1 }));
+    points.frustumCulled = false;
+    points.visible = false;
+    scene.add(points);
+    return points;
+  });
+  const mapShown = [0, 0, 0, 0];
+  function showMapAt(t) {
+    if (!mapCells) return;
+    const arrays = mapLayers.map((p) => p.geometry.attributes.position.array);
+    mapShown.fill(0);
+    for (let i = 0; i < mapCells; ++i) {
+      if (!(mapFrom[i] <= t && t < mapTo[i])) continue;
+      const k = mapKind[i];
+      arrays[k].set(mapXyz.subarray(3 * i, 3 * i + 3), 3 * mapShown[k]++);
+    }
+    mapLayers.forEach((p, k) => { p.geometry.setDrawRange(0, mapShown[k]); p.geometry.attributes.position.needsUpdate = true; });
+  }
+
+  // The crane's lidars, each on its link: a marker and its field of view (the lowest and highest
+  // beam's cones, drawn out to 1.5 m or the lidar's range).
+  const fovMaterial = new THREE.LineBasicMaterial({ color: 0x9be7ff, transparent: true, opacity: 0.7 });
+  (data.scanners || []).forEach((sc) => {
+    const g = new THREE.Group();
+    g.name = 'scanner ' + sc.name;
+    g.position.set(sc.xyz[0], sc.xyz[1], sc.xyz[2]);
+    g.quaternion.set(sc.quat_wxyz[1], sc.quat_wxyz[2], sc.quat_wxyz[3], sc.quat_wxyz[0]);
+    g.add(new THREE.Mesh(new THREE.SphereBufferGeometry(0.05, 12, 8), new THREE.MeshBasicMaterial({ color: 0x9be7ff })));
+    const r = Math.min(1.5, sc.max_range_m);
+    const pts = [];
+    const segmentsAround = 48;
+    sc.elevation_deg.forEach((deg) => {
+      const e = deg * Math.PI / 180, rho = r * Math.cos(e), z = r * Math.sin(e);
+      for (let a = 0; a < segmentsAround; ++a) {
+        const a0 = 2 * Math.PI * a / segmentsAround, a1 = 2 * Math.PI * (a + 1) / segmentsAround;
+        pts.push(rho * Math.cos(a0), rho * Math.sin(a0), z, rho * Math.cos(a1), rho * Math.sin(a1), z);
+        if (a % 6 === 0) pts.push(0, 0, 0, rho * Math.cos(a0), rho * Math.sin(a0), z);
+      }
+    });
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(pts), 3));
+    g.add(new THREE.LineSegments(geometry, fovMaterial));
+    const carrier = linkMeshes[sc.mesh];
+    if (carrier) carrier.add(g);
+  });
+
   // Ground grid in the XY plane.
   const grid = new THREE.GridHelper(20, 20, 0x4a5260, 0x343a44);
   grid.rotation.x = Math.PI / 2;
@@ -175,6 +239,7 @@
       mesh.quaternion.set(poses[o + 4], poses[o + 5], poses[o + 6], poses[o + 3]);
     });
     tcpMarker.position.set(tcp[3 * current], tcp[3 * current + 1], tcp[3 * current + 2]);
+    showMapAt(time[current]);
     traveled.geometry.setDrawRange(0, current + 1);
     const pos = segGeometry.attributes.position.array, col = segGeometry.attributes.color.array;
     const c = new THREE.Color();
@@ -198,7 +263,9 @@
       'frame ' + (current + 1) + '/' + frames + ' (of ' + data.cycles + ' cycles)   goal ' + goalIndex[current] + '\n' +
       'judge clearance ' + fmt(judgeMin[current]) + '\n' +
       'nearest pair    ' + (nearest >= 0 ? pairs[segments[8 * nearest]].name + ' ' + fmt(segments[8 * nearest + 1]) : 'none within margin') + '\n' +
-      'pairs in margin ' + n + '/' + pairs.length;
+      'pairs in margin ' + n + '/' + pairs.length +
+      (mapCells ? '\nlive map        ' + mapShown[2] + ' occupied, ' + mapShown[3] + ' unobserved frontier, ' +
+                  mapShown[0] + ' free, ' + mapShown[1] + ' declared (free: 1 in 27 shown)' : '');
     drawChart();
     dirty = true;
   }
@@ -290,13 +357,22 @@
   window.addEventListener('keydown', (e) => {
     if (e.key === ' ') { e.preventDefault(); playing ? pause() : play(); }
   });
-  const toggles = { 'show-cloud': envCloud, 'show-occupied': occupied, 'show-unknown': unknown, 'show-segments': segGroup, 'show-path': pathGroup };
+  // A run with a live map shows the map; its final environment cloud is the same cells at the end.
+  if (mapCells) document.getElementById('show-cloud').checked = false;
+  const scannerObjects = [];
+  linkMeshes.forEach((m) => m.children.forEach((c) => scannerObjects.push(c)));
+  const scannersLayer = { set visible(v) { scannerObjects.forEach((o) => { o.visible = v; }); } };
+  const toggles = { 'show-cloud': envCloud, 'show-occupied': occupied, 'show-unknown': unknown, 'show-segments': segGroup, 'show-path': pathGroup,
+                    'show-map-occupied': mapLayers[2], 'show-map-frontier': mapLayers[3], 'show-map-free': mapLayers[0],
+                    'show-map-declared': mapLayers[1], 'show-scanners': scannersLayer };
   for (const id in toggles) {
     const box = document.getElementById(id);
     toggles[id].visible = box.checked;
     box.addEventListener('change', () => { toggles[id].visible = box.checked; dirty = true; });
   }
   if (!data.voxel_size) ['show-occupied', 'show-unknown'].forEach((id) => { document.getElementById(id).disabled = true; });
+  if (!mapCells) ['show-map-occupied', 'show-map-frontier', 'show-map-free', 'show-map-declared'].forEach((id) => { document.getElementById(id).disabled = true; });
+  if (!scannerObjects.length) document.getElementById('show-scanners').disabled = true;
   controls.addEventListener('change', () => { dirty = true; });
 
   function resize() {
@@ -323,6 +399,10 @@
     setFrame: setFrame,
     linkPoses: () => linkMeshes.map((m) => m.position.toArray().concat(m.quaternion.toArray())),
     segmentsShown: () => segGeometry.drawRange.count / 2,
+    mapCells: mapCells,
+    time: (i) => time[i],
+    mapShown: () => ({ free: mapShown[0], declared: mapShown[1], occupied: mapShown[2], frontier: mapShown[3] }),
+    scanners: () => scannerObjects.length,
     closestFrame: () => {
       let best = 0;
       for (let i = 1; i < frames; ++i) if (judgeMin[i] < judgeMin[best] || isNaN(judgeMin[best])) best = i;

@@ -104,14 +104,46 @@ void ObservedSpace::ListErase(std::vector<Index>* list, std::vector<int32_t>* sl
 void ObservedSpace::ReclassifyAround(const std::vector<Index>& changed) {
   for (Index idx : changed) {
     Reclassify(idx);
+    NoteKind(idx);
     const Eigen::Vector3i c = Coords(idx);
     for (int a = 0; a < 3; ++a)
       for (int d : {-1, 1}) {
         Eigen::Vector3i n = c;
         n[a] += d;
-        if (n[a] >= 0 && n[a] < dims_[a]) Reclassify(ToIndex(n.x(), n.y(), n.z()));
+        if (n[a] < 0 || n[a] >= dims_[a]) continue;
+        const Index neighbour = ToIndex(n.x(), n.y(), n.z());
+        Reclassify(neighbour);
+        NoteKind(neighbour);
       }
   }
+}
+
+CellKind ObservedSpace::Kind(Index idx) const {
+  const uint8_t f = flags_[static_cast<std::size_t>(idx)];
+  if (f & kObserved) return log_odds_[static_cast<std::size_t>(idx)] > 0.0f ? CellKind::kOccupied : CellKind::kFree;
+  if (f & kDeclaredFree) return CellKind::kDeclaredFree;
+  return (f & kFrontier) ? CellKind::kFrontier : CellKind::kNone;
+}
+
+void ObservedSpace::NoteKind(Index idx) {
+  if (kind_.empty()) return;
+  const CellKind k = Kind(idx);
+  CellKind& last = kind_[static_cast<std::size_t>(idx)];
+  if (k == last) return;
+  last = k;
+  kind_changes_.push_back({Coords(idx), Centre(idx), k});
+}
+
+void ObservedSpace::RecordKindChanges() {
+  if (!kind_.empty()) return;
+  kind_.assign(flags_.size(), CellKind::kNone);
+  for (std::size_t s = 0; s < flags_.size(); ++s) NoteKind(static_cast<Index>(s));  // padding cells stay kNone
+}
+
+std::vector<CellKindChange> ObservedSpace::TakeKindChanges() {
+  std::vector<CellKindChange> out;
+  out.swap(kind_changes_);
+  return out;
 }
 
 void ObservedSpace::Reclassify(Index idx) {
@@ -267,6 +299,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     log_odds_[s] = std::clamp(base + delta, model_.clamp_min, model_.clamp_max);
     flags_[s] |= kObserved;
     if (State(idx) != before) changed.push_back(idx);
+    else NoteKind(idx);  // a declared-free cell now observed free: the same state, another kind
   };
   for (Index idx : batch_hits_) apply(idx, model_.log_odds_hit);
   for (Index idx : batch_misses_) apply(idx, model_.log_odds_miss);

@@ -166,6 +166,24 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
+  space_.RecordKindChanges();
+  RecordHistory(0.0);
+}
+
+void LivePerception::RecordHistory(double t) {
+  const Eigen::Vector3i dims = space_.dims();
+  for (const CellKindChange& c : space_.TakeKindChanges()) {
+    const uint64_t key = (static_cast<uint64_t>(c.cell.z()) * static_cast<uint64_t>(dims.y()) + static_cast<uint64_t>(c.cell.y())) *
+                             static_cast<uint64_t>(dims.x()) + static_cast<uint64_t>(c.cell.x());
+    if (const auto it = open_interval_.find(key); it != open_interval_.end()) {
+      history_[it->second].to_s = t;
+      open_interval_.erase(it);
+    }
+    const bool sparse = c.kind == CellKind::kFree || c.kind == CellKind::kDeclaredFree;
+    if (c.kind == CellKind::kNone || (sparse && (c.cell.x() % 3 || c.cell.y() % 3 || c.cell.z() % 3))) continue;
+    open_interval_[key] = history_.size();
+    history_.push_back({c.centre_W, c.kind, t});
+  }
 }
 
 // A simulation knows the true scene: what a scenario declares free must be free, or the run would
@@ -278,6 +296,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   Rebuild();
   stats_.merge_seconds.push_back(SteadySeconds() - start);
   ++stats_.merges;
+  RecordHistory(t1);  // the viewer's record, not part of the merge
   return true;
 }
 

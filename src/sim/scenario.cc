@@ -431,7 +431,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     }
   }
   if (guidance) run.guidance_events = guidance->events();
-  if (perception) run.perception = perception->stats();
+  if (perception) {
+    run.perception = perception->stats();
+    run.map_history = perception->history();
+  }
   std::vector<GoalSmoothness> goal_smoothness;
   for (const GoalOutcome& g : run.goals) goal_smoothness.push_back(g.smoothness);
   run.smoothness = CombineSmoothness(goal_smoothness);

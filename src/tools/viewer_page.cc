@@ -369,6 +369,71 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
     }
   }
 
+  // The live map over time, when the run had one: per row a cell centre, its kind and when.
+  data["map_cells"] = 0;
+  if (files.contains("live_map") && !files["live_map"].is_null()) {
+    Csv csv(InsideRun(dir, files["live_map"], info_path + ": files.live_map"));
+    const std::size_t c_x = csv.Column("x"), c_kind = csv.Column("kind"), c_from = csv.Column("from_s"), c_to = csv.Column("to_s");
+    const std::map<std::string, float> kinds = {{"free", 0.f}, {"declared_free", 1.f}, {"occupied", 2.f}, {"unobserved", 3.f}};
+    std::vector<float> xyz, kind, from, to;
+    for (std::vector<std::string> f; csv.Next(&f);) {
+      const auto k = kinds.find(f[c_kind]);
+      if (k == kinds.end()) throw LoadError(csv.where(), "kind '" + f[c_kind] + "' is not free, declared_free, occupied or unobserved");
+      for (std::size_t a = 0; a < 3; ++a) {
+        const double v = csv.Number(f, c_x + a);
+        if (!std::isfinite(v)) throw LoadError(csv.where(), "a cell centre is not finite");
+        xyz.push_back(static_cast<float>(v));
+      }
+      kind.push_back(k->second);
+      from.push_back(static_cast<float>(csv.Number(f, c_from)));
+      to.push_back(f[c_to].empty() ? std::numeric_limits<float>::infinity() : static_cast<float>(csv.Number(f, c_to)));
+      if (!(to.back() >= from.back())) throw LoadError(csv.where(), "to_s is before from_s");
+    }
+    const std::size_t rows = kind.size(), stride = rows > options.max_map_intervals ? (rows + options.max_map_intervals - 1) / options.max_map_intervals : 1;
+    std::vector<float> xyz_shown, kind_shown, from_shown, to_shown;
+    for (std::size_t i = 0; i < rows; i += stride) {
+      xyz_shown.insert(xyz_shown.end(), xyz.begin() + static_cast<std::ptrdiff_t>(3 * i), xyz.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
+      kind_shown.push_back(kind[i]);
+      from_shown.push_back(from[i]);
+      to_shown.push_back(to[i]);
+    }
+    data["map_cells"] = kind_shown.size();
+    data["map_xyz"] = Base64(xyz_shown);
+    data["map_kind"] = Base64(kind_shown);
+    data["map_from"] = Base64(from_shown);
+    data["map_to"] = Base64(to_shown);
+    data["map_resolution"] = info.value("live_map_resolution_m", 0.05);
+  }
+  // The crane's lidars: pose on a shown link and field of view.
+  data["scanners"] = nlohmann::json::array();
+  if (info.contains("scanners") && info["scanners"].is_array()) {
+    for (std::size_t i = 0; i < info["scanners"].size(); ++i) {
+      const auto& sc = info["scanners"][i];
+      const std::string where = info_path + ": scanners[" + std::to_string(i) + "]";
+      if (!sc.is_object() || !sc.contains("link") || !sc["link"].is_string() || !sc.contains("xyz") || !sc.contains("quat_wxyz") ||
+          !sc.contains("elevation_deg") || !sc["elevation_deg"].is_array() || sc["elevation_deg"].size() != 2 ||
+          !sc.contains("max_range_m") || !sc["max_range_m"].is_number())
+        throw LoadError(where, "expected {name, link, xyz, quat_wxyz, elevation_deg: [lo, hi], max_range_m}");
+      const auto link = std::find(link_names.begin(), link_names.end(), sc["link"].get<std::string>());
+      if (link == link_names.end()) throw LoadError(where + ".link", "'" + sc["link"].get<std::string>() + "' is not a link of run.json");
+      const int l = static_cast<int>(link - link_names.begin());
+      const auto shown = std::find(mesh_links.begin(), mesh_links.end(), l);
+      if (shown == mesh_links.end()) continue;  // a link without geometry is not drawn, nor what it carries
+      const std::vector<float> xyz = Vec3Array(nlohmann::json::array({sc["xyz"]}), where + ".xyz");
+      const auto& q = sc["quat_wxyz"];
+      if (!q.is_array() || q.size() != 4 || !std::all_of(q.begin(), q.end(), [](const nlohmann::json& v) { return v.is_number(); }))
+        throw LoadError(where + ".quat_wxyz", "expected [w, x, y, z]");
+      for (const auto& e : sc["elevation_deg"])
+        if (!e.is_number() || !(std::abs(e.get<double>()) <= 90)) throw LoadError(where + ".elevation_deg", "expected degrees in [-90, 90]");
+      data["scanners"].push_back({{"name", sc.value("name", "")},
+                                  {"mesh", static_cast<int>(shown - mesh_links.begin())},
+                                  {"xyz", {xyz[0], xyz[1], xyz[2]}},
+                                  {"quat_wxyz", q},
+                                  {"elevation_deg", sc["elevation_deg"]},
+                                  {"max_range_m", sc["max_range_m"]}});
+    }
+  }
+
   std::string page = kViewerHtml;
   const std::string three_path = options.three_dir + "/three.min.js";
   const std::string orbit_path = options.three_dir + "/examples/js/controls/OrbitControls.js";

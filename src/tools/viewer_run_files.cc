@@ -68,7 +68,21 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
                    {"link_poses", "link_poses.csv"},
                    {"closest_points", "closest_points.csv"},
                    {"environment_cloud", "environment.ply"},
-                   {"octomap", run.environment.octree ? nlohmann::json("environment.bt") : nlohmann::json(nullptr)}};
+                   {"octomap", run.environment.octree ? nlohmann::json("environment.bt") : nlohmann::json(nullptr)},
+                   {"live_map", run.map_history.empty() ? nlohmann::json(nullptr) : nlohmann::json("live_map.csv")}};
+  // The lidars on the crane: where each sits on its link and what it covers.
+  info["scanners"] = nlohmann::json::array();
+  for (const MountedLidar& m : scenario.perception.scanners) {
+    const Eigen::Quaterniond q(m.X_LS.rotation());
+    info["scanners"].push_back({{"name", m.name},
+                                {"link", m.link},
+                                {"xyz", Vec3(m.X_LS.translation())},
+                                {"quat_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                                {"elevation_deg", {m.lidar.elevation_min * 180 / M_PI, m.lidar.elevation_max * 180 / M_PI}},
+                                {"beams", m.lidar.beams},
+                                {"max_range_m", m.lidar.max_range}});
+  }
+  if (!run.map_history.empty()) info["live_map_resolution_m"] = scenario.perception.resolution;
 
   // Poses from the logged joint vectors through the same forward kinematics the run used.
   const std::string poses_path = dir + "/link_poses.csv";
@@ -107,6 +121,22 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
   closest_out.Commit();
 
   if (run.environment.octree) SaveOctoMap(*run.environment.octree, dir + "/environment.bt");
+
+  if (!run.map_history.empty()) {
+    // The live map over time: one row per cell and kind, shown from from_s until to_s (empty: to
+    // the end of the run).
+    AtomicOutput map_out(dir + "/live_map.csv");
+    std::ostream& map = map_out.stream();
+    map << "x,y,z,kind,from_s,to_s\n" << std::setprecision(7);
+    for (const MapInterval& m : run.map_history) {
+      const char* kind = m.kind == CellKind::kOccupied ? "occupied" : m.kind == CellKind::kFrontier ? "unobserved"
+                         : m.kind == CellKind::kFree ? "free" : "declared_free";
+      map << m.centre_W.x() << "," << m.centre_W.y() << "," << m.centre_W.z() << "," << kind << "," << m.from_s << ",";
+      if (std::isfinite(m.to_s)) map << m.to_s;
+      map << "\n";
+    }
+    map_out.Commit();
+  }
 
   const std::string info_path = dir + "/run.json";
   AtomicOutput info_file_out(info_path);  // renamed into place when complete

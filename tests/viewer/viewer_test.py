@@ -162,6 +162,51 @@ def nonblank_fraction(png, background):
     return differ / max(1, len(rows[::4]) * len(rows[0][::4])), len(colours), (w, h)
 
 
+def check_live_map(args, wd):
+    """The live map's page: at a frame, the cells shown of each kind are exactly the rows of
+    live_map.csv alive at that frame's time; the lidars are drawn on their links."""
+    run_dir = os.path.join(args.work, "live_run")
+    rc, out, err = run_cli(args.cli, "simulate", os.path.join(args.source, args.live_scenario), "-o", run_dir, "--no-plots")
+    check(rc == 0, "simulate -o with lidars wrote the run folder (%s)" % err.strip()[-300:])
+    with open(os.path.join(run_dir, "run.json")) as f:
+        info = json.load(f)
+    check(info["files"]["live_map"] == "live_map.csv" and len(info["scanners"]) >= 1,
+          "run.json names the live map and %d lidars" % len(info["scanners"]))
+    rows = []
+    with open(os.path.join(run_dir, "live_map.csv")) as f:
+        for r in csv.DictReader(f):
+            rows.append((r["kind"], float(r["from_s"]), float(r["to_s"]) if r["to_s"] else float("inf")))
+    kinds = {"free": "free", "declared_free": "declared", "occupied": "occupied", "unobserved": "frontier"}
+    check(set(k for k, _, _ in rows) <= set(kinds), "live_map.csv has only the four kinds")
+    wd.call("POST", "/url", {"url": "file://" + os.path.abspath(os.path.join(run_dir, "viewer.html"))})
+    wd.wait_for("return !!(window.craneguardViewer && window.craneguardViewer.ready);", "the live map page's first render")
+    errors = wd.js("return window.__cgErrors || [];")
+    check(not errors, "no script errors on the live map page (%s)" % errors)
+    v = wd.js("const v = window.craneguardViewer; return {cells: v.mapCells, frames: v.frames, scanners: v.scanners()};")
+    check(v["cells"] == len(rows), "the page holds every row of live_map.csv (%d of %d)" % (v["cells"], len(rows)))
+    check(v["scanners"] == len(info["scanners"]), "%d lidars drawn, run.json has %d" % (v["scanners"], len(info["scanners"])))
+    shown_at = {}
+    for frame in (0, v["frames"] // 2, v["frames"] - 1):
+        got = wd.js("const v = window.craneguardViewer; v.setFrame(arguments[0]); return [v.time(arguments[0]), v.mapShown()];", frame)
+        t, shown = got
+        want = {name: 0 for name in kinds.values()}
+        for k, a, b in rows:
+            # The page holds float32 times: compare as the page does.
+            a32, b32, t32 = struct.unpack("3f", struct.pack("3f", a, b if b != float("inf") else 3e38, t))
+            if a32 <= t32 < b32:
+                want[kinds[k]] += 1
+        check(shown == want, "frame %d (t = %.2f s): cells shown %s = rows alive then %s" % (frame, t, shown, want))
+        shown_at[frame] = shown
+    first, last = shown_at[0], shown_at[v["frames"] - 1]
+    check(last["free"] > first["free"], "observed free space grows over the run (%d → %d shown)" % (first["free"], last["free"]))
+    wd.js("document.getElementById('show-map-free').click(); window.craneguardViewer.setFrame(arguments[0]);", v["frames"] // 2)
+    time.sleep(0.5)
+    shot = os.path.join(args.work, "live_map.png")
+    with open(shot, "wb") as f:
+        f.write(base64.b64decode(wd.call("GET", "/screenshot")))
+    print("screenshot: " + shot)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cli", required=True)
@@ -169,6 +214,8 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--scenario", default="scenarios/paper.yaml")
     ap.add_argument("--screenshot", default=None, help="where to write the page's screenshot (default WORK/viewer.png)")
+    ap.add_argument("--live-scenario", default=None,
+                    help="also a scenario with lidars on the crane: its page shows the live map over time and the lidars")
     args = ap.parse_args()
     for exe in (CHROMIUM, CHROMEDRIVER):
         if not os.access(exe, os.X_OK):
@@ -278,6 +325,8 @@ def main():
         v2 = wd.js("const v = window.craneguardViewer; return {frames: v.frames, cycles: v.cycles};")
         check(v2["frames"] == expected_frames(cycles, 50) and v2["frames"] <= 50 and v2["cycles"] == cycles,
               "decimated page: %d frames (at most 50) of the same %d cycles" % (v2["frames"], v2["cycles"]))
+        if args.live_scenario:
+            check_live_map(args, wd)
     finally:
         wd.quit()
         driver_proc.terminate()

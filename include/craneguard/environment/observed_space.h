@@ -60,6 +60,21 @@ struct ObservedSpaceCounts {
   std::size_t frontier = 0;    ///< unobserved cells bordering free space: the environment's unobserved points
 };
 
+/// What a cell shows as, for a viewer of the map filling over time.
+enum class CellKind : uint8_t {
+  kNone,          ///< unobserved, not at the frontier
+  kFree,          ///< observed free
+  kDeclaredFree,  ///< declared free, never observed
+  kOccupied,      ///< observed occupied
+  kFrontier,      ///< unobserved, bordering free space (an environment point)
+};
+
+struct CellKindChange {
+  Eigen::Vector3i cell;        ///< grid coordinates
+  Eigen::Vector3f centre_W;
+  CellKind kind;               ///< what it shows as from now on
+};
+
 /// What one batch did.
 struct ObservedSpaceUpdate {
   std::size_t beams = 0;          ///< traced (returns and no-return beams)
@@ -96,6 +111,12 @@ class ObservedSpace {
   PointCloud EnvironmentCloud(std::size_t* occupied_count = nullptr) const;
 
   ObservedSpaceCounts Counts() const;
+
+  /// From now on, every change of a cell's CellKind is kept for TakeKindChanges (one byte more
+  /// per cell). The first call lists every cell that is not kNone as a change.
+  void RecordKindChanges();
+  /// The changes since the last call, in the order they happened.
+  std::vector<CellKindChange> TakeKindChanges();
   const Aabb& area() const { return area_; }
   double resolution() const { return resolution_; }
   /// The farthest any point of a cell is from its centre: how far the environment cloud's
@@ -122,6 +143,8 @@ class ObservedSpace {
   bool IsFreeForFrontier(Index idx) const { return State(idx) == ObservedState::kFree; }
   void Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, ObservedSpaceUpdate* u);
   void Reclassify(Index idx);            // frontier membership from the current states
+  CellKind Kind(Index idx) const;
+  void NoteKind(Index idx);              // records a change of the cell's kind, when recording
   void ReclassifyAround(const std::vector<Index>& changed);  // the cells and their face neighbours
   void Commit(ObservedSpaceUpdate* u);   // applies the batch's hits and misses
   static void ListInsert(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
@@ -141,6 +164,8 @@ class ObservedSpace {
   std::vector<Index> batch_hits_, batch_misses_;
   std::vector<Index> occupied_, frontier_;       // lists of cells, for the cloud
   std::vector<int32_t> occupied_slot_, frontier_slot_;  // per cell: its place in the list, -1
+  std::vector<CellKind> kind_;           // per cell, the kind last recorded (empty: not recording)
+  std::vector<CellKindChange> kind_changes_;
 };
 
 }  // namespace craneguard

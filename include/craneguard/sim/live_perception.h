@@ -8,7 +8,9 @@
 /// only through space observed free (or declared free).
 
 #include <memory>
+#include <limits>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -54,6 +56,16 @@ struct PerceptionParams {
 /// The optional `perception:` section of a scenario file. @throws LoadError naming the key.
 PerceptionParams LoadPerceptionParams(const std::string& yaml_file);
 
+/// One cell shown as one kind over [from_s, to_s) of a run (the viewer's map filling over time).
+/// Occupied and frontier cells are all kept; free and declared-free cells one in 27 (every third
+/// cell along each axis), enough to show where free space is without listing all of it.
+struct MapInterval {
+  Eigen::Vector3f centre_W;
+  CellKind kind;
+  double from_s = 0;
+  double to_s = std::numeric_limits<double>::infinity();  ///< infinity: to the end of the run
+};
+
 struct PerceptionStats {
   int merges = 0;
   std::size_t returns = 0;          ///< every return the scanners gave
@@ -88,6 +100,8 @@ class LivePerception {
   const EnvironmentModel& Environment() const { return environment_; }
   const ObservedSpace& map() const { return space_; }
   const PerceptionStats& stats() const { return stats_; }
+  /// Every cell's kinds over time since the start (see MapInterval).
+  const std::vector<MapInterval>& history() const { return history_; }
   /// The caller's time to hand the new environment to its distance backend, for the stats.
   void RecordBackendUpdate(double seconds) { stats_.backend_update_seconds.push_back(seconds); }
   /// How many of the environment's points come first as observed occupied cells.
@@ -99,6 +113,7 @@ class LivePerception {
   bool OnCrane(const Eigen::Vector3d& p_W) const;
   Scan SelfFilter(const Scan& scan);
   void Rebuild();
+  void RecordHistory(double t);
 
   PerceptionParams params_;
   const RobotModel* model_;
@@ -116,6 +131,8 @@ class LivePerception {
   EnvironmentModel environment_;
   std::size_t occupied_points_ = 0;
   PerceptionStats stats_;
+  std::vector<MapInterval> history_;
+  std::unordered_map<uint64_t, std::size_t> open_interval_;  // cell → its interval still open
 };
 
 }  // namespace craneguard

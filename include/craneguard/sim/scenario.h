@@ -145,6 +145,7 @@ struct RunResult {
   std::vector<GuidanceEvent> guidance_events;  ///< every plan guidance made or refused, in time order
   GoalSmoothness smoothness;           ///< the goals' smoothness combined (CombineSmoothness)
   PerceptionStats perception;          ///< with a `perception:` section: the live map's merges and counts
+  std::vector<MapInterval> map_history;  ///< with a `perception:` section: the live map over time (the viewer's)
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs
