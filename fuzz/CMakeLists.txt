@@ -21,7 +21,7 @@ add_test(NAME protocol_fuzzer
           -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/ ${CMAKE_CURRENT_BINARY_DIR}/corpus)
 set_tests_properties(protocol_fuzzer PROPERTIES TIMEOUT 600 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1")
 
-# The file readers' libFuzzer targets (issue 16): PLY and PCD, URDF, OctoMap, scenario, scene-family and server YAML. The
+# The file readers' libFuzzer targets: PLY and PCD, URDF, OctoMap, scenario, scene-family and server YAML. The
 # parsing sources are compiled into each target with clang's coverage and ASan/UBSan; everything
 # else they call comes from the release libcraneguard (a sanitized build's library has gcc's ASan
 # runtime, which cannot meet clang's in one process, so they are built in unsanitized builds only).

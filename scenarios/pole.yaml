@@ -1,4 +1,4 @@
-# The paper's experiment with a pole beside the box (issue 10): the grabber's way round the box
+# The paper's experiment with a pole beside the box: the grabber's way round the box
 # passes a thin post whose back the scanner cannot see. Unknown space behind observed surfaces
 # counts as occupied (the default, environment.unknown_space: shadow).
 scenario:

@@ -1,4 +1,4 @@
-# The paper's experiment with a third goal past the obstacle's far corner (issue 10): from behind
+# The paper's experiment with a third goal past the obstacle's far corner: from behind
 # the box to its right-hand side, then back to the start. The way back passes the faces the
 # scanner never saw (the right and the crane's side); their shadow counts as occupied.
 scenario:

@@ -31,7 +31,7 @@ def read_ply(path):
 
 def save_atomically(fig, path):
     """Writes the figure beside its destination and renames it into place: a failed or
-    interrupted plot never leaves a partial PNG (the C++ writers do the same, issue 16)."""
+    interrupted plot never leaves a partial PNG (the C++ writers do the same: include/craneguard/io/atomic_output.h)."""
     temp = os.path.join(os.path.dirname(path), "." + os.path.basename(path) + ".tmp-%d" % os.getpid())
     try:
         fig.savefig(temp, dpi=90, format="png")

@@ -83,7 +83,7 @@ if(TARGET craneguard_python)
   add_subdirectory(python)
 endif()
 craneguard_test(atomic_output_test io/atomic_output_test.cc)
-# An outside project built with -march=native against the installed package (issue 16, point 8).
+# An outside project built with -march=native against the installed package.
 if(NOT CRANEGUARD_SANITIZE)
   add_test(NAME abi_consumer_march_native COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/abi/run_abi_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(abi_consumer_march_native PROPERTIES TIMEOUT 300)

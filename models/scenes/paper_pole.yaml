@@ -1,4 +1,4 @@
-# The paper's scene with a pole beside the box (issue 10): a thin post (r 0.08 m, 2.6 m high) on
+# The paper's scene with a pole beside the box: a thin post (r 0.08 m, 2.6 m high) on
 # the crane's side of the obstacle, between the start and the box. The scanner sees only its far
 # side; its back, towards the crane, is in its own shadow. Meters, degrees where a key says so.
 scene:

@@ -190,6 +190,11 @@ double Judge::MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X
   return (X1.translation() - X0.translation()).norm() + (X1.linear() - X0.linear()).norm() * radius;
 }
 
+void Judge::MeasureBelow(double d_safe) {
+  CG_THROW_UNLESS(d_safe >= 0 && d_safe < exact_within_, "d_safe ", d_safe, " outside [0, ", exact_within_, ")");
+  stats_.d_safe = d_safe;
+}
+
 double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   if (ComputeForwardKinematics(*model_, q, &kin_) != KinematicsStatus::kOk) return -std::numeric_limits<double>::infinity();
   // A pair is skipped when its lower bound (its last clearance less how far its bodies moved
@@ -223,9 +228,29 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   int smallest_pair = -1;
   double deepest = 0;
   int deepest_pair = -1;
+  // A step's duration: the time since the previous one (the first step counts as none).
+  const double dt = std::isfinite(last_t_) && t > last_t_ ? t - last_t_ : 0.0;
+  last_t_ = t;
+  bool below = false;
   for (std::size_t i = 0; i < pairs_.size(); ++i) {
-    if (i != first && may_skip && bound_[i] > threshold && bound_[i] > 0) continue;
+    // Skipped only when it can be neither this step's smallest nor below d_safe (its bound says so).
+    if (i != first && may_skip && bound_[i] > threshold && bound_[i] > 0 && bound_[i] >= stats_.d_safe) continue;
     const double c = i == first ? first_clearance : compute(i);
+    if (stats_.d_safe > 0 && c < stats_.d_safe) {
+      below = true;
+      Pair& p = pairs_[i];
+      if (p.breach < 0) {
+        p.breach = static_cast<int>(stats_.below_d_safe.size());
+        stats_.below_d_safe.push_back({p.name, 0, 0.0, c, t});
+      }
+      JudgeStats::PairBreach& b = stats_.below_d_safe[static_cast<std::size_t>(p.breach)];
+      ++b.steps;
+      b.time_s += dt;
+      if (c < b.min_clearance) {
+        b.min_clearance = c;
+        b.min_clearance_time = t;
+      }
+    }
     if (c < smallest) {
       smallest = c;
       smallest_pair = static_cast<int>(i);
@@ -237,6 +262,10 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   }
   ++stats_.steps;
   if (smallest <= 0) ++stats_.steps_in_contact;
+  if (below) {
+    ++stats_.steps_below_d_safe;
+    stats_.time_below_d_safe += dt;
+  }
   if (smallest < stats_.min_clearance && smallest_pair >= 0) {
     stats_.min_clearance = smallest;
     stats_.min_clearance_time = t;

@@ -151,6 +151,29 @@ void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, 
   }
 }
 
+// The start is checked as goals are: a crane that starts within d_safe (certified) of anything
+// it knows — an obstacle, unobserved space, the mapped volume's wall or its own links — is
+// refused, naming the link, what it is near and where, before anything moves. The filter's
+// promise (never below d_safe) cannot be kept from such a start.
+void CheckStartClear(const Scenario& scenario, const Eigen::VectorXd& q0, CollisionWorld* world) {
+  if (world->Update(q0) == WorldStatus::kBadJointVector) return;  // the run reports it itself
+  const double d_safe = scenario.controller.d_safe;
+  for (std::size_t i = 0; i < world->pairs().size(); ++i) {
+    const PairResult& r = world->results()[i];
+    if (!r.within_margin() || !(FilterClearance(r) < d_safe)) continue;
+    const WatchedPair& p = world->pairs()[i];
+    const RobotModel& model = world->model();
+    std::ostringstream s;
+    s << std::setprecision(3) << "link '" << model.link(p.link_a).name << "' starts " << FilterClearance(r) << " m (certified) from ";
+    if (p.link_b >= 0) s << "link '" << model.link(p.link_b).name << "'";
+    else if (r.clearance_terms & kTermMappedBoundary) s << "the mapped volume's boundary";
+    else s << "the environment";
+    s << " at " << Xyz(r.p_WCb) << ", less than controller.d_safe " << d_safe
+      << " m: the safety filter cannot keep d_safe from there (start the crane in clear space: scenario.start)";
+    throw LoadError(scenario.name + ": scenario.start", s.str());
+  }
+}
+
 // What guidance judges a TCP position by: the crane's clearance there from what it knows (every
 // link against the environment, its unknown space and the mapped volume's wall; the load hanging
 // plumb), the configuration reached from the seed q by inverse kinematics. -inf: out of reach.
@@ -261,7 +284,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
 
   // The strict judge: signed clearance of the true link meshes against the true scene and each
   // other, at every simulation step.
-  Judge judge(model, scene, scenario.collision);
+  Judge judge(model, scene, scenario.collision, std::max(0.3, scenario.controller.d_safe + 0.1));
+  judge.MeasureBelow(scenario.controller.d_safe);  // the filter's promise, kept or broken
+  int cycles_below_d_safe = 0;
   const double deadband_speed_fraction = scenario.actuators.deadband_compensation ? 0.0 : scenario.actuators.deadband;  // 0: no deadband to be held by
   std::vector<double> v_max;
   Eigen::Matrix3Xd J_tcp(3, model.num_actuated());
@@ -275,7 +300,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   SmoothnessMeter smoothness(v_max, scenario.collision.environment_margin);
   Eigen::VectorXd q_dot_actuated = Eigen::VectorXd::Zero(model.num_actuated());
 
-  if (world) CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
+  if (world) {
+    CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
+    CheckStartClear(scenario, q0, world.get());
+  }
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller, scenario.actuators);
   // Guidance above the APF: in process only, since it reads the environment cloud.
@@ -338,6 +366,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       // The judge saw every simulation step since the last cycle.
       ComputeForwardKinematics(model, q, &judge_kin);
       const double clearance = judge.TakeCycleMin();
+      if (clearance < scenario.controller.d_safe) ++cycles_below_d_safe;
       run.min_point_distance = std::min(run.min_point_distance, MinDistanceWithinMargin(results));
       bool at_boundary = false;
       for (const PairResult& r : results) {
@@ -440,6 +469,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   run.smoothness = CombineSmoothness(goal_smoothness);
   run.path_length = run.smoothness.path_length;
   run.judge = judge.stats();
+  run.judge.cycles_below_d_safe = cycles_below_d_safe;
   run.judge_min_clearance = run.judge.min_clearance;
   run.collided = run.judge.min_clearance <= 0;
   return run;

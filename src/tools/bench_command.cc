@@ -4,6 +4,8 @@
 //   sequences (10 cycles of 3 mm and 0.3° each, so warm starts matter as on a crane), half of
 //   them starting close (0.02–0.3 m) and half far (0.3–1.5 m); plus the environment's build time;
 // - per cycle: all pairs of one control cycle, cycle by cycle along the paper's path.
+// - per merge (--modes merge, a scenario with lidars): the live map's time from a batch of returns
+//   to query-ready, and beams merged per second.
 // Median, p99 and max, and each method's ratio to the first method (the production backend).
 // `fcl_points` is the fcl backend in its point mode; `nanoflann` a bench-only reference.
 
@@ -199,19 +201,79 @@ nlohmann::json RunQueries(const BenchArgs& args, const BackendConfig& scenario_c
   return rows;
 }
 
+// Per merge of the live map: the scenario's closed-loop run with its lidars, once per backend.
+// A batch (one merge period of every lidar's returns) is query-ready when the map has taken it,
+// the environment cloud is rebuilt and the backend has the new environment: that time per merge,
+// and the beams merged per second of merging, on one core.
+nlohmann::json RunMerges(const BenchArgs& args, const Scenario& base) {
+  if (!base.perception.enabled || base.perception.scanners.empty())
+    throw ArgumentError("--modes merge needs a scenario whose perception section mounts lidars (e.g. scenarios/paper_lidar.yaml), not " +
+                        args.scenario);
+  const std::vector<std::string> names =
+      args.cycle_backends.empty() ? std::vector<std::string>{base.distance.backend} : SplitList<std::string>(args.cycle_backends);
+  nlohmann::json rows = nlohmann::json::array();
+  if (!args.json)
+    std::cout << "\nper merge: the live map of " << base.name << " (" << base.perception.scanners.size() << " lidars, a merge every "
+              << base.perception.merge_period << " s, cell " << base.perception.resolution << " m), its closed-loop run\n\n"
+              << std::left << std::setw(14) << "backend" << std::right << std::setw(9) << "merges" << std::setw(14) << "beams/merge"
+              << std::setw(14) << "Mbeams/s" << std::setw(13) << "ready med ms" << std::setw(13) << "ready p99 ms" << std::setw(13)
+              << "ready max ms" << std::setw(13) << "map med ms" << std::setw(15) << "backend med ms" << std::setw(10) << "env pts" << "\n";
+  for (const std::string& name : names) {
+    Scenario s = base;
+    s.distance = MethodConfig(base.distance, name);
+    RunOptions options;
+    options.record = false;
+    const RunResult run = RunScenario(s, options);
+    const PerceptionStats& p = run.perception;
+    std::vector<double> ready_ms, map_ms, backend_ms;
+    double merging = 0;
+    for (std::size_t i = 0; i < p.merge_seconds.size(); ++i) {
+      const double b = i < p.backend_update_seconds.size() ? p.backend_update_seconds[i] : 0.0;
+      ready_ms.push_back(1e3 * (p.merge_seconds[i] + b));
+      map_ms.push_back(1e3 * p.merge_seconds[i]);
+      backend_ms.push_back(1e3 * b);
+      merging += p.merge_seconds[i];
+    }
+    if (ready_ms.empty()) throw LoadError(args.scenario, "the run merged nothing (it ended before its first merge period)");
+    const TimeStats ready = Summarize(ready_ms), map = Summarize(map_ms), backend = Summarize(backend_ms);
+    const double beams_per_merge = static_cast<double>(p.beams_traced) / static_cast<double>(p.merges);
+    const double beams_per_s = merging > 0 ? static_cast<double>(p.beams_traced) / merging : 0.0;
+    rows.push_back({{"backend", name}, {"merges", p.merges}, {"beams_traced", p.beams_traced}, {"cells_crossed", p.cells_crossed},
+                    {"beams_per_second", beams_per_s}, {"ready_ms", StatsJson(ready)}, {"map_ms", StatsJson(map)},
+                    {"backend_ms", StatsJson(backend)}, {"environment_points", run.environment.cloud.size()},
+                    {"collided", run.collided}, {"below_d_safe", run.judge.BelowDSafe()}});
+    if (!args.json)
+      std::cout << std::left << std::setw(14) << name << std::right << std::setw(9) << p.merges << std::fixed << std::setprecision(0)
+                << std::setw(14) << beams_per_merge << std::setprecision(2) << std::setw(14) << beams_per_s / 1e6 << std::setprecision(1)
+                << std::setw(13) << ready.median << std::setw(13) << ready.p99 << std::setw(13) << ready.max << std::setw(13) << map.median
+                << std::setw(15) << backend.median << std::setw(10) << run.environment.cloud.size() << "\n";
+  }
+  if (!args.json)
+    std::cout << "\n(ready: the map merging the batch, the environment cloud rebuilt and the backend holding it; the lidars' "
+                 "batch period is the budget)\n";
+  return rows;
+}
+
 void Run(const BenchArgs& args) {
   if (args.cycles < 1 || args.warmup < 0) throw ArgumentError("--cycles must be ≥ 1 and --warmup ≥ 0");
   if (args.queries < 1) throw ArgumentError("--queries must be ≥ 1");
   if (!(args.budget > 0)) throw ArgumentError("--budget must be > 0 s");
-  bool do_query = false, do_cycle = false;
+  bool do_query = false, do_cycle = false, do_merge = false;
   for (const auto& m : SplitList<std::string>(args.modes)) {
     if (m == "query") do_query = true;
     else if (m == "cycle") do_cycle = true;
-    else throw ArgumentError("--modes takes query and/or cycle, got '" + m + "'");
+    else if (m == "merge") do_merge = true;
+    else throw ArgumentError("--modes takes query, cycle and/or merge, got '" + m + "'");
   }
   if (SplitList<std::string>(args.backends).empty()) throw ArgumentError("--backends is empty");
   RegisterNanoflannBaseline();
   const Scenario scenario = Scenario::Load(args.scenario);
+  nlohmann::json merge_results = nlohmann::json::array();
+  if (do_merge) merge_results = RunMerges(args, scenario);
+  if (!do_query && !do_cycle) {
+    if (args.json) std::cout << nlohmann::json{{"scenario", scenario.name}, {"merge_results", merge_results}}.dump(2) << "\n";
+    return;
+  }
   // The path: the scenario's own closed-loop run (avoidance on), every cycle's joint vector.
   RunOptions options;
   const RunResult reference = RunScenario(scenario, options);
@@ -283,7 +345,9 @@ void Run(const BenchArgs& args) {
     }
   }
   if (args.json)
-    std::cout << nlohmann::json{{"scenario", scenario.name}, {"query_results", query_results}, {"results", results}}.dump(2) << "\n";
+    std::cout << nlohmann::json{{"scenario", scenario.name}, {"query_results", query_results}, {"results", results},
+                                {"merge_results", merge_results}}.dump(2)
+              << "\n";
   else std::cout << "\n(the paper: 1.0 ms mean, 1.7 ms std per cycle on a 2017 laptop i7; the fcl backend uses the OctoMap, "
                     "whose voxels do not change with the point density)\n";
 }
@@ -299,7 +363,9 @@ void AddBenchCommand(CLI::App* app) {
                   "nanoflann: a bench-only bounded-search baseline)")
       ->capture_default_str();
   cmd->add_option("--cycle-backends", args->cycle_backends, "Methods for the per-cycle table (default: --backends)");
-  cmd->add_option("--modes", args->modes, "query (grabber vs environment) and/or cycle (all pairs)")->capture_default_str();
+  cmd->add_option("--modes", args->modes,
+                  "query (grabber vs environment), cycle (all pairs) and/or merge (the live map, a scenario with lidars)")
+      ->capture_default_str();
   cmd->add_option("--queries", args->queries, "Poses per density in the per-query table")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the per-query poses")->capture_default_str();
   cmd->add_option("--densities", args->densities, "Environment density factors")->capture_default_str();

@@ -61,6 +61,19 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                 {"steps_in_contact", run.judge.steps_in_contact},
                 {"peak_tcp_acceleration_m_s2", run.judge.peak_tcp_acceleration},
                 {"peak_swing_rad", run.judge.peak_swing}};
+  {
+    nlohmann::json pairs = nlohmann::json::array();
+    for (const auto& b : run.judge.below_d_safe)
+      pairs.push_back({{"pair", b.pair}, {"steps", b.steps}, {"time_s", b.time_s}, {"min_clearance_m", b.min_clearance},
+                       {"min_clearance_time_s", b.min_clearance_time}});
+    j["judge"]["below_d_safe"] = {{"d_safe_m", run.judge.d_safe},
+                                  {"breached", run.judge.BelowDSafe()},
+                                  {"steps", run.judge.steps_below_d_safe},
+                                  {"time_s", run.judge.time_below_d_safe},
+                                  {"cycles", run.judge.cycles_below_d_safe},
+                                  {"pairs", pairs}};
+  }
+  j["below_d_safe"] = run.judge.BelowDSafe();
   j["safety_filter"] = {{"changed_cycles", run.filter_cycles},
                         {"task_altered_cycles", run.task_altered_cycles},
                         {"hard_brake_cycles", run.hard_brake_cycles},

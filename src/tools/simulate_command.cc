@@ -118,6 +118,14 @@ void Run(const SimulateArgs& args) {
   if (run.collided)
     std::cout << ", deepest penetration " << run.judge.deepest_penetration << " m (" << run.judge.deepest_penetration_pair << " at "
               << run.judge.deepest_penetration_time << " s, " << run.judge.steps_in_contact << " steps in contact)";
+  if (run.judge.BelowDSafe()) {
+    std::cout << "\n  BELOW d_safe " << run.judge.d_safe << " m for " << run.judge.time_below_d_safe << " s ("
+              << run.judge.steps_below_d_safe << " steps, " << run.judge.cycles_below_d_safe << " cycles):";
+    for (const auto& b : run.judge.below_d_safe)
+      std::cout << " " << b.pair << " " << b.time_s << " s, deepest " << b.min_clearance << " m at " << b.min_clearance_time << " s;";
+  } else {
+    std::cout << "; never below d_safe " << run.judge.d_safe << " m";
+  }
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
             << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
             << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "

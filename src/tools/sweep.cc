@@ -39,6 +39,8 @@ SweepRecord RecordRun(int index, const std::string& variant, const std::string& 
   r.refused = run.reason == FailureReason::kGoalUnreachable;
   r.reason = r.reached ? "" : (run.reason == FailureReason::kNone ? "error" : ShortName(run.reason));
   r.collided = run.collided;
+  r.below_d_safe = run.judge.BelowDSafe();
+  r.time_below_d_safe_s = run.judge.time_below_d_safe;
   r.stalled = run.stalled;
   r.judge_min_clearance_m = run.judge_min_clearance;
   const TimeStats q = Summarize(run.query_us);

@@ -31,6 +31,8 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"obstacle_scale", r.obstacle_scale},
           {"reached", r.reached},
           {"collided", r.collided},
+          {"below_d_safe", r.below_d_safe},
+          {"time_below_d_safe_s", r.time_below_d_safe_s},
           {"stalled", r.stalled},
           {"judge_min_clearance_m", r.judge_min_clearance_m},
           {"query_median_us", r.query_median_us},
@@ -59,6 +61,8 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
     r.obstacle_scale = j.at("obstacle_scale").get<double>();
     r.reached = j.at("reached").get<bool>();
     r.collided = j.at("collided").get<bool>();
+    r.below_d_safe = j.value("below_d_safe", false);
+    r.time_below_d_safe_s = j.value("time_below_d_safe_s", 0.0);
     r.stalled = j.at("stalled").get<bool>();
     r.judge_min_clearance_m = j.at("judge_min_clearance_m").get<double>();
     r.query_median_us = j.at("query_median_us").get<double>();
@@ -106,7 +110,7 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   j["redrawn_infeasible_goals"] = meta.redrawn_infeasible_goals;
   j["variants"] = nlohmann::json::array();
   for (const std::string& name : meta.variants) {
-    int runs = 0, success = 0, collisions = 0, stalled = 0, slow = 0, snaking_runs = 0, max_cycles = 0;
+    int runs = 0, success = 0, collisions = 0, below = 0, stalled = 0, slow = 0, snaking_runs = 0, max_cycles = 0;
     int goals = 0, reachable = 0, goals_reached = 0, refused = 0;
     std::map<std::string, int> reasons;
     double max_swing = 0;
@@ -114,8 +118,9 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
     for (const auto& r : records) {
       if (r.variant != name) continue;
       ++runs;
-      success += r.reached && !r.collided;
+      success += r.reached && !r.collided && !r.below_d_safe;
       collisions += r.collided;
+      below += r.below_d_safe;
       if (!r.reached) (r.stalled ? stalled : slow)++;
       goals += r.goals;
       goals_reached += r.goals_reached;
@@ -137,6 +142,7 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
                              {"runs", runs},
                              {"success", success},
                              {"collisions", collisions},
+                             {"runs_below_d_safe", below},
                              {"goals", goals},
                              {"goals_refused_unreachable", refused},
                              {"goals_reachable_attempted", reachable},
@@ -155,10 +161,12 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   // failures are studied from this list (simulate/campaign --only K writes their logs).
   j["failures"] = nlohmann::json::array();
   for (const auto& r : records) {
-    if (r.reached && !r.collided) continue;
+    if (r.reached && !r.collided && !r.below_d_safe) continue;
     j["failures"].push_back({{"run", r.run},
                              {"variant", r.variant},
                              {"collided", r.collided},
+                             {"below_d_safe", r.below_d_safe},
+                             {"time_below_d_safe_s", r.time_below_d_safe_s},
                              {"reason", r.reason},
                              {"failure", r.failure},
                              {"judge_min_clearance_m", r.judge_min_clearance_m},
@@ -170,9 +178,9 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
 void PrintCampaignTable(const nlohmann::json& j) {
   std::cout << "Campaign: " << j["runs"].get<int>() << " members of each family (seed " << j["seed"].get<uint64_t>() << ", backend "
             << j["backends"].get<std::string>() << ")\n\n"
-            << "| family | runs | goals reached / reachable | refused (unreachable) | stopped, by reason | collisions | min clearance m | "
-               "median path ratio | runs with approach-retreat | max swing rad |\n"
-            << "|---|---|---|---|---|---|---|---|---|---|\n";
+            << "| family | runs | goals reached / reachable | refused (unreachable) | stopped, by reason | collisions | runs below d_safe | "
+               "min clearance m | median path ratio | runs with approach-retreat | max swing rad |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : j["variants"]) {
     std::ostringstream reasons;
     for (const auto& [name, count] : v["stopped_by_reason"].items()) reasons << (reasons.tellp() > 0 ? ", " : "") << name << " " << count.get<int>();
@@ -180,15 +188,16 @@ void PrintCampaignTable(const nlohmann::json& j) {
     std::cout << std::fixed << "| " << v["name"].get<std::string>() << " | " << v["runs"].get<int>() << " | " << reached << " / " << reachable
               << " (" << std::setprecision(1) << (reachable > 0 ? 100.0 * reached / reachable : 100.0) << " %) | "
               << v["goals_refused_unreachable"].get<int>() << " | " << (reasons.tellp() > 0 ? reasons.str() : "–") << " | "
-              << v["collisions"].get<int>() << " | " << std::setprecision(3) << v["clearance_m"]["min"].get<double>() << " | "
-              << std::setprecision(2) << v["smoothness"]["median_path_ratio"].get<double>() << " | "
+              << v["collisions"].get<int>() << " | " << v.value("runs_below_d_safe", 0) << " | " << std::setprecision(3)
+              << v["clearance_m"]["min"].get<double>() << " | " << std::setprecision(2) << v["smoothness"]["median_path_ratio"].get<double>() << " | "
               << v["smoothness"]["runs_with_approach_retreat_cycles"].get<int>() << " | " << std::setprecision(3)
               << v["smoothness"]["max_peak_swing_rad"].get<double>() << " |\n";
   }
   if (!j["failures"].empty()) {
-    std::cout << "\nMissed or touched:\n";
+    std::cout << "\nMissed, touched or below d_safe:\n";
     for (const auto& f : j["failures"])
       std::cout << "  " << f["variant"].get<std::string>() << " #" << f["run"].get<int>() << (f["collided"].get<bool>() ? " COLLIDED" : "")
+                << (f.value("below_d_safe", false) ? " BELOW d_safe" : "")
                 << " clearance " << std::setprecision(3) << f["judge_min_clearance_m"].get<double>() << " m: " << f["failure"].get<std::string>()
                 << "\n    " << f["description"].get<std::string>() << "\n";
   }
@@ -203,12 +212,13 @@ void PrintSweepTable(const nlohmann::json& j) {
             << " (obstacle ±20 % and ±0.3 m, goals ±0.3 m, scanner ±0.5 m; backends " << j["backends"].get<std::string>()
             << ")\n\n"
             << std::left << std::setw(24) << "variant" << std::right << std::setw(8) << "success" << std::setw(11) << "collisions"
-            << std::setw(9) << "stalled" << std::setw(7) << "slow" << std::setw(12) << "min clear" << std::setw(12) << "p10 clear"
+            << std::setw(10) << "<d_safe" << std::setw(9) << "stalled" << std::setw(7) << "slow" << std::setw(12) << "min clear" << std::setw(12) << "p10 clear"
             << std::setw(12) << "med clear" << std::setw(13) << "query med us" << std::setw(13) << "query p99 max" << std::setw(11)
             << "path ratio" << std::setw(9) << "snaking" << "\n";
   for (const auto& v : j["variants"]) {
     std::cout << std::left << std::setw(24) << v["name"].get<std::string>() << std::right << std::setw(8) << v["success"].get<int>()
-              << std::setw(11) << v["collisions"].get<int>() << std::setw(9) << v["missed_goal_stalled"].get<int>() << std::setw(7)
+              << std::setw(11) << v["collisions"].get<int>() << std::setw(10) << v.value("runs_below_d_safe", 0) << std::setw(9)
+              << v["missed_goal_stalled"].get<int>() << std::setw(7)
               << v["missed_goal_slow"].get<int>() << std::fixed << std::setprecision(3) << std::setw(12)
               << v["clearance_m"]["min"].get<double>() << std::setw(12) << v["clearance_m"]["p10"].get<double>() << std::setw(12)
               << v["clearance_m"]["median"].get<double>() << std::setprecision(1) << std::setw(13)
@@ -235,7 +245,7 @@ void FinishSweep(const SweepMeta& meta, const ShardSpec& shard, const std::vecto
 }
 
 std::string SweepCsvHeader() {
-  return "run,variant,backend,obstacle_dx,obstacle_dy,obstacle_scale,reached,collided,judge_min_clearance_m,stalled,query_median_us,failure,path_ratio,joint_speed_reversals,approach_retreat_cycles,peak_swing_rad\n";
+  return "run,variant,backend,obstacle_dx,obstacle_dy,obstacle_scale,reached,collided,judge_min_clearance_m,stalled,query_median_us,failure,path_ratio,joint_speed_reversals,approach_retreat_cycles,peak_swing_rad,below_d_safe,time_below_d_safe_s\n";
 }
 
 std::string SweepCsvRow(const SweepRecord& r) {
@@ -245,7 +255,7 @@ std::string SweepCsvRow(const SweepRecord& r) {
   row << r.run << ",\"" << r.variant << "\"," << r.backend << "," << r.obstacle_dx << "," << r.obstacle_dy << "," << r.obstacle_scale
       << "," << r.reached << "," << r.collided << "," << r.judge_min_clearance_m << "," << r.stalled << "," << r.query_median_us
       << ",\"" << failure << "\"," << r.path_ratio << "," << r.joint_speed_reversals << "," << r.approach_retreat_cycles << ","
-      << r.peak_swing_rad << "\n";
+      << r.peak_swing_rad << "," << r.below_d_safe << "," << r.time_below_d_safe_s << "\n";
   return row.str();
 }
 

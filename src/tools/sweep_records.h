@@ -30,6 +30,10 @@ struct SweepRecord {
   double obstacle_dx = 0, obstacle_dy = 0, obstacle_scale = 1;
   bool reached = false, collided = false, stalled = false;
   double judge_min_clearance_m = 0;
+  /// The judge saw a true clearance below the filter's d_safe: a failure, beside a collision.
+  /// Records written before these existed read as false / 0.
+  bool below_d_safe = false;
+  double time_below_d_safe_s = 0;
   double query_median_us = 0, query_p99_us = 0;  ///< timing: the only fields that differ between reruns
   std::string failure;
   // Smoothness (GoalSmoothness over the run; the judge's peaks). Records written before these

@@ -189,7 +189,7 @@ TEST(ReadPcd, CorruptCompressedBlockIsAnError) {
   EXPECT_THAT(LoadErrorMessage(dir + "/cut.pcd"), AllOf(HasSubstr("cut.pcd"), HasSubstr("truncated")));
 }
 
-// The bad-input campaign's crashes and hangs (issue 16), each now a clean error naming the file.
+// Inputs from the bad-input corpus that crashed or hung a reader: each a clean error naming the file.
 TEST(ReadPcd, HugePointCountsAreErrorsNotCrashes) {
   const std::string dir = test::TempDir("pcd_huge");
   // 6148914691236517206 × 12 bytes wraps to a small number: the old bounds check passed.

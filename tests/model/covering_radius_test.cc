@@ -79,8 +79,8 @@ TEST(BoundCoveringRadius, RejectsNoSamplesAndBadTolerance) {
   EXPECT_THROW(BoundCoveringRadius(t, Cloud({{0, 0, 0}}), 0.0), ArgumentError);
 }
 
-// The held-out robot of issue 11: a check sample found points farther from the samples than the
-// old estimated radius. The proven radius is never exceeded, and is tight.
+// A held-out robot the sampler was not tuned on: a dense check sample finds points farther from
+// the samples than an estimated radius would allow. The proven radius is never exceeded, and is tight.
 TEST(BoundCoveringRadius, HoldsOnTheHeldOutRobotsLinksAgainstADenseCheck) {
   CG_SKIP_WITHOUT_TESTDATA();
   for (const char* name : {"forearm", "wrist1", "shoulder"}) {

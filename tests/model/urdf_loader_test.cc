@@ -145,7 +145,7 @@ TEST(LoadUrdf, ErrorsNameTheFileAndWhatIsWrong) {
   EXPECT_THAT(LoadErrorMessage(floating), AllOf(HasSubstr("floating.urdf"), HasSubstr("free"), HasSubstr("not supported")));
 }
 
-// A mimic joint is never silently treated as independent (issue 16): refused, and a mimic of an
+// A mimic joint is never silently treated as independent: refused, and a mimic of an
 // unknown joint says which name is unknown. Both name the joint's line.
 TEST(LoadUrdf, MimicJointsAreRefusedNamingTheJoint) {
   const std::string dir = test::TempDir("urdf_mimic");

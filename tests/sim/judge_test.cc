@@ -2,6 +2,8 @@
 
 #include "craneguard/sim/judge.h"
 
+#include <map>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -122,6 +124,56 @@ TEST(Judge, SkippingPairsByTheirMotionBoundChangesNoResult) {
   EXPECT_EQ(judge.stats().steps_in_contact, contact_steps);
   EXPECT_GT(contact_steps, 0) << "the motion should reach the box";
   EXPECT_LT(contact_steps, 300) << "and leave it";
+}
+
+// d_safe measured: along the same sweep past the box, every step below d_safe and every pair's
+// steps, time and deepest value below it equal what a fresh judge (which computes every pair)
+// finds step by step, although the running judge skips pairs by their motion bounds.
+TEST(Judge, BelowDSafeIsCountedPerPairExactlyAsAFullEvaluationFindsIt) {
+  Crane c;
+  const Eigen::Vector3d centre = c.LinkCentre("grabber") + Eigen::Vector3d(0.0, 0.9, 0.0);
+  const Scene scene = BoxScene(centre, {0.8, 0.8, 3.0});
+  const double d_safe = 0.08, dt = 0.001;
+  Judge judge(c.model, scene, CollisionRules{});
+  judge.MeasureBelow(d_safe);
+  std::map<std::string, std::pair<int, double>> expected;  // pair → steps, deepest
+  int steps_below = 0, steps = 0;
+  for (int k = 0; k <= 300; k += 3, ++steps) {
+    Eigen::VectorXd q = c.q;
+    q[0] = 0.6 * std::sin(k * 0.02);
+    q[3] = 0.3 + 0.2 * std::sin(k * 0.046);
+    q[4] = 0.2 * std::sin(k * 0.1);
+    Judge fresh(c.model, scene, CollisionRules{});
+    fresh.MeasureBelow(d_safe);
+    fresh.Evaluate(q, k * dt);
+    judge.Evaluate(q, k * dt);
+    steps_below += fresh.stats().steps_below_d_safe;
+    for (const auto& b : fresh.stats().below_d_safe) {
+      auto [it, added] = expected.try_emplace(b.pair, 0, b.min_clearance);
+      ++it->second.first;
+      it->second.second = std::min(it->second.second, b.min_clearance);
+    }
+  }
+  ASSERT_GT(steps_below, 0) << "the motion should come within d_safe of the box";
+  ASSERT_TRUE(expected.count("grabber/box")) << "the grabber should come within d_safe of the box";
+  ASSERT_LT(expected["grabber/box"].first, steps) << "and leave it";
+  const JudgeStats& s = judge.stats();
+  EXPECT_EQ(s.d_safe, d_safe);
+  EXPECT_EQ(s.steps_below_d_safe, steps_below);
+  EXPECT_TRUE(s.BelowDSafe());
+  ASSERT_EQ(s.below_d_safe.size(), expected.size());
+  for (const auto& b : s.below_d_safe) {
+    ASSERT_TRUE(expected.count(b.pair)) << b.pair;
+    EXPECT_EQ(b.steps, expected[b.pair].first) << b.pair;
+    EXPECT_EQ(b.min_clearance, expected[b.pair].second) << b.pair;
+    EXPECT_LE(b.time_s, b.steps * 3 * dt + 1e-12) << b.pair;
+    EXPECT_GE(b.time_s, (b.steps - 1) * 3 * dt - 1e-12) << b.pair << ": each step below counts its duration";
+  }
+  // A box far away is never listed (the links' designed contacts are, without collision rules).
+  Judge far(c.model, BoxScene(Eigen::Vector3d(20, 20, 1), {1, 1, 1}), CollisionRules{});
+  far.MeasureBelow(d_safe);
+  far.Evaluate(c.q, 0.0);
+  for (const auto& b : far.stats().below_d_safe) EXPECT_THAT(b.pair, ::testing::Not(::testing::HasSubstr("/box")));
 }
 
 }  // namespace

@@ -81,6 +81,7 @@ TEST(LivePerception, OneScanMissesTheBeamAboveItsTopLineAndTheLiveMapDoesNot) {
   const RunResult seen = RunScenario(s, options);
   EXPECT_FALSE(seen.collided);
   EXPECT_GE(seen.judge_min_clearance, s.controller.d_safe);
+  EXPECT_FALSE(seen.judge.BelowDSafe());
   EXPECT_GT(seen.perception.counts.occupied, 0u);
   EXPECT_GT(seen.perception.self_filtered, 0u) << "the lidars see the crane itself";
   if (!seen.goals.empty() && !seen.goals[0].reached) EXPECT_EQ(seen.reason, FailureReason::kGoalUnreachable) << seen.failure;
@@ -90,6 +91,7 @@ TEST(LivePerception, OneScanMissesTheBeamAboveItsTopLineAndTheLiveMapDoesNot) {
   const RunResult mast_only = RunScenario(mast, options);
   EXPECT_FALSE(mast_only.collided);
   EXPECT_GE(mast_only.judge_min_clearance, s.controller.d_safe);
+  EXPECT_FALSE(mast_only.judge.BelowDSafe());
 }
 
 #ifndef CRANEGUARD_SANITIZED
@@ -103,6 +105,7 @@ TEST(LivePerception, TheCraneWithItsOwnLidarsReachesThePapersGoalsThroughObserve
   EXPECT_TRUE(run.goals[1].reached);
   EXPECT_FALSE(run.collided);
   EXPECT_GE(run.judge_min_clearance, s.controller.d_safe);
+  EXPECT_FALSE(run.judge.BelowDSafe());
   EXPECT_GT(run.perception.merges, 100) << "the map is merged while the crane runs";
 }
 #endif

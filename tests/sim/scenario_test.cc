@@ -37,6 +37,7 @@ TEST(PaperScenario, ReachesBothGoalsWithoutTouchingTheObstacle) {
   EXPECT_TRUE(run.goals[0].reached);
   EXPECT_TRUE(run.goals[1].reached);
   EXPECT_FALSE(run.collided);
+  EXPECT_FALSE(run.judge.BelowDSafe()) << run.judge.time_below_d_safe << " s below d_safe";
   EXPECT_GT(run.judge_min_clearance, 0.0);
   ExpectWithinTheAccelerationLimit(run, "paper");
   // Guidance plans round the box at each goal's start (the straight way passes within 0.25 m of
@@ -48,6 +49,37 @@ TEST(PaperScenario, ReachesBothGoalsWithoutTouchingTheObstacle) {
     EXPECT_EQ(run.goals[static_cast<std::size_t>(g)].smoothness.approach_retreat_cycles, 0) << "goal " << g;
     EXPECT_LT(run.goals[static_cast<std::size_t>(g)].smoothness.path_ratio, 1.25) << "goal " << g;
   }
+}
+
+// A start is checked as a goal is: from heights above the box that put the grabber inside it,
+// against it, and clear of it, every start the run accepts has a true clearance of at least
+// d_safe at its first step (the judge), and the others are refused naming the start, the link and
+// d_safe, before anything moves.
+TEST(PaperScenario, AStartWithinDSafeIsRefusedAndEveryAcceptedStartKeepsIt) {
+  Scenario s = Scenario::Load(PaperScenario());
+  RunOptions options;
+  options.record = false;
+  options.guidance = false;
+  int refused = 0, accepted = 0;
+  for (double z : {1.55, 1.75, 1.95, 2.1, 2.3, 2.6, 2.75, 2.9, 3.1}) {
+    s.start_tcp = Eigen::Vector3d(3.3, 0.0, z);
+    s.goals = {s.goals[0]};
+    s.goals[0].p_WG = s.start_tcp;  // reached at once: only the start is judged
+    try {
+      const RunResult run = RunScenario(s, options);
+      ++accepted;
+      EXPECT_FALSE(run.judge.BelowDSafe()) << "start at z " << z << ": " << run.judge.min_clearance << " m from "
+                                           << run.judge.min_clearance_pair;
+      EXPECT_GE(run.judge.min_clearance, s.controller.d_safe) << "start at z " << z;
+    } catch (const LoadError& e) {
+      ++refused;
+      EXPECT_THAT(e.what(), ::testing::AllOf(::testing::HasSubstr("scenario.start"), ::testing::HasSubstr("d_safe"),
+                                             ::testing::HasSubstr("certified")))
+          << "z " << z;
+    }
+  }
+  EXPECT_GE(refused, 3) << "the grabber inside or against the box";
+  EXPECT_GE(accepted, 2) << "the grabber clear above the box";
 }
 
 TEST(PaperScenario, WithoutGuidanceTheFieldSnakesAlongTheBoxsFace) {
@@ -74,7 +106,7 @@ TEST(PaperScenario, WithoutAvoidanceTheStraightRunCollides) {
   EXPECT_LT(run.judge_min_clearance, 0.0) << "the strict judge reports the penetration depth as a negative clearance";
 }
 
-// Issue 10's scenes: a pole beside the box, and a third goal past its far corner whose way back
+// Scenes beyond the tuned one: a pole beside the box, and a third goal past its far corner whose way back
 // passes the faces the scanner never saw. The strict judge (every step, signed, link–link) finds
 // no contact; a goal that is missed is missed for a true reason.
 void ExpectSafeAndHonest(const std::string& file) {
@@ -85,6 +117,8 @@ void ExpectSafeAndHonest(const std::string& file) {
   EXPECT_FALSE(run.collided) << file << ": " << run.judge.deepest_penetration << " m deep, " << run.judge.deepest_penetration_pair
                              << " at " << run.judge.deepest_penetration_time << " s";
   EXPECT_GT(run.judge.min_clearance, 0.0);
+  EXPECT_FALSE(run.judge.BelowDSafe()) << file << ": " << run.judge.time_below_d_safe << " s below d_safe, "
+                                       << run.judge.min_clearance << " m at the deepest";
   EXPECT_GT(run.judge.steps, run.cycles * 5) << "the judge must see every simulation step";
   EXPECT_GT(run.environment.unknown.shadow_cells, 0u) << "unknown space is on by default";
   bool all = run.goals.size() == s.goals.size();
@@ -134,8 +168,8 @@ TEST(MappedVolume, AGoalAtTheBoundaryIsUnreachableAndSaysWhy) {
 }
 
 #ifndef CRANEGUARD_SANITIZED
-TEST(IssueTenScenes, PoleBesideTheBox) { ExpectSafeAndHonest("scenarios/pole.yaml"); }
-TEST(IssueTenScenes, ThirdGoalPastTheFarCorner) { ExpectSafeAndHonest("scenarios/three_goals.yaml"); }
+TEST(ScenesBeyondTheTunedOne, PoleBesideTheBox) { ExpectSafeAndHonest("scenarios/pole.yaml"); }
+TEST(ScenesBeyondTheTunedOne, ThirdGoalPastTheFarCorner) { ExpectSafeAndHonest("scenarios/three_goals.yaml"); }
 #endif
 
 // The second crane (a PATU 655-like forestry crane with its own link names, sizes, limits and
@@ -149,6 +183,7 @@ TEST(SecondCrane, Patu655ReachesBothGoalsAroundTheLogStackWithoutTouchingIt) {
   EXPECT_TRUE(run.goals[0].reached) << run.failure;
   EXPECT_TRUE(run.goals[1].reached) << run.failure;
   EXPECT_FALSE(run.collided);
+  EXPECT_FALSE(run.judge.BelowDSafe()) << run.judge.time_below_d_safe << " s below d_safe";
   EXPECT_GT(run.judge_min_clearance, 0.0);
   ExpectWithinTheAccelerationLimit(run, "patu655");
 }

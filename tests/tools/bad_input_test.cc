@@ -1,4 +1,4 @@
-// A corpus of bad inputs through every command that reads or writes (issue 16): each must end
+// A corpus of bad inputs through every command that reads or writes: each must end
 // with exactly one line `craneguard: error: ...` naming the file, key or option, exit status 1,
 // no crash, no hang (a 120 s limit, far above any of these on a loaded machine under ASan), and
 // no output file damaged or left half-written.

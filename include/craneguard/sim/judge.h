@@ -30,12 +30,30 @@ struct JudgeStats {
   int steps_in_contact = 0;  ///< steps with a clearance ≤ 0
   double peak_tcp_acceleration = 0;  ///< m/s², of the simulated crane
   double peak_swing = 0;             ///< rad, the grabber's tilt from plumb
+
+  /// The safety filter's promise, measured: true clearance below d_safe (m) is a breach.
+  double d_safe = 0;
+  int steps_below_d_safe = 0;        ///< simulation steps with some pair's clearance < d_safe
+  double time_below_d_safe = 0;      ///< s, those steps' total duration
+  int cycles_below_d_safe = 0;       ///< control cycles with a step below d_safe (the run loop counts them)
+  struct PairBreach {
+    std::string pair;
+    int steps = 0;
+    double time_s = 0;
+    double min_clearance = 0;        ///< m, its deepest value below d_safe (signed)
+    double min_clearance_time = 0;   ///< s
+  };
+  std::vector<PairBreach> below_d_safe;  ///< every pair that went below d_safe, in the judge's pair order
+  bool BelowDSafe() const { return steps_below_d_safe > 0; }
 };
 
 class Judge : public SimStepObserver {
  public:
   /// Exact clearances below `exact_within` (m); farther pairs are bounded below by their boxes.
   Judge(const RobotModel& model, const Scene& scene, const CollisionRules& rules, double exact_within = 0.3);
+  /// Measures every pair against d_safe from now on (m, in [0, exact_within)): the steps, time
+  /// and depth below it, per pair (JudgeStats::below_d_safe).
+  void MeasureBelow(double d_safe);
   ~Judge() override;
 
   /// Judges the crane at q (all joints) at time t; returns the smallest signed clearance.
@@ -75,6 +93,7 @@ class Judge : public SimStepObserver {
     // The last clearance computed and the poses it was computed at: a lower bound of the
     // clearance now, less how far either body has moved since (MovedSince).
     double last = -std::numeric_limits<double>::infinity();
+    int breach = -1;  // index in JudgeStats::below_d_safe, once it went below d_safe
     Eigen::Isometry3d X_WA_last = Eigen::Isometry3d::Identity(), X_WB_last = Eigen::Isometry3d::Identity();
   };
   // How far any point of a body of this radius can have moved from pose X0 to pose X1, m.
@@ -92,6 +111,7 @@ class Judge : public SimStepObserver {
   double exact_within_;
   JudgeStats stats_;
   double cycle_min_ = std::numeric_limits<double>::infinity();
+  double last_t_ = std::numeric_limits<double>::quiet_NaN();  // the previous step's time (its duration)
   int swing_joint_ = -1;  // the first passive joint, and the model link under it
 };
 
