@@ -33,9 +33,11 @@ bool ParseDouble(const std::string& word, double* v) {
   return end == word.c_str() + word.size() && !word.empty() && errno != ERANGE;
 }
 
-std::ifstream OpenText(const std::string& path) {
-  if (!internal::PathExists(path)) throw LoadError(path, "no such file");
-  if (internal::IsFolder(path)) throw LoadError(path, "is a directory, expected a scan file");
+// Through the input gate every reader uses: a regular file (a FIFO or /dev/zero would never end),
+// within the size a cloud file may have, recorded as an input so no output of this command may
+// replace it.
+std::ifstream OpenText(const std::string& path, const char* kind) {
+  internal::CheckInputFile(path, kMaxCloudFileBytes, kind);
   std::ifstream in(path);
   if (!in) throw LoadError(path, "cannot open for reading");
   return in;
@@ -79,7 +81,7 @@ struct Collector {
 const Eigen::Matrix3d kW_From3dtk = (Eigen::Matrix3d() << 0, 0, 1, -1, 0, 0, 0, 1, 0).finished();
 
 Eigen::Affine3d Read3dtkPose(const std::string& pose_path) {
-  std::ifstream in = OpenText(pose_path);
+  std::ifstream in = OpenText(pose_path, "a 3DTK pose file (.pose)");
   double v[6];
   int got = 0, line_no = 0;
   for (std::string line; got < 6 && std::getline(in, line);) {
@@ -108,7 +110,7 @@ Eigen::Affine3d Read3dtkPose(const std::string& pose_path) {
 
 PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport* report) {
   CheckUnit(path, unit_m);
-  std::ifstream in = OpenText(path);
+  std::ifstream in = OpenText(path, "a 3DTK scan (.3d)");
   const std::string pose_path = std::filesystem::path(path).replace_extension(".pose").string();
   const bool has_pose = internal::PathExists(pose_path);
   const Eigen::Affine3d X_global_scan = has_pose ? Read3dtkPose(pose_path) : Eigen::Affine3d::Identity();
@@ -135,7 +137,7 @@ PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport*
 
 PointCloud ReadOctoMapScanGraph(const std::string& path, double unit_m, CloudReadReport* report) {
   CheckUnit(path, unit_m);
-  std::ifstream in = OpenText(path);
+  std::ifstream in = OpenText(path, "an OctoMap scan graph (.dat)");
   Collector points;
   int line_no = 0, nodes = 0;
   bool have_node = false;

@@ -7,6 +7,7 @@
 #include <regex>
 #include <sstream>
 
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 
 namespace fs = std::filesystem;
@@ -17,6 +18,8 @@ namespace {
 constexpr int kScanDepth = 4;
 
 std::string PackageNameIn(const fs::path& package_xml) {
+  // A package.xml is a few kilobytes; a FIFO or device of that name would block the search.
+  internal::CheckInputFile(package_xml.string(), std::uintmax_t{1} << 20, "a ROS package manifest (package.xml)");
   std::ifstream in(package_xml);
   std::stringstream ss;
   ss << in.rdbuf();

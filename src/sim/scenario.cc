@@ -155,7 +155,7 @@ void CheckStartInsideMappedVolume(const Scenario& scenario, const Scene& scene, 
 // it knows — an obstacle, unobserved space, the mapped volume's wall or its own links — is
 // refused, naming the link, what it is near and where, before anything moves. The filter's
 // promise (never below d_safe) cannot be kept from such a start.
-void CheckStartClear(const Scenario& scenario, const Eigen::VectorXd& q0, CollisionWorld* world) {
+void CheckStartClear(const Scenario& scenario, const Eigen::VectorXd& q0, const EnvironmentModel& environment, CollisionWorld* world) {
   if (world->Update(q0) == WorldStatus::kBadJointVector) return;  // the run reports it itself
   const double d_safe = scenario.controller.d_safe;
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
@@ -165,9 +165,13 @@ void CheckStartClear(const Scenario& scenario, const Eigen::VectorXd& q0, Collis
     const RobotModel& model = world->model();
     std::ostringstream s;
     s << std::setprecision(3) << "link '" << model.link(p.link_a).name << "' starts " << FilterClearance(r) << " m (certified) from ";
+    // Unknown (shadow or unobserved) points follow the scanned or occupied ones in the cloud.
+    const std::size_t seen = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
     if (p.link_b >= 0) s << "link '" << model.link(p.link_b).name << "'";
     else if (r.clearance_terms & kTermMappedBoundary) s << "the mapped volume's boundary";
-    else s << "the environment";
+    else if (r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= seen)
+      s << (scenario.perception.enabled ? "space no scanner has observed" : "unknown space (a shadow cell)");
+    else s << "a scanned obstacle";
     s << " at " << Xyz(r.p_WCb) << ", less than controller.d_safe " << d_safe
       << " m: the safety filter cannot keep d_safe from there (start the crane in clear space: scenario.start)";
     throw LoadError(scenario.name + ": scenario.start", s.str());
@@ -302,7 +306,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
 
   if (world) {
     CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
-    CheckStartClear(scenario, q0, world.get());
+    CheckStartClear(scenario, q0, run.environment, world.get());
   }
   CraneSim sim(model, q0, scenario.actuators);
   ApfController controller(model, scenario.controller, scenario.actuators);

@@ -280,6 +280,9 @@ void Run(const BenchArgs& args) {
   std::vector<Eigen::VectorXd> path;
   const std::size_t stride = std::max<std::size_t>(1, reference.log.size() / static_cast<std::size_t>(args.cycles));
   for (std::size_t i = 0; i < reference.log.size(); i += stride) path.push_back(reference.log[i].q);
+  if (path.empty())
+    throw LoadError(args.scenario, "its closed-loop run has no control cycle to bench along" +
+                                       (reference.failure.empty() ? std::string() : " (" + reference.failure + ")"));
   const RobotModel model = LoadUrdf(scenario.model);
 
   nlohmann::json results = nlohmann::json::array();

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "sweep_records.h"
@@ -25,6 +26,8 @@ struct MergeArgs {
 };
 
 nlohmann::json ReadDocument(const std::string& path) {
+  // The input gate: a regular file of a sane size, recorded so --records or --csv cannot replace it.
+  internal::CheckInputFile(path, std::uintmax_t{1} << 30, "a sweep records file (.json)");
   std::ifstream in(path);
   if (!in) throw LoadError(path, "cannot open");
   nlohmann::json j;

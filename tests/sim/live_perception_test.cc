@@ -3,6 +3,7 @@
 
 #include "craneguard/sim/live_perception.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
@@ -75,23 +76,31 @@ TEST(LivePerception, OneScanMissesTheBeamAboveItsTopLineAndTheLiveMapDoesNot) {
   // The one-scan map of today leaves the beam's cells free: the booms run into it.
   const RunResult blind = RunScenario(LoadAt("scenarios/beam_mast_only.yaml"), options);
   EXPECT_TRUE(blind.collided) << "the hazard this scene shows: " << blind.judge_min_clearance;
-  // With the lidars and the live map: no contact, never within d_safe; the goal under the beam
-  // is refused because the crane there would be within d_safe of what the lidars saw.
+  // With the live map, with the lidars and with the mast scanner alone: never a contact, never
+  // within d_safe. Here the jib starts 0.13 m under the beam and the space under the load is shaded
+  // from every scanner, so the start itself is within d_safe (certified) of what the crane knows
+  // or cannot see: such a run is refused before anything moves, naming the start; a run that goes
+  // ahead stops or refuses where it cannot see.
   const Scenario s = LoadAt("scenarios/beam_lidar.yaml");
-  const RunResult seen = RunScenario(s, options);
-  EXPECT_FALSE(seen.collided);
-  EXPECT_GE(seen.judge_min_clearance, s.controller.d_safe);
-  EXPECT_FALSE(seen.judge.BelowDSafe());
-  EXPECT_GT(seen.perception.counts.occupied, 0u);
-  EXPECT_GT(seen.perception.self_filtered, 0u) << "the lidars see the crane itself";
-  if (!seen.goals.empty() && !seen.goals[0].reached) EXPECT_EQ(seen.reason, FailureReason::kGoalUnreachable) << seen.failure;
-  // The mast scanner alone with the live map: where it cannot see, the crane stops or refuses.
   Scenario mast = s;
   mast.perception.scanners.clear();
-  const RunResult mast_only = RunScenario(mast, options);
-  EXPECT_FALSE(mast_only.collided);
-  EXPECT_GE(mast_only.judge_min_clearance, s.controller.d_safe);
-  EXPECT_FALSE(mast_only.judge.BelowDSafe());
+  int refused_at_start = 0;
+  const Scenario* const scenarios[] = {&s, &mast};
+  for (const Scenario* live : scenarios) {
+    try {
+      const RunResult seen = RunScenario(*live, options);
+      EXPECT_FALSE(seen.collided);
+      EXPECT_GE(seen.judge_min_clearance, s.controller.d_safe);
+      EXPECT_FALSE(seen.judge.BelowDSafe());
+      if (!seen.goals.empty() && !seen.goals[0].reached) EXPECT_EQ(seen.reason, FailureReason::kGoalUnreachable) << seen.failure;
+    } catch (const LoadError& e) {
+      ++refused_at_start;
+      EXPECT_THAT(e.what(), ::testing::AllOf(::testing::HasSubstr("scenario.start"), ::testing::HasSubstr("d_safe"),
+                                             ::testing::HasSubstr("certified")));
+    }
+  }
+  EXPECT_GE(refused_at_start, 1) << "the jib starts within the certified d_safe of the beam the lidars see";
+
 }
 
 #ifndef CRANEGUARD_SANITIZED
@@ -107,6 +116,8 @@ TEST(LivePerception, TheCraneWithItsOwnLidarsReachesThePapersGoalsThroughObserve
   EXPECT_GE(run.judge_min_clearance, s.controller.d_safe);
   EXPECT_FALSE(run.judge.BelowDSafe());
   EXPECT_GT(run.perception.merges, 100) << "the map is merged while the crane runs";
+  EXPECT_GT(run.perception.counts.occupied, 0u);
+  EXPECT_GT(run.perception.self_filtered, 0u) << "the lidars see the crane itself";
 }
 #endif
 

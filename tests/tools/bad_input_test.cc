@@ -77,6 +77,13 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/empty.ply", "");
   Write(d + "/garbage.xyz", "1 2 3\n\x01\x02\x03 4 5\n");
   mkfifo((d + "/fifo.ply").c_str(), 0600);
+  // Every reader through the same gate: the scan formats with a pose beside them, the sweep records.
+  mkfifo((d + "/fifo.3d").c_str(), 0600);
+  mkfifo((d + "/fifo.dat").c_str(), 0600);
+  mkfifo((d + "/fifo.json").c_str(), 0600);
+  Write(d + "/posefifo.3d", "1 2 3\n");
+  mkfifo((d + "/posefifo.pose").c_str(), 0600);
+  std::filesystem::create_symlink("/dev/zero", d + "/zero.3d");
   std::filesystem::create_directories(d + "/folder.ply");
   // Models.
   Write(d + "/mimic.urdf", "<robot name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'><parent link='a'/>"
@@ -92,6 +99,7 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/step.yaml", Scenario("step: 0.001", "step: 1e-300"));
   Write(d + "/pairs.yaml", Scenario("allowed: [[rotator, extension]]", "allowed: [[{a: 1}, extension]]"));
   Write(d + "/malformed.yaml", "scenario: [unclosed\n");
+  Write(d + "/refused.yaml", Scenario("- {tcp: [4.4, -0.4, 1.6], time_limit: 60}", "- {tcp: [3.3, 0.0, 1.0], time_limit: 60}"));
   std::string scene = Read(test::SourcePath("models/scenes/paper.yaml"));
   Write(d + "/scene.yaml", scene + "\n");
   const std::string server = "server:\n  scenario: " + test::SourcePath("scenarios/paper.yaml") + "\n  port: ";
@@ -113,6 +121,13 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"scan --input " + d + "/garbage.xyz", "garbage.xyz"},
       {"scan --input " + d + "/fifo.ply", "fifo.ply"},
       {"scan --input " + d + "/folder.ply", "folder.ply"},
+      {"scan --input " + d + "/fifo.3d", "fifo.3d"},
+      {"scan --input " + d + "/fifo.dat", "fifo.dat"},
+      {"scan --input " + d + "/posefifo.3d", "posefifo.pose"},
+      {"scan --input " + d + "/zero.3d", "zero.3d"},
+      {"merge-sweep " + d + "/fifo.json", "fifo.json"},
+      // A scenario whose run has no cycle (its first goal is refused at once) has no path to bench.
+      {"bench --modes cycle --scenario " + d + "/refused.yaml", "refused.yaml"},
       {"query " + d + "/wrap.pcd " + d + "/loop.ply", "wrap.pcd"},
       {"send-scan 127.0.0.1:9 " + d + "/wrap.pcd --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"), "wrap.pcd"},
       {"model-info " + d + "/mimic.urdf", "ghost"},
@@ -154,6 +169,17 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/scan.ply", "is an input");
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/other_name.ply", "is an input");
   EXPECT_EQ(Read(d + "/scan.ply"), ply);
+  // The same for the scan formats read line by line (and a pose beside a scan is an input too).
+  const std::string scan3d = "0 0 1\n1 0 1\n0 1 1\n";
+  Write(d + "/scan.3d", scan3d);
+  Write(d + "/scan.pose", "0 0 0\n0 0 0\n");
+  Write(d + "/graph.dat", "NODE 0 0 0 0 0 0\n0 0 1\n1 0 1\n0 1 1\n");
+  const std::string dat = Read(d + "/graph.dat");
+  ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.3d", "is an input");
+  ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.pose", "is an input");
+  ExpectOneErrorLine("scan --input " + d + "/graph.dat -o " + d + "/graph.dat", "is an input");
+  EXPECT_EQ(Read(d + "/scan.3d"), scan3d);
+  EXPECT_EQ(Read(d + "/graph.dat"), dat);
   // sample X -o X: the URDF is refused as an output (a single .ply output is required for one cloud).
   std::filesystem::copy_file(test::SourcePath("models/hiab_xs033/meshes/grabber.stl"), d + "/grabber.stl");
   const std::string stl = Read(d + "/grabber.stl");
