@@ -276,7 +276,8 @@
   let chartBackground = null;
   const chartPad = { l: 48, r: 12, t: 8, b: 18 };
   const tEnd = frames ? time[frames - 1] : 1;
-  let yMax = 0.05;
+  const dSafe = data.d_safe || 0;
+  let yMax = Math.max(0.05, 1.5 * dSafe);
   for (let i = 0; i < frames; ++i) {
     if (!isNaN(judgeMin[i])) yMax = Math.max(yMax, Math.min(judgeMin[i], 2));
     if (!isNaN(backendMin[i])) yMax = Math.max(yMax, backendMin[i]);
@@ -309,6 +310,14 @@
     };
     series(backendMin, '#e0a82c', [4, 3]);
     series(judgeMin, '#6fd6ff', []);
+    if (dSafe > 0) {
+      // The filter's promise: the judge's clearance must stay above this line.
+      g.strokeStyle = '#ff5d5d'; g.setLineDash([2, 3]); g.beginPath();
+      g.moveTo(chartPad.l, yOf(dSafe)); g.lineTo(chart.width - chartPad.r, yOf(dSafe)); g.stroke(); g.setLineDash([]);
+      g.fillStyle = '#ff5d5d';
+      g.fillText('d_safe ' + dSafe.toFixed(3) + ' m' + (data.below_d_safe_s > 0 ? ': below for ' + data.below_d_safe_s.toFixed(2) + ' s' : ''),
+                 chart.width - chartPad.r - 190, yOf(dSafe) - 3);
+    }
     g.fillStyle = '#6fd6ff'; g.fillText('judge clearance (true meshes)', chartPad.l + 6, chartPad.t + 10);
     g.fillStyle = '#e0a82c'; g.fillText('backend minimum (pairs within margin)', chartPad.l + 200, chartPad.t + 10);
     g.fillStyle = '#9aa4b2';
@@ -403,6 +412,7 @@
     time: (i) => time[i],
     mapShown: () => ({ free: mapShown[0], declared: mapShown[1], occupied: mapShown[2], frontier: mapShown[3] }),
     scanners: () => scannerObjects.length,
+    dSafe: dSafe,
     closestFrame: () => {
       let best = 0;
       for (let i = 1; i < frames; ++i) if (judgeMin[i] < judgeMin[best] || isNaN(judgeMin[best])) best = i;

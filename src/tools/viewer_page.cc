@@ -214,6 +214,15 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
   nlohmann::json data;
   data["scenario"] = info.value("scenario", "");
   data["backend"] = info.value("backend", "");
+  // Absent in older run folders: no d_safe line.
+  const auto number_or_zero = [&](const char* key, double max) {
+    const double v = info.contains(key) && info[key].is_number() ? info[key].get<double>() : 0.0;
+    if (!(std::isfinite(v) && v >= 0 && v <= max))
+      throw LoadError(info_path + ": " + key, "expected a number in [0, " + std::to_string(max) + "]");
+    return v;
+  };
+  data["d_safe"] = number_or_zero("d_safe_m", 10.0);
+  data["below_d_safe_s"] = number_or_zero("below_d_safe_s", 1e9);
 
   // Links with geometry, their meshes in the link frames.
   std::vector<std::string> link_names;

@@ -43,6 +43,8 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
   info["scenario"] = scenario.name;
   info["backend"] = run.backend;
   info["control_period_s"] = scenario.control_period;
+  info["d_safe_m"] = scenario.controller.d_safe;                // the judge's measure of the filter's promise
+  info["below_d_safe_s"] = run.judge.time_below_d_safe;
   info["cycles"] = run.log.size();
   info["links"] = nlohmann::json::array();
   for (int l = 0; l < model.num_links(); ++l) {

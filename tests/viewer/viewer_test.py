@@ -269,6 +269,8 @@ def main():
         check(v["frames"] == expected_frames(cycles, 2000), "frame count %d = %d for %d cycles at most 2000 frames" %
               (v["frames"], expected_frames(cycles, 2000), cycles))
         check(v["pairs"] == len(info["pairs"]), "pairs %d = run.json's %d" % (v["pairs"], len(info["pairs"])))
+        d_safe = wd.js("return window.craneguardViewer.dSafe;")
+        check(abs(d_safe - info["d_safe_m"]) < 1e-9 and d_safe > 0, "the chart's d_safe line at %.3f m = run.json's" % d_safe)
 
         canvas = wd.element("#view canvas")
         png0 = base64.b64decode(wd.call("GET", "/element/%s/screenshot" % canvas))
