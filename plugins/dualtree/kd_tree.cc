@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace craneguard::internal {
@@ -91,7 +92,9 @@ KdTree::KdTree(const Eigen::Matrix3Xf& points, int leaf_size)
 // Fills nodes_[node] for the records in[begin, end) and returns their box; `spare` is scratch of
 // the same size whose [begin, end) this node may overwrite. Children are appended as a pair, so a
 // node needs one child index; the recursion depth is about log2(n / leaf_size) (sampled medians
-// keep it balanced, and a split that would leave a side empty falls back to halving the range).
+// keep it balanced). A split that would leave a side empty puts the points on the median's plane
+// to one side, or else splits the node's exact widest extent at its middle: children never
+// overlap, whatever the layout (only identical points are halved by position).
 // The split axis is the widest of a sample's box, and the node's own box is the union of its
 // children's: one pass over a node's records (the partition) instead of two.
 KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, Record* spare) {
@@ -121,15 +124,33 @@ KdTree::Box KdTree::Build(int32_t node, int32_t begin, int32_t end, Record* in, 
     for (int32_t k = 0; k < m; ++k) keys[k] = axis == 0 ? samples[k].x : axis == 1 ? samples[k].y : samples[k].z;
     std::nth_element(keys, keys + m / 2, keys + m);
     const float split = keys[m / 2];
-    int32_t mid = axis == 0   ? Partition<0>(in, spare, begin, end, split)
-                  : axis == 1 ? Partition<1>(in, spare, begin, end, split)
-                              : Partition<2>(in, spare, begin, end, split);
+    const auto partition = [&](int a, float at) {
+      return a == 0 ? Partition<0>(in, spare, begin, end, at) : a == 1 ? Partition<1>(in, spare, begin, end, at)
+                                                                      : Partition<2>(in, spare, begin, end, at);
+    };
+    int32_t mid = partition(axis, split);
+    if (mid == begin) {
+      // Nothing below the sample median: it is the smallest key, shared by many points (a floor
+      // plane where a wall makes this axis the widest). Those points go left, the rest right.
+      mid = partition(axis, std::nextafter(split, std::numeric_limits<float>::infinity()));
+    }
     if (mid == begin || mid == end) {
-      // Every key on one side of the sample median (many equal keys, or a sample that missed
-      // the spread): halve by position. The boxes may overlap then, which costs speed, never
-      // correctness.
-      std::copy(in + begin, in + end, spare + begin);
-      mid = begin + count / 2;
+      // Every point has that one key (or the sample missed the spread): split the node's own
+      // widest axis at its middle, which leaves its lowest point left and its highest right.
+      const Box exact = BoxOf(in, begin, end);
+      int wide = 0;
+      for (int a = 1; a < 3; ++a)
+        if (exact.hi[a] - exact.lo[a] > exact.hi[wide] - exact.lo[wide]) wide = a;
+      const float middle = 0.5f * (exact.lo[wide] + exact.hi[wide]);
+      if (exact.hi[wide] > exact.lo[wide]) {
+        // Above the lowest key even where the middle rounds down onto it.
+        mid = partition(wide, std::max(middle, std::nextafter(exact.lo[wide], std::numeric_limits<float>::infinity())));
+      }
+      if (mid == begin || mid == end) {
+        // Identical points only: halve by position (their boxes are the same point).
+        std::copy(in + begin, in + end, spare + begin);
+        mid = begin + count / 2;
+      }
     }
     const int32_t left = static_cast<int32_t>(nodes_.size());
     nodes_[static_cast<std::size_t>(node)].left = left;
