@@ -9,7 +9,7 @@ family:
     tcp_height: [1.2, 2.6]
     start_slew_deg: [-180, 180]
     obstacle_angle_deg: [25, 80]
-    working_area: {min: [-6.8, -6.8, -0.04], max: [6.8, 6.8, 5.2]}
+    working_area: {min: [-6.8, -6.8, 0.0], max: [6.8, 6.8, 5.2]}   # the bottom face is the floor's top: the ground where it is
   start: {random: true, clearance: 0.6}
   obstacles:
     - {kind: box, count: [1, 2], size_x: [0.5, 1.8], size_y: [0.5, 1.8], height: [0.5, 2.0], yaw_deg: [-90, 90]}

@@ -10,7 +10,7 @@ family:
     tcp_height: [0.9, 2.2]         # m
     start_slew_deg: [-180, 180]
     obstacle_angle_deg: [25, 90]   # the obstacles' slew angle beyond the start's
-    working_area: {min: [-5.6, -5.6, -0.04], max: [5.6, 5.6, 4.2]}   # every link's reach
+    working_area: {min: [-5.6, -5.6, 0.0], max: [5.6, 5.6, 4.2]}   # every link's reach; its bottom face is the floor's top: the ground where it is, also where no scan saw it
   start: {random: true, clearance: 0.5}
   obstacles:
     - {kind: wall, count: 1, length: [4.0, 6.0], thickness: [0.15, 0.3], height: [1.0, 1.6], gap: [1.2, 1.8]}

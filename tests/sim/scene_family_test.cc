@@ -180,3 +180,24 @@ TEST(ScannerDefects, DropoutsBecomeNoReturnsAndOutliersLieShortOfTheSurface) {
 
 }  // namespace
 }  // namespace craneguard
+
+namespace craneguard {
+namespace {
+
+// The ground is where the floor is: a member whose floor near the column no scan observed kept
+// the grabber d_safe above it only once the mapped volume's bottom face was the floor's top (its
+// guard had been that face 4 cm below the floor, and the grabber came within 0.031 m of it).
+TEST(SceneFamily, TheGrabberKeepsDSafeAboveUnobservedGroundNearTheColumn) {
+  const SceneFamily family = SceneFamily::Load(test::SourcePath("scenarios/families/wall_gap.yaml"));
+  const RobotModel model = LoadUrdf(family.base.model);
+  const FamilyMember m = DrawFamilyMember(family, model, 110);
+  RunOptions options;
+  options.record = false;
+  options.scene = &m.scene;
+  const RunResult run = RunScenario(m.scenario, options);
+  EXPECT_FALSE(run.collided);
+  EXPECT_FALSE(run.judge.BelowDSafe()) << run.judge.min_clearance << " m (" << run.judge.min_clearance_pair << ")";
+}
+
+}  // namespace
+}  // namespace craneguard
