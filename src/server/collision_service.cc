@@ -282,6 +282,14 @@ std::size_t CollisionService::Handle(const uint8_t* data, std::size_t size, uint
     Reject(Reject::kWrongRole, sender, detail);
     return 0;
   }
+  if (h.session == 0) {
+    // The protocol has every sender choose a nonzero session: 0 is what "none heard yet" means in
+    // peer_session, so a request carrying it would make that answer ambiguous.
+    char detail[96];
+    std::snprintf(detail, sizeof detail, "client '%.40s' sent session 0 (a sender's session is nonzero)", who.name.c_str());
+    Reject(Reject::kBadPayload, sender, detail);
+    return 0;
+  }
   ClientState& state = clients_[static_cast<std::size_t>(client)];
   // Not fresh: a client that has not heard from this server run (its start, a server restart),
   // a datagram recorded in an earlier run, or a sequence not above the key's last (a replay, or

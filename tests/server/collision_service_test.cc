@@ -437,6 +437,27 @@ TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
   EXPECT_EQ(restarted.ReplyHeader().type, MessageType::kDistanceReport);
 }
 
+// A request whose own session is 0 (the protocol has every sender choose a nonzero one) is not
+// served, not even challenged: counted and logged as bad_payload.
+TEST(CollisionService, ARequestWhoseSessionIsZeroIsNotServed) {
+  ServerConfig config = PaperConfig();
+  config.monitor.enabled = false;
+  Lines log;
+  CollisionService service(config);
+  service.set_log(&Lines::Sink, &log);
+  Sender zero(&service, CraneKey(config), 0x7f000001ull << 16 | 5001, 0);
+  const double now = SteadySeconds();
+  const std::size_t n = protocol::EncodeTimeRequest(zero.Next(MessageType::kStatusRequest), {1}, zero.out_.data(), zero.out_.size());
+  EXPECT_EQ(zero.Deliver(n, now), 0u);
+  EXPECT_EQ(service.rejected(protocol::Reject::kBadPayload), 1u);
+  EXPECT_EQ(service.rejected(protocol::Reject::kStaleSession), 0u) << "not challenged either";
+  EXPECT_TRUE(log.Contains(service, "sent session 0"));
+  // The same client with a session of its own is served.
+  Sender good(&service, CraneKey(config), 0x7f000001ull << 16 | 5002, 0x4242);
+  ASSERT_GT(good.Joints(AtStart(), now), 0u);
+  EXPECT_EQ(good.ReplyHeader().type, MessageType::kDistanceReport);
+}
+
 TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBackend) {
   BackendRegistry::Global().Register("offset_test", "brute force plus an offset (test double)",
                                      [] { return std::make_unique<OffsetBackend>(); });
