@@ -118,6 +118,13 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
   impl_ = std::make_unique<Impl>(fd, temp);
 }
 
+void CheckOutputsWritable(const std::vector<std::string>& paths) {
+  for (const std::string& path : paths) {
+    if (path.empty()) continue;
+    AtomicOutput probe(path);  // its destructor removes the temporary; the destination is untouched
+  }
+}
+
 AtomicOutput::~AtomicOutput() {
   if (!impl_) return;
   if (impl_->fd >= 0) ::close(impl_->fd);

@@ -14,6 +14,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/environment/environment.h"
 #include "craneguard/environment/scanner_simulation.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/model/surface_sampler.h"
@@ -124,9 +125,11 @@ void Run(const ScanArgs& args) {
     lines = scan.origins_W.size();
     env = BuildEnvironment(scan, options, args.crane.empty() ? nullptr : &crane_points_W, &report);
   }
+  if (!args.octomap.empty() && !env.octree) throw ArgumentError("no OctoMap was built");
+  // Both outputs writable (and neither an input) before the first is written.
+  CheckOutputsWritable({args.output, args.octomap});
   if (!args.output.empty()) WritePly(args.output, env.cloud);
   if (!args.octomap.empty()) {
-    if (!env.octree) throw ArgumentError("no OctoMap was built");
     SaveOctoMap(*env.octree, args.octomap);
   }
   const double seconds = SteadySeconds() - start;

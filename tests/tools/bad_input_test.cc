@@ -189,6 +189,9 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   Write(d + "/keep.ply", "keep me");
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/keep.ply --octomap " + d + "/map.txt", "map.txt");
   EXPECT_EQ(Read(d + "/keep.ply"), "keep me");
+  // An output that cannot be written (its folder does not exist) is found before any is written.
+  ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/keep.ply --octomap " + d + "/no_such_folder/map.bt", "map.bt");
+  EXPECT_EQ(Read(d + "/keep.ply"), "keep me");
   // Devices are never replaced.
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o /dev/full", "/dev/full");
   // A full disk (file size limit: writes fail with EFBIG as they fail with ENOSPC).

@@ -12,6 +12,7 @@
 #include <memory>
 #include <ostream>
 #include <string>
+#include <vector>
 
 namespace craneguard {
 
@@ -40,6 +41,13 @@ class AtomicOutput {
   std::string path_;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Checks that each of a command's outputs could be written now, as AtomicOutput would (not a
+/// folder, a device or an input of this command; a temporary can be created beside it), leaving
+/// nothing behind: a command calls it once its inputs are read and before it writes its first
+/// output, so one bad output path never leaves another output replaced.
+/// @throws LoadError naming the first path that could not be written.
+void CheckOutputsWritable(const std::vector<std::string>& paths);
 
 /// Writes `path` atomically with `write`, which fills the stream (and may throw: then nothing is written).
 void WriteFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& write);
