@@ -96,6 +96,22 @@ std::string Xyz(const Eigen::Vector3d& v) {
   return o.str();
 }
 
+// What an environment pair's nearest point is, in the user's terms: the mapped volume's wall,
+// unknown space (unobserved, or a shadow cell of one scan), or a scanned obstacle. Unknown points
+// follow the scanned (or observed occupied) ones in the environment cloud, `shadow_cells` of them,
+// in a built environment and in the live map's alike.
+struct NearestThing {
+  const char* what;
+  bool unknown;
+};
+NearestThing WhatIsNearest(const Scenario& scenario, const EnvironmentModel& environment, const PairResult& r) {
+  if (r.clearance_terms & kTermMappedBoundary) return {"the mapped volume's boundary", false};
+  const std::size_t seen = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
+  if (r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= seen)
+    return {scenario.perception.enabled ? "space no scanner has observed" : "unknown space (a shadow cell)", true};
+  return {"a scanned obstacle", false};
+}
+
 // The goal cannot be reached when the crane cannot put its TCP there, or when the crane there
 // (grabber hanging plumb) would be closer than d_safe to what it knows of its surroundings
 // (obstacles, unknown space and the mapped volume's boundary alike). Why, or "" when it can.
@@ -113,19 +129,13 @@ std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model
   }
   SetPlumbPassiveAngles(model, &q);
   if (world->Update(q) != WorldStatus::kOk) return "";
-  // Shadow points follow the scanned ones in a built environment (AddUnknownSpace); a merged live
-  // environment does not keep that order, but scenarios use built ones.
-  const std::size_t scanned = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
   for (std::size_t i = 0; i < world->pairs().size(); ++i) {
     const PairResult& r = world->results()[i];
     if (world->pairs()[i].link_b >= 0 || !r.within_margin() || !(FilterClearance(r) < scenario.controller.d_safe)) continue;
-    const bool unknown = !(r.clearance_terms & kTermMappedBoundary) && r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= scanned;
-    const char* what = (r.clearance_terms & kTermMappedBoundary) ? "the mapped volume's boundary"
-                       : unknown ? (scenario.perception.enabled ? "space no scanner has observed" : "unknown space (a shadow cell)")
-                                 : "a scanned obstacle";
-    if (only_unobserved) *only_unobserved = unknown;
+    const NearestThing near = WhatIsNearest(scenario, environment, r);
+    if (only_unobserved) *only_unobserved = near.unknown;
     why << "there, link '" << model.link(world->pairs()[i].link_a).name << "' would be " << FilterClearance(r) << " m (certified) from "
-        << what << " at " << Xyz(r.p_WCb) << ", less than d_safe " << scenario.controller.d_safe << " m";
+        << near.what << " at " << Xyz(r.p_WCb) << ", less than d_safe " << scenario.controller.d_safe << " m";
     return why.str();
   }
   return "";
@@ -165,13 +175,8 @@ void CheckStartClear(const Scenario& scenario, const Eigen::VectorXd& q0, const 
     const RobotModel& model = world->model();
     std::ostringstream s;
     s << std::setprecision(3) << "link '" << model.link(p.link_a).name << "' starts " << FilterClearance(r) << " m (certified) from ";
-    // Unknown (shadow or unobserved) points follow the scanned or occupied ones in the cloud.
-    const std::size_t seen = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
     if (p.link_b >= 0) s << "link '" << model.link(p.link_b).name << "'";
-    else if (r.clearance_terms & kTermMappedBoundary) s << "the mapped volume's boundary";
-    else if (r.index_b >= 0 && static_cast<std::size_t>(r.index_b) >= seen)
-      s << (scenario.perception.enabled ? "space no scanner has observed" : "unknown space (a shadow cell)");
-    else s << "a scanned obstacle";
+    else s << WhatIsNearest(scenario, environment, r).what;
     s << " at " << Xyz(r.p_WCb) << ", less than controller.d_safe " << d_safe
       << " m: the safety filter cannot keep d_safe from there (start the crane in clear space: scenario.start)";
     throw LoadError(scenario.name + ": scenario.start", s.str());
