@@ -22,6 +22,7 @@ add_library(craneguard SHARED
   distance/clearance_bound.cc
   common/yaml_reader.cc
   environment/scene.cc
+  environment/moving_body.cc
   environment/scanner_simulation.cc
   environment/cloud_filters.cc
   environment/occupancy_map.cc

@@ -121,7 +121,7 @@ find_program(CRANEGUARD_CHROMEDRIVER chromedriver)
 if(CRANEGUARD_CHROMIUM AND CRANEGUARD_CHROMEDRIVER AND EXISTS /usr/share/javascript/three/three.min.js)
   add_test(NAME viewer.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.py
     --cli $<TARGET_FILE:craneguard_cli> --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viewer_test
-    --live-scenario scenarios/paper_lidar.yaml)
+    --live-scenario scenarios/paper_person.yaml)
   set_tests_properties(viewer.browser PROPERTIES TIMEOUT 600)
 else()
   message(STATUS "viewer.browser test skipped: chromium, chromium-driver or libjs-three missing (scripts/install-deps)")
@@ -137,6 +137,8 @@ craneguard_test(scene_family_test sim/scene_family_test.cc)
 add_dependencies(scene_family_test craneguard_backend_fcl)
 craneguard_test(unknown_space_test environment/unknown_space_test.cc)
 craneguard_test(observed_space_test environment/observed_space_test.cc)
+craneguard_test(map_forgetting_test environment/map_forgetting_test.cc)
+craneguard_test(moving_body_test environment/moving_body_test.cc)
 # A slice of the hydraulics proof sweep (craneguard hydraulics, README): the hardest corner on
 # the paper scene, compensated and not; any collision fails it. (The pole scene refuses its first
 # goal at once since the working area maps the pole's whole shadow: no motion to judge.)

@@ -160,6 +160,35 @@
     if (carrier) carrier.add(g);
   });
 
+  // The scene's people, vehicles and stacks: a box each, where its path has it at the frame's
+  // time (straight between waypoints, standing at the ends), shown only while present.
+  const movingColors = { person: 0xffb347, vehicle: 0xc792ea, stack: 0xa0a0a0 };
+  const movingGroup = new THREE.Group();
+  scene.add(movingGroup);
+  const movers = (data.moving || []).map((b) => {
+    const mesh = new THREE.Mesh(new THREE.BoxBufferGeometry(b.size[0], b.size[1], b.size[2]),
+                                new THREE.MeshLambertMaterial({ color: movingColors[b.kind] || 0xffb347, transparent: true, opacity: 0.85 }));
+    mesh.name = 'moving ' + b.name;
+    mesh.rotation.z = b.yaw_rad;
+    movingGroup.add(mesh);
+    return { body: b, mesh: mesh };
+  });
+  function placeMovers(t) {
+    movers.forEach(({ body, mesh }) => {
+      const path = body.path;
+      let p = path[0].p;
+      if (t >= path[path.length - 1].t) p = path[path.length - 1].p;
+      else if (t > path[0].t) {
+        let a = 0;
+        while (a + 2 < path.length && path[a + 1].t <= t) ++a;
+        const s = (t - path[a].t) / (path[a + 1].t - path[a].t);
+        p = [0, 1, 2].map((k) => (1 - s) * path[a].p[k] + s * path[a + 1].p[k]);
+      }
+      mesh.position.set(p[0], p[1], p[2] + body.size[2] / 2);
+      mesh.visible = t >= body.appear_s && t < body.disappear_s;
+    });
+  }
+
   // Ground grid in the XY plane.
   const grid = new THREE.GridHelper(20, 20, 0x4a5260, 0x343a44);
   grid.rotation.x = Math.PI / 2;
@@ -240,6 +269,7 @@
     });
     tcpMarker.position.set(tcp[3 * current], tcp[3 * current + 1], tcp[3 * current + 2]);
     showMapAt(time[current]);
+    placeMovers(time[current]);
     traveled.geometry.setDrawRange(0, current + 1);
     const pos = segGeometry.attributes.position.array, col = segGeometry.attributes.color.array;
     const c = new THREE.Color();
@@ -373,7 +403,7 @@
   const scannersLayer = { set visible(v) { scannerObjects.forEach((o) => { o.visible = v; }); } };
   const toggles = { 'show-cloud': envCloud, 'show-occupied': occupied, 'show-unknown': unknown, 'show-segments': segGroup, 'show-path': pathGroup,
                     'show-map-occupied': mapLayers[2], 'show-map-frontier': mapLayers[3], 'show-map-free': mapLayers[0],
-                    'show-map-declared': mapLayers[1], 'show-scanners': scannersLayer };
+                    'show-map-declared': mapLayers[1], 'show-scanners': scannersLayer, 'show-moving': movingGroup };
   for (const id in toggles) {
     const box = document.getElementById(id);
     toggles[id].visible = box.checked;
@@ -382,6 +412,7 @@
   if (!data.voxel_size) ['show-occupied', 'show-unknown'].forEach((id) => { document.getElementById(id).disabled = true; });
   if (!mapCells) ['show-map-occupied', 'show-map-frontier', 'show-map-free', 'show-map-declared'].forEach((id) => { document.getElementById(id).disabled = true; });
   if (!scannerObjects.length) document.getElementById('show-scanners').disabled = true;
+  if (!movers.length) document.getElementById('show-moving').disabled = true;
   controls.addEventListener('change', () => { dirty = true; });
 
   function resize() {
@@ -412,6 +443,8 @@
     time: (i) => time[i],
     mapShown: () => ({ free: mapShown[0], declared: mapShown[1], occupied: mapShown[2], frontier: mapShown[3] }),
     scanners: () => scannerObjects.length,
+    // Each moving body as drawn now: its name, whether it is shown, and its box centre.
+    moving: () => movers.map(({ body, mesh }) => ({ name: body.name, visible: mesh.visible, centre: mesh.position.toArray() })),
     dSafe: dSafe,
     closestFrame: () => {
       let best = 0;

@@ -38,6 +38,7 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
   log_odds_.assign(n, 0.0f);
   flags_.assign(n, 0);
   stamp_.assign(n, 0);
+  last_hit_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
 }
@@ -232,8 +233,9 @@ void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, 
   }
 }
 
-ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, double no_return_range) {
+ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, double no_return_range, double time_s) {
   ObservedSpaceUpdate u;
+  batch_time_s_ = static_cast<float>(time_s);
   if (++batch_ >= (1u << 31)) {  // the stamps would wrap: clear them so no old batch matches
     std::fill(stamp_.begin(), stamp_.end(), 0u);
     batch_ = 1;
@@ -301,7 +303,10 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     if (State(idx) != before) changed.push_back(idx);
     else NoteKind(idx);  // a declared-free cell now observed free: the same state, another kind
   };
-  for (Index idx : batch_hits_) apply(idx, model_.log_odds_hit);
+  for (Index idx : batch_hits_) {
+    apply(idx, model_.log_odds_hit);
+    last_hit_s_[static_cast<std::size_t>(idx)] = batch_time_s_;
+  }
   for (Index idx : batch_misses_) apply(idx, model_.log_odds_miss);
   for (Index idx : changed) {
     if (State(idx) == ObservedState::kOccupied) ListInsert(&occupied_, &occupied_slot_, idx);
@@ -362,6 +367,20 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
   for (Index idx : frontier_) cloud.points.col(c++) = Centre(idx);
   if (occupied_count) *occupied_count = occupied_.size();
   return cloud;
+}
+
+std::vector<float> ObservedSpace::EnvironmentSeenTimes() const {
+  std::vector<float> t;
+  t.reserve(occupied_.size() + frontier_.size());
+  for (Index idx : occupied_) t.push_back(last_hit_s_[static_cast<std::size_t>(idx)]);
+  t.resize(occupied_.size() + frontier_.size(), std::numeric_limits<float>::quiet_NaN());
+  return t;
+}
+
+double ObservedSpace::LastHitAt(const Eigen::Vector3d& p_W) const {
+  Eigen::Vector3i c;
+  if (!CellOf(p_W, &c)) return std::numeric_limits<double>::quiet_NaN();
+  return last_hit_s_[static_cast<std::size_t>(ToIndex(c.x(), c.y(), c.z()))];
 }
 
 std::vector<Eigen::Vector3d> ObservedSpace::DeclaredFreeCentres() const {

@@ -33,11 +33,55 @@ struct RayCaster::Impl {
   unsigned world_geometry = RTC_INVALID_GEOMETRY_ID;
   std::vector<RTCScene> link_scenes;       // null for links without triangles
   std::vector<RTCGeometry> link_instances;  // null for links without triangles
+  std::vector<RTCScene> mover_scenes;       // null for bodies without triangles
+  std::vector<RTCGeometry> mover_instances;
+  std::vector<bool> mover_enabled;
+  unsigned first_mover_id = RTC_INVALID_GEOMETRY_ID;  // instance IDs from here on are moving bodies
 };
 
-RayCaster::RayCaster(const TriangleMesh& world_W, const std::vector<TriangleMesh>& links_L) : impl_(std::make_unique<Impl>()) {
+namespace {
+
+// An instance of `mesh` (its own committed scene) attached to `scene` at the identity; nulls for
+// an empty mesh.
+void AttachInstance(RTCDevice device, RTCScene scene, const TriangleMesh& mesh, std::vector<RTCScene>* scenes,
+                    std::vector<RTCGeometry>* instances, unsigned* first_id) {
+  if (mesh.empty()) {
+    scenes->push_back(nullptr);
+    instances->push_back(nullptr);
+    return;
+  }
+  RTCScene s = rtcNewScene(device);
+  AttachMesh(device, s, mesh);
+  rtcCommitScene(s);
+  RTCGeometry inst = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+  rtcSetGeometryInstancedScene(inst, s);
+  rtcSetGeometryTimeStepCount(inst, 1);
+  const float identity[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+  rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, identity);
+  rtcCommitGeometry(inst);
+  const unsigned id = rtcAttachGeometry(scene, inst);
+  if (first_id && *first_id == RTC_INVALID_GEOMETRY_ID) *first_id = id;
+  scenes->push_back(s);
+  instances->push_back(inst);
+}
+
+void SetTransform(RTCGeometry inst, const Eigen::Isometry3d& X) {
+  const Eigen::Matrix<double, 3, 4> m = X.matrix().topRows<3>();
+  float xfm[12];
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(m(r, c));
+  rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+  rtcCommitGeometry(inst);
+}
+
+}  // namespace
+
+RayCaster::RayCaster(const TriangleMesh& world_W, const std::vector<TriangleMesh>& links_L,
+                     const std::vector<TriangleMesh>& movers_B)
+    : impl_(std::make_unique<Impl>()) {
   bool any = !world_W.empty();
   for (const auto& m : links_L) any = any || !m.empty();
+  for (const auto& m : movers_B) any = any || !m.empty();
   CG_THROW_UNLESS(any, "the scene has no triangles to scan");
   impl_->device = rtcNewDevice("threads=1");
   if (!impl_->device) throw ArgumentError("Embree: cannot create a device");
@@ -46,25 +90,10 @@ RayCaster::RayCaster(const TriangleMesh& world_W, const std::vector<TriangleMesh
     AttachMesh(impl_->device, impl_->scene, world_W);
     impl_->world_geometry = 0;
   }
-  for (const auto& m : links_L) {
-    if (m.empty()) {
-      impl_->link_scenes.push_back(nullptr);
-      impl_->link_instances.push_back(nullptr);
-      continue;
-    }
-    RTCScene s = rtcNewScene(impl_->device);
-    AttachMesh(impl_->device, s, m);
-    rtcCommitScene(s);
-    RTCGeometry inst = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(inst, s);
-    rtcSetGeometryTimeStepCount(inst, 1);
-    const float identity[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
-    rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, identity);
-    rtcCommitGeometry(inst);
-    rtcAttachGeometry(impl_->scene, inst);
-    impl_->link_scenes.push_back(s);
-    impl_->link_instances.push_back(inst);
-  }
+  for (const auto& m : links_L) AttachInstance(impl_->device, impl_->scene, m, &impl_->link_scenes, &impl_->link_instances, nullptr);
+  for (const auto& m : movers_B)
+    AttachInstance(impl_->device, impl_->scene, m, &impl_->mover_scenes, &impl_->mover_instances, &impl_->first_mover_id);
+  impl_->mover_enabled.assign(movers_B.size(), true);
   rtcCommitScene(impl_->scene);
 }
 
@@ -72,6 +101,10 @@ RayCaster::~RayCaster() {
   for (RTCGeometry g : impl_->link_instances)
     if (g) rtcReleaseGeometry(g);
   for (RTCScene s : impl_->link_scenes)
+    if (s) rtcReleaseScene(s);
+  for (RTCGeometry g : impl_->mover_instances)
+    if (g) rtcReleaseGeometry(g);
+  for (RTCScene s : impl_->mover_scenes)
     if (s) rtcReleaseScene(s);
   rtcReleaseScene(impl_->scene);
   rtcReleaseDevice(impl_->device);
@@ -81,13 +114,26 @@ void RayCaster::SetLinkPoses(const std::vector<Eigen::Isometry3d>& X_WL) {
   CG_THROW_UNLESS(X_WL.size() == impl_->link_instances.size(), "one pose per link mesh: got ", X_WL.size(), " for ",
                   impl_->link_instances.size());
   for (std::size_t i = 0; i < X_WL.size(); ++i) {
-    if (!impl_->link_instances[i]) continue;
-    const Eigen::Matrix<double, 3, 4> m = X_WL[i].matrix().topRows<3>();
-    float xfm[12];
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(m(r, c));
-    rtcSetGeometryTransform(impl_->link_instances[i], 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
-    rtcCommitGeometry(impl_->link_instances[i]);
+    if (impl_->link_instances[i]) SetTransform(impl_->link_instances[i], X_WL[i]);
+  }
+  rtcCommitScene(impl_->scene);
+}
+
+void RayCaster::SetMoverPoses(const std::vector<Eigen::Isometry3d>& X_WB, const std::vector<bool>& present) {
+  CG_THROW_UNLESS(X_WB.size() == impl_->mover_instances.size() && present.size() == X_WB.size(), "one pose and presence per moving body: got ",
+                  X_WB.size(), " and ", present.size(), " for ", impl_->mover_instances.size());
+  for (std::size_t i = 0; i < X_WB.size(); ++i) {
+    RTCGeometry inst = impl_->mover_instances[i];
+    if (!inst) continue;
+    if (present[i] != impl_->mover_enabled[i]) {
+      if (present[i]) {
+        rtcEnableGeometry(inst);
+      } else {
+        rtcDisableGeometry(inst);
+      }
+      impl_->mover_enabled[i] = present[i];
+    }
+    if (present[i]) SetTransform(inst, X_WB[i]);
   }
   rtcCommitScene(impl_->scene);
 }
@@ -116,7 +162,7 @@ RayHit RayCaster::Cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir
     return hit;
   }
   hit.range = rh.ray.tfar;
-  hit.on_crane = rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID;
+  hit.on_crane = rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID && rh.hit.instID[0] < impl_->first_mover_id;
   return hit;
 }
 

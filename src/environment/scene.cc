@@ -147,6 +147,51 @@ EnvironmentProcessing ReadProcessing(const YamlReader& r) {
   return p;
 }
 
+MovingBody ReadMoving(const YamlReader& r, int index) {
+  r.CheckKeys({"name", "kind", "size", "yaw_deg", "path", "appear", "disappear"});
+  MovingBody b;
+  b.name = r.String("name", "moving" + std::to_string(index));
+  const std::string kind = r.String("kind");
+  if (kind == "person") {
+    b.kind = MovingKind::kPerson;
+  } else if (kind == "vehicle") {
+    b.kind = MovingKind::kVehicle;
+    b.size = Eigen::Vector3d(4.5, 2.0, 2.5);
+  } else if (kind == "stack") {
+    b.kind = MovingKind::kStack;
+    if (!r.Has("size")) throw LoadError(r.Where("size"), "a stack needs its size [x, y, z] in m");
+  } else {
+    throw LoadError(r.Where("kind"), "unknown kind '" + kind + "' (expected person, vehicle or stack)");
+  }
+  b.size = r.Vector3("size", b.size);
+  if (!(b.size.array() >= 0.05).all() || !(b.size.array() <= 30).all())
+    throw LoadError(r.Where("size"), "every side must be in [0.05, 30] m");
+  b.yaw = Degrees(r, "yaw_deg", 0.0, -360, 360);
+  const YamlReader path = r.Child("path");
+  if (!path.IsSequence() || path.size() == 0 || path.size() > 10000)
+    throw LoadError(path.Where(), "expected a list of 1 to 10000 waypoints {t: s, p: [x, y, z]}");
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const YamlReader w = path[i];
+    w.CheckKeys({"t", "p"});
+    Waypoint p;
+    p.t = w.Double("t", 0.0, 0, 1e6, "s");
+    p.p_W = w.Vector3("p");
+    if (!p.p_W.allFinite() || !(p.p_W.cwiseAbs().maxCoeff() <= 1e4))
+      throw LoadError(w.Where("p"), "must be finite and within 10 km of W's origin");
+    if (!b.path.empty() && !(p.t > b.path.back().t))
+      throw LoadError(w.Where("t"), "waypoint times must increase strictly (the previous is " + std::to_string(b.path.back().t) + " s)");
+    b.path.push_back(p);
+  }
+  if (b.PeakSpeed() > MaxSpeed(b.kind) + 1e-9)
+    throw LoadError(path.Where(), "the path moves at up to " + std::to_string(b.PeakSpeed()) + " m/s; a " + ToString(b.kind) +
+                                      " moves at most " + std::to_string(MaxSpeed(b.kind)) + " m/s (the speed the crane's separation from it is sized for)");
+  if (r.Has("appear")) b.appear_s = r.Double("appear", 0.0, 0, 1e6, "s");
+  if (r.Has("disappear")) b.disappear_s = r.Double("disappear", 0.0, 0, 1e6, "s");
+  if (!(b.disappear_s > b.appear_s)) throw LoadError(r.Where("disappear"), "must be after appear");
+  b.mesh_B = MovingBodyMesh(b.size);
+  return b;
+}
+
 }  // namespace
 
 TriangleMesh Scene::CombinedMesh() const {
@@ -158,7 +203,7 @@ TriangleMesh Scene::CombinedMesh() const {
 Scene LoadScene(const std::string& path) {
   const YamlReader root_file = YamlReader::LoadFile(path);
   const YamlReader root = root_file.Has("scene") ? root_file.Child("scene") : root_file;
-  root.CheckKeys({"name", "objects", "scanner", "processing", "declared_free"});
+  root.CheckKeys({"name", "objects", "scanner", "processing", "declared_free", "moving"});
   Scene scene;
   scene.file = path;
   scene.name = root.String("name", "scene");
@@ -177,6 +222,16 @@ Scene LoadScene(const std::string& path) {
       if (box.empty() || !box.min.allFinite() || !box.max.allFinite())
         throw LoadError(b.Where(), "a declared-free box needs finite corners with min below max on every axis");
       scene.declared_free.push_back(box);
+    }
+  }
+  if (root.Has("moving")) {
+    const auto list = root.Child("moving");
+    if (!list.IsSequence() || list.size() > 64) throw LoadError(list.Where(), "expected a list of at most 64 moving bodies");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      scene.moving.push_back(ReadMoving(list[i], static_cast<int>(i)));
+      for (std::size_t j = 0; j + 1 < scene.moving.size(); ++j)
+        if (scene.moving[j].name == scene.moving.back().name)
+          throw LoadError(list[i].Where("name"), "a second moving body named '" + scene.moving.back().name + "'");
     }
   }
   const Eigen::Vector3d p_WO = scene.scanner.X_WS.translation();

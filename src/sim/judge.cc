@@ -102,6 +102,14 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
   std::vector<int> scene_body;
   for (const SceneObject& o : scene.objects)
     if (!o.mesh_W.empty()) scene_body.push_back(add_body(o.name, -1, o.mesh_W));
+  movers_ = scene.moving;
+  std::vector<int> mover_body;
+  for (std::size_t i = 0; i < movers_.size(); ++i) {
+    const int b = add_body(movers_[i].name, -1, movers_[i].mesh_B);
+    bodies_[static_cast<std::size_t>(b)].mover = static_cast<int>(i);
+    bodies_[static_cast<std::size_t>(b)].person = movers_[i].kind == MovingKind::kPerson;
+    mover_body.push_back(b);
+  }
   auto allowed = [&](int la, int lb) {
     for (const auto& [x, y] : rules.allowed)
       if ((model.link(la).name == x && model.link(lb).name == y) || (model.link(la).name == y && model.link(lb).name == x)) return true;
@@ -113,6 +121,8 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
     p.b = b;
     p.name = bodies_[static_cast<std::size_t>(a)].name + "/" + bodies_[static_cast<std::size_t>(b)].name;
     p.id = fcl_->AddPair(bodies_[static_cast<std::size_t>(a)].object, bodies_[static_cast<std::size_t>(b)].object);
+    p.mover = bodies_[static_cast<std::size_t>(b)].mover;
+    p.person = bodies_[static_cast<std::size_t>(b)].person;
     pairs_.push_back(p);
   };
   for (int l = 0; l < model.num_links(); ++l) {
@@ -121,6 +131,7 @@ Judge::Judge(const RobotModel& model, const Scene& scene, const CollisionRules& 
     // The base stands on the floor by design; every other link against every scene object.
     if (l != model.root_link())
       for (int s : scene_body) add_pair(a, s);
+    for (int m : mover_body) add_pair(a, m);  // nobody may walk into the base either
     for (int m = l + 1; m < model.num_links(); ++m) {
       const int b = link_body[static_cast<std::size_t>(m)];
       if (b < 0 || AreAdjacent(model, l, m) || allowed(l, m)) continue;
@@ -148,8 +159,11 @@ void Judge::EnsureSamples(const Body& b) {
 }
 
 Eigen::Isometry3d Judge::Pose(const Body& b, const KinematicsData& kin) const {
+  if (b.mover >= 0) return movers_[static_cast<std::size_t>(b.mover)].X_WB(now_);
   return b.link < 0 ? Eigen::Isometry3d::Identity() : kin.X_WL[static_cast<std::size_t>(b.link)];
 }
+
+bool Judge::Present(const Pair& p) const { return p.mover < 0 || movers_[static_cast<std::size_t>(p.mover)].PresentAt(now_); }
 
 double Judge::PairClearance(const Pair& pair, const KinematicsData& kin) const {
   const Body& A = bodies_[static_cast<std::size_t>(pair.a)];
@@ -157,7 +171,7 @@ double Judge::PairClearance(const Pair& pair, const KinematicsData& kin) const {
   const Eigen::Isometry3d X_WA = Pose(A, kin), X_WB = Pose(B, kin);
   const Aabb box_A = Transformed(A.box, X_WA), box_B = Transformed(B.box, X_WB);
   const double lower = BoxDistance(box_A, box_B);
-  if (lower > exact_within_) return lower;  // a lower bound; the pair is far from contact
+  if (lower > (pair.person ? std::max(exact_within_, kPersonExactWithin) : exact_within_)) return lower;  // a lower bound; the pair is far from contact
   PairResult r;
   fcl_->ComputeDistance(pair.id, X_WA, X_WB, 1e3, &r);
   if (r.status != DistanceStatus::kWithinMargin) return -std::numeric_limits<double>::infinity();  // the judge failed: count it
@@ -190,6 +204,11 @@ double Judge::MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X
   return (X1.translation() - X0.translation()).norm() + (X1.linear() - X0.linear()).norm() * radius;
 }
 
+void Judge::MeasureSeparation(double separation) {
+  CG_THROW_UNLESS(separation >= 0 && separation < kPersonExactWithin, "separation ", separation, " outside [0, ", kPersonExactWithin, ")");
+  stats_.separation = separation;
+}
+
 void Judge::MeasureBelow(double d_safe) {
   CG_THROW_UNLESS(d_safe >= 0 && d_safe < exact_within_, "d_safe ", d_safe, " outside [0, ", exact_within_, ")");
   stats_.d_safe = d_safe;
@@ -197,6 +216,7 @@ void Judge::MeasureBelow(double d_safe) {
 
 double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   if (ComputeForwardKinematics(*model_, q, &kin_) != KinematicsStatus::kOk) return -std::numeric_limits<double>::infinity();
+  now_ = t;
   // A pair is skipped when its lower bound (its last clearance less how far its bodies moved
   // since) is above a clearance this step already has: then it can be neither this step's
   // smallest (so nor the cycle's or the run's) nor in contact, and every result is the one a full
@@ -204,12 +224,18 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   bound_.resize(pairs_.size());
   std::size_t first = 0;
   for (std::size_t i = 0; i < pairs_.size(); ++i) {
-    const Pair& p = pairs_[i];
+    Pair& p = pairs_[i];
+    if (!Present(p)) {
+      // Not there: nothing to judge, and computed afresh when it comes (not bounded from before).
+      p.last = -std::numeric_limits<double>::infinity();
+      bound_[i] = std::numeric_limits<double>::infinity();
+      continue;
+    }
     const Body& A = bodies_[static_cast<std::size_t>(p.a)];
     const Body& B = bodies_[static_cast<std::size_t>(p.b)];
     double moved = 0;
-    if (A.link >= 0) moved += MovedSince(p.X_WA_last, Pose(A, kin_), A.radius);
-    if (B.link >= 0) moved += MovedSince(p.X_WB_last, Pose(B, kin_), B.radius);
+    if (A.link >= 0 || A.mover >= 0) moved += MovedSince(p.X_WA_last, Pose(A, kin_), A.radius);
+    if (B.link >= 0 || B.mover >= 0) moved += MovedSince(p.X_WB_last, Pose(B, kin_), B.radius);
     bound_[i] = p.last - moved;
     if (bound_[i] < bound_[first]) first = i;
   }
@@ -220,7 +246,8 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
     p.X_WB_last = Pose(bodies_[static_cast<std::size_t>(p.b)], kin_);
     return p.last;
   };
-  const double first_clearance = pairs_.empty() ? 0.0 : compute(first);
+  const bool any_present = !pairs_.empty() && Present(pairs_[first]);
+  const double first_clearance = any_present ? compute(first) : std::numeric_limits<double>::infinity();
   // Reported values below exact_within_ are exact (≥ the bound), above it box bounds (> exact_within_).
   const double threshold = first_clearance + 1e-9;
   const bool may_skip = threshold < exact_within_;
@@ -232,10 +259,18 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   const double dt = std::isfinite(last_t_) && t > last_t_ ? t - last_t_ : 0.0;
   last_t_ = t;
   bool below = false;
+  double nearest_person = std::numeric_limits<double>::infinity();
+  int nearest_person_pair = -1;
   for (std::size_t i = 0; i < pairs_.size(); ++i) {
-    // Skipped only when it can be neither this step's smallest nor below d_safe (its bound says so).
-    if (i != first && may_skip && bound_[i] > threshold && bound_[i] > 0 && bound_[i] >= stats_.d_safe) continue;
+    if (!Present(pairs_[i])) continue;
+    // Skipped only when it can be neither this step's smallest nor below d_safe (its bound says
+    // so); a person's pairs never, since the separation from people is measured too.
+    if (i != first && may_skip && !pairs_[i].person && bound_[i] > threshold && bound_[i] > 0 && bound_[i] >= stats_.d_safe) continue;
     const double c = i == first ? first_clearance : compute(i);
+    if (pairs_[i].person && c < nearest_person) {
+      nearest_person = c;
+      nearest_person_pair = static_cast<int>(i);
+    }
     if (stats_.d_safe > 0 && c < stats_.d_safe) {
       below = true;
       Pair& p = pairs_[i];
@@ -262,6 +297,17 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
   }
   ++stats_.steps;
   if (smallest <= 0) ++stats_.steps_in_contact;
+  if (nearest_person_pair >= 0) {
+    if (nearest_person < stats_.min_person_separation) {
+      stats_.min_person_separation = nearest_person;
+      stats_.min_person_separation_time = t;
+      stats_.min_person_separation_pair = pairs_[static_cast<std::size_t>(nearest_person_pair)].name;
+    }
+    if (nearest_person < stats_.separation) {
+      ++stats_.steps_within_separation;
+      stats_.time_within_separation += dt;
+    }
+  }
   if (below) {
     ++stats_.steps_below_d_safe;
     stats_.time_below_d_safe += dt;

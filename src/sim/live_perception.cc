@@ -116,7 +116,10 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
     mesh_links_.push_back(l);
     meshes.push_back(model.link(l).collision_mesh);
   }
-  caster_ = std::make_unique<RayCaster>(scene.CombinedMesh(), meshes);
+  movers_ = scene.moving;
+  std::vector<TriangleMesh> mover_meshes;
+  for (const MovingBody& b : movers_) mover_meshes.push_back(b.mesh_B);
+  caster_ = std::make_unique<RayCaster>(scene.CombinedMesh(), meshes, mover_meshes);
   for (const LinkCloud* c : link_clouds) {
     if (!c || c->surface.cloud.empty()) continue;
     auto b = std::make_shared<CraneBody>(c->surface.cloud.points);
@@ -146,6 +149,7 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   for (const Aabb& box : scene.declared_free) space_.DeclareFree(box);
   CheckDeclaredFree(scene, "declared_free (scene '" + scene.file + "')");
   PoseLinks(q0);
+  PoseMovers(0.0);
   if (params.start_free > 0) {
     for (const auto& b : bodies_) {
       if (std::find(start_free_links.begin(), start_free_links.end(), b->link) == start_free_links.end()) continue;
@@ -220,6 +224,17 @@ void LivePerception::PoseLinks(const Eigen::VectorXd& q) {
   }
 }
 
+void LivePerception::PoseMovers(double t) {
+  if (movers_.empty()) return;
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<bool> present;
+  for (const MovingBody& b : movers_) {
+    poses.push_back(b.X_WB(t));
+    present.push_back(b.PresentAt(t));
+  }
+  caster_->SetMoverPoses(poses, present);
+}
+
 bool LivePerception::OnCrane(const Eigen::Vector3d& p_W) const {
   for (const auto& b : bodies_) {
     const double reach = b->radius + b->filter_radius;
@@ -275,6 +290,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   // Occluders and the self-filter at the end of the interval (a control cycle: the links move
   // millimetres in it); each column's origin and direction from the mount's pose at its own time.
   PoseLinks(q_b);
+  PoseMovers(t1);
   Scan fired;
   for (std::size_t i = 0; i < lidars_.size(); ++i) {
     const auto link = static_cast<std::size_t>(lidar_link_[i]);
@@ -289,7 +305,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   if (t1 + 1e-9 < next_merge_t_) return false;
   next_merge_t_ += params_.merge_period * std::max(1.0, std::floor((t1 - next_merge_t_) / params_.merge_period + 1));
   const double start = SteadySeconds();
-  const ObservedSpaceUpdate u = space_.Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0);
+  const ObservedSpaceUpdate u = space_.Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0, t1);
   stats_.beams_traced += u.beams;
   stats_.cells_crossed += u.cells_crossed;
   pending_ = Scan{};
@@ -304,6 +320,7 @@ void LivePerception::Rebuild() {
   const uint64_t version = environment_.version;
   EnvironmentModel m;
   m.cloud = space_.EnvironmentCloud(&occupied_points_);
+  m.point_seen_s = space_.EnvironmentSeenTimes();
   if (m.cloud.empty()) throw LoadError("perception", "the live map holds nothing the crane could touch (no free space observed or declared)");
   m.bounds = BoundsInW(m.cloud);
   m.mapped_volume_W = space_.area();

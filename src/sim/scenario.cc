@@ -237,6 +237,12 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   RunResult run;
   const RobotModel model = LoadUrdf(scenario.model);
   const Scene scene = options.scene ? *options.scene : LoadScene(scenario.scene);
+  // Moving bodies are seen only by scanners that keep looking: one scan before the start would
+  // leave a person where they stood, and every place they walk to free.
+  if (!scene.moving.empty() && (!scenario.perception.enabled || scenario.perception.scanners.empty()))
+    throw LoadError(scenario.file + ": perception.scanners",
+                    "the scene '" + scene.file + "' has moving bodies ('" + scene.moving.front().name +
+                        "'): the crane sees them only through a live map fed by scanners on the crane (add a perception: section with scanners)");
 
   // The distances: an in-process world, or a collision server serving the same scenario.
   std::unique_ptr<CollisionWorld> world;
@@ -277,6 +283,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     world->SetMappedVolume(run.environment.mapped_volume_W);
     run.backend = world->backend().name();
   } else {
+    // The server's environment is what its config loads and what clients send it; it does not
+    // run this scenario's scanners, so a live map cannot be kept through it.
+    if (scenario.perception.enabled)
+      throw LoadError(scenario.file + ": perception", "the live map runs in process only; run without --server, or drop the perception section");
     ClientOptions client_options = ParseServerAddress(options.server);
     client_options.timeout = options.server_timeout;
     if (options.server_key.empty()) throw LoadError(options.server, "a collision server needs this client's key file (--server-key)");

@@ -74,6 +74,15 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                                   {"pairs", pairs}};
   }
   j["below_d_safe"] = run.judge.BelowDSafe();
+  if (!run.judge.min_person_separation_pair.empty() || run.judge.separation > 0) {
+    auto or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    j["judge"]["people"] = {{"min_separation_m", or_null(run.judge.min_person_separation)},
+                            {"min_separation_time_s", run.judge.min_person_separation_time},
+                            {"min_separation_pair", run.judge.min_person_separation_pair},
+                            {"separation_m", run.judge.separation},
+                            {"steps_within_separation", run.judge.steps_within_separation},
+                            {"time_within_separation_s", run.judge.time_within_separation}};
+  }
   j["safety_filter"] = {{"changed_cycles", run.filter_cycles},
                         {"task_altered_cycles", run.task_altered_cycles},
                         {"hard_brake_cycles", run.hard_brake_cycles},

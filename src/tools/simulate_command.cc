@@ -126,6 +126,9 @@ void Run(const SimulateArgs& args) {
   } else {
     std::cout << "; never below d_safe " << run.judge.d_safe << " m";
   }
+  if (!run.judge.min_person_separation_pair.empty())
+    std::cout << "\n  people: closest " << run.judge.min_person_separation << " m (" << run.judge.min_person_separation_pair << " at "
+              << run.judge.min_person_separation_time << " s)";
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
             << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
             << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "

@@ -442,6 +442,47 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
                                   {"max_range_m", sc["max_range_m"]}});
     }
   }
+  // The scene's moving bodies: a box each, placed by its path at each frame's time.
+  data["moving"] = nlohmann::json::array();
+  if (info.contains("moving") && info["moving"].is_array()) {
+    if (info["moving"].size() > 64) throw LoadError(info_path + ": moving", "at most 64 moving bodies");
+    for (std::size_t i = 0; i < info["moving"].size(); ++i) {
+      const auto& b = info["moving"][i];
+      const std::string where = info_path + ": moving[" + std::to_string(i) + "]";
+      if (!b.is_object() || !b.contains("size") || !b.contains("path") || !b["path"].is_array() || b["path"].empty() ||
+          b["path"].size() > 10000)
+        throw LoadError(where, "expected {name, kind, size, yaw_rad, path: [{t, p}, …] (1 to 10000), appear_s, disappear_s}");
+      const std::vector<float> size = Vec3Array(nlohmann::json::array({b["size"]}), where + ".size");
+      if (!(std::min({size[0], size[1], size[2]}) > 0 && std::max({size[0], size[1], size[2]}) <= 30))
+        throw LoadError(where + ".size", "every side must be in (0, 30] m");
+      nlohmann::json path = nlohmann::json::array();
+      double last_t = -1;
+      for (std::size_t k = 0; k < b["path"].size(); ++k) {
+        const auto& w = b["path"][k];
+        const std::string wk = where + ".path[" + std::to_string(k) + "]";
+        if (!w.is_object() || !w.contains("t") || !w["t"].is_number() || !w.contains("p")) throw LoadError(wk, "expected {t: s, p: [x, y, z]}");
+        const double t = w["t"].get<double>();
+        if (!(t > last_t && t <= 1e6)) throw LoadError(wk + ".t", "times must increase strictly, within [0, 1e6] s");
+        last_t = t;
+        const std::vector<float> p = Vec3Array(nlohmann::json::array({w["p"]}), wk + ".p");
+        path.push_back({{"t", t}, {"p", {p[0], p[1], p[2]}}});
+      }
+      auto time_or = [&](const char* key, double fallback) {
+        if (!b.contains(key) || b[key].is_null()) return fallback;
+        if (!b[key].is_number() || !std::isfinite(b[key].get<double>())) throw LoadError(where + "." + key, "expected seconds or null");
+        return b[key].get<double>();
+      };
+      const double yaw = b.contains("yaw_rad") && b["yaw_rad"].is_number() ? b["yaw_rad"].get<double>() : 0.0;
+      if (!(std::abs(yaw) <= 7)) throw LoadError(where + ".yaw_rad", "expected radians in [-7, 7]");
+      data["moving"].push_back({{"name", b.value("name", "")},
+                                {"kind", b.value("kind", "")},
+                                {"size", {size[0], size[1], size[2]}},
+                                {"yaw_rad", yaw},
+                                {"path", path},
+                                {"appear_s", time_or("appear_s", -1e300)},
+                                {"disappear_s", time_or("disappear_s", 1e300)}});
+    }
+  }
 
   std::string page = kViewerHtml;
   const std::string three_path = options.three_dir + "/three.min.js";

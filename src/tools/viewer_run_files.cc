@@ -11,6 +11,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "craneguard/environment/occupancy_map.h"
+#include "craneguard/environment/scene.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/kinematics/kinematics.h"
 #include "craneguard/model/urdf_loader.h"
@@ -85,6 +86,21 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
                                 {"max_range_m", m.lidar.max_range}});
   }
   if (!run.map_history.empty()) info["live_map_resolution_m"] = scenario.perception.resolution;
+  // The scene's people, vehicles and stacks: their boxes, paths and presence, for the viewer to
+  // place at each frame's time as the simulation did.
+  info["moving"] = nlohmann::json::array();
+  for (const MovingBody& b : LoadScene(scenario.scene).moving) {
+    nlohmann::json path = nlohmann::json::array();
+    for (const Waypoint& w : b.path) path.push_back({{"t", w.t}, {"p", Vec3(w.p_W)}});
+    auto time_or_null = [](double t) { return std::isfinite(t) ? nlohmann::json(t) : nlohmann::json(nullptr); };
+    info["moving"].push_back({{"name", b.name},
+                              {"kind", ToString(b.kind)},
+                              {"size", Vec3(b.size)},
+                              {"yaw_rad", b.yaw},
+                              {"path", path},
+                              {"appear_s", time_or_null(b.appear_s)},
+                              {"disappear_s", time_or_null(b.disappear_s)}});
+  }
 
   // Poses from the logged joint vectors through the same forward kinematics the run used.
   const std::string poses_path = dir + "/link_poses.csv";

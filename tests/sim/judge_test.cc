@@ -176,5 +176,51 @@ TEST(Judge, BelowDSafeIsCountedPerPairExactlyAsAFullEvaluationFindsIt) {
   for (const auto& b : far.stats().below_d_safe) EXPECT_THAT(b.pair, ::testing::Not(::testing::HasSubstr("/box")));
 }
 
+// A person walks through the standing crane's grabber, appearing and disappearing on the way:
+// the running judge (which skips pairs by their motion bounds and leaves out absent bodies)
+// agrees at every step with a fresh one, finds the contact, and measures the separation.
+TEST(Judge, AMovingPersonIsJudgedWhereTheyAreWhileTheyArePresent) {
+  Crane c;
+  const Eigen::Vector3d g = c.LinkCentre("grabber");
+  Scene scene = BoxScene(Eigen::Vector3d(20, 20, 1), {1, 1, 1});
+  MovingBody person;
+  person.name = "worker";
+  person.path = {{0.0, g + Eigen::Vector3d(-3, 0, -0.9)}, {4.0, g + Eigen::Vector3d(3, 0, -0.9)}};  // 1.5 m/s
+  person.appear_s = 0.5;
+  person.disappear_s = 3.5;
+  person.mesh_B = MovingBodyMesh(person.size);
+  scene.moving.push_back(person);
+  const double separation = 1.0;
+  Judge judge(c.model, scene, CollisionRules{});
+  judge.MeasureSeparation(separation);
+  int within = 0, present_steps = 0;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= 400; k += 4) {
+    const double t = k * 0.01;
+    Judge fresh(c.model, scene, CollisionRules{});
+    ASSERT_EQ(judge.Evaluate(c.q, t), fresh.Evaluate(c.q, t)) << "t " << t;
+    const double s = fresh.stats().min_person_separation;
+    if (t < 0.5 || t >= 3.5) {
+      EXPECT_TRUE(fresh.stats().min_person_separation_pair.empty()) << "absent at " << t << " s";
+      continue;
+    }
+    ++present_steps;
+    ASSERT_TRUE(std::isfinite(s)) << t;
+    within += s < separation;
+    nearest = std::min(nearest, s);
+    // Its box holds the grabber's centre while |x_person - x_grabber| ≤ 0.25 m.
+    if (std::abs(-3 + 1.5 * t) < 0.2) EXPECT_LT(s, 0.0) << "the person walks into the grabber at " << t << " s";
+    if (std::abs(-3 + 1.5 * t) > 2.5) EXPECT_GT(s, 0.5) << t;
+  }
+  const JudgeStats& st = judge.stats();
+  EXPECT_EQ(present_steps, 75);
+  EXPECT_EQ(st.min_person_separation, nearest);
+  EXPECT_LT(st.min_clearance, 0.0);
+  EXPECT_THAT(st.min_person_separation_pair, ::testing::EndsWith("/worker"));
+  EXPECT_EQ(st.steps_within_separation, within);
+  EXPECT_GT(within, 0);
+  EXPECT_LT(within, present_steps);
+}
+
 }  // namespace
 }  // namespace craneguard

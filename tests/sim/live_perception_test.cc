@@ -3,6 +3,10 @@
 
 #include "craneguard/sim/live_perception.h"
 
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -101,6 +105,79 @@ TEST(LivePerception, OneScanMissesTheBeamAboveItsTopLineAndTheLiveMapDoesNot) {
   }
   EXPECT_GE(refused_at_start, 1) << "the jib starts within the certified d_safe of the beam the lidars see";
 
+}
+
+// A person walks along the obstacle's side and back while the crane works: the lidars on the
+// crane see them where they are, the map forgets where they were within the policy's bound, the
+// judge measures the separation, and the run stays clear of everything.
+TEST(LivePerception, APersonWalkingPastIsSeenWhereTheyAreAndForgottenWhereTheyWere) {
+  Scenario s = LoadAt("scenarios/paper_person.yaml");
+  s.goals.resize(1);
+  s.goals[0].time_limit = 13.0;  // the person's walk there and back
+  RunOptions options;
+  options.record = false;
+  const RunResult run = RunScenario(s, options);
+  const Scene scene = LoadScene(s.scene);
+  ASSERT_EQ(scene.moving.size(), 1u);
+  const MovingBody& worker = scene.moving[0];
+  EXPECT_FALSE(run.collided) << run.judge.min_clearance_pair;
+  EXPECT_FALSE(run.judge.BelowDSafe());
+  EXPECT_TRUE(std::isfinite(run.judge.min_person_separation));
+  EXPECT_THAT(run.judge.min_person_separation_pair, ::testing::EndsWith("/worker"));
+  const double pad = 0.5 * std::sqrt(3.0) * s.perception.resolution + 0.03;
+  auto covers = [&](const Eigen::Vector3d& c, double t) {
+    const Eigen::Vector3d p_B = worker.X_WB(t).inverse() * c;
+    return std::abs(p_B.x()) <= worker.size.x() / 2 + pad && std::abs(p_B.y()) <= worker.size.y() / 2 + pad && p_B.z() <= worker.size.z() + pad;
+  };
+  // When the worker last covered a cell, up to t (a fine time grid over the walk).
+  auto last_covered = [&](const Eigen::Vector3d& c, double t) {
+    for (double u = t; u >= 0; u -= 0.005)
+      if (covers(c, u)) return u;
+    return -1.0;
+  };
+  int seen = 0;
+  std::vector<double> ghosts;  // s from the worker leaving a cell to the map showing it free
+  std::size_t kept = 0;
+  for (const MapInterval& m : run.map_history) {
+    if (m.kind != CellKind::kOccupied) continue;
+    const Eigen::Vector3d c = m.centre_W.cast<double>();
+    if (c.z() < 0.1 || c.y() > -1.2) continue;  // the floor, and the obstacle's side of the walk
+    const double from = m.from_s;
+    const double covered = last_covered(c, from);
+    ASSERT_GE(covered, 0.0) << "occupied where the worker never was: " << c.transpose() << " from " << from << " s";
+    seen += covers(c, from);
+    // Forgotten once the worker has left the cell: within the ghost bound of a static lidar (9
+    // merges that see through it, the batch in flight, a revolution) where the beams cross it at
+    // every merge; the crane's lidars move and are 2.9° apart, so a cell may go some merges
+    // without a beam through it, and its ghost lasts longer (the safe side).
+    const double left = last_covered(c, std::min(m.to_s, s.goals[0].time_limit));
+    if (std::isfinite(m.to_s)) {
+      ghosts.push_back(m.to_s - left);
+    } else if (left < s.goals[0].time_limit - 3.0) {
+      ++kept;  // no beam has crossed it since: it stays occupied until one does
+    }
+  }
+  ASSERT_GT(ghosts.size(), 20u);
+  std::sort(ghosts.begin(), ghosts.end());
+  const double median = ghosts[ghosts.size() / 2], p90 = ghosts[ghosts.size() * 9 / 10], worst = ghosts.back();
+  std::cout << ghosts.size() << " cells the worker left were forgotten: ghost median " << median << " s, p90 " << p90 << " s, max "
+            << worst << " s; " << kept << " left 3 s before the end are still occupied (out of the lidars' view since)\n";
+  EXPECT_LE(median, 10 * s.perception.merge_period + 0.1 + 1e-6);
+  EXPECT_LT(kept, ghosts.size() / 4);
+  EXPECT_GT(seen, 100) << "cells seen occupied where the worker stood at the time";
+}
+
+TEST(LivePerception, MovingBodiesNeedScannersOnTheCrane) {
+  Scenario s = LoadAt("scenarios/paper_person.yaml");
+  s.perception.scanners.clear();
+  RunOptions options;
+  options.record = false;
+  try {
+    RunScenario(s, options);
+    FAIL() << "a person the crane cannot see move must not be run";
+  } catch (const LoadError& e) {
+    EXPECT_THAT(e.what(), ::testing::AllOf(::testing::HasSubstr("perception.scanners"), ::testing::HasSubstr("'worker'")));
+  }
 }
 
 #ifndef CRANEGUARD_SANITIZED

@@ -186,7 +186,8 @@ def check_live_map(args, wd):
     check(v["cells"] == len(rows), "the page holds every row of live_map.csv (%d of %d)" % (v["cells"], len(rows)))
     check(v["scanners"] == len(info["scanners"]), "%d lidars drawn, run.json has %d" % (v["scanners"], len(info["scanners"])))
     shown_at = {}
-    for frame in (0, v["frames"] // 2, v["frames"] - 1):
+    # 0.425 s into the run's walk (frame 425 of 10 ms cycles), its middle and its end.
+    for frame in sorted(set(f for f in (0, 425, v["frames"] // 2, v["frames"] - 1) if f < v["frames"])):
         got = wd.js("const v = window.craneguardViewer; v.setFrame(arguments[0]); return [v.time(arguments[0]), v.mapShown()];", frame)
         t, shown = got
         want = {name: 0 for name in kinds.values()}
@@ -197,6 +198,24 @@ def check_live_map(args, wd):
                 want[kinds[k]] += 1
         check(shown == want, "frame %d (t = %.2f s): cells shown %s = rows alive then %s" % (frame, t, shown, want))
         shown_at[frame] = shown
+        # Each moving body drawn where its path has it at the frame's time, shown while present.
+        drawn = wd.js("return window.craneguardViewer.moving();")
+        check(len(drawn) == len(info.get("moving", [])), "%d moving bodies drawn, run.json has %d" % (len(drawn), len(info.get("moving", []))))
+        for b, d in zip(info.get("moving", []), drawn):
+            path = b["path"]
+            p = path[0]["p"]
+            if t >= path[-1]["t"]:
+                p = path[-1]["p"]
+            elif t > path[0]["t"]:
+                a = 0
+                while a + 2 < len(path) and path[a + 1]["t"] <= t:
+                    a += 1
+                s = (t - path[a]["t"]) / (path[a + 1]["t"] - path[a]["t"])
+                p = [(1 - s) * path[a]["p"][k] + s * path[a + 1]["p"][k] for k in range(3)]
+            want_centre = [p[0], p[1], p[2] + b["size"][2] / 2]
+            present = (b["appear_s"] is None or t >= b["appear_s"]) and (b["disappear_s"] is None or t < b["disappear_s"])
+            check(d["visible"] == present and all(abs(x - y) < 1e-3 for x, y in zip(d["centre"], want_centre)),
+                  "frame %d: '%s' drawn at %s (%s), its path has it at %s (%s)" % (frame, d["name"], d["centre"], d["visible"], want_centre, present))
     first, last = shown_at[0], shown_at[v["frames"] - 1]
     check(last["free"] > first["free"], "observed free space grows over the run (%d → %d shown)" % (first["free"], last["free"]))
     wd.js("document.getElementById('show-map-free').click(); window.craneguardViewer.setFrame(arguments[0]);", v["frames"] // 2)

@@ -22,6 +22,9 @@ namespace craneguard {
 /// One immutable version of the environment.
 struct EnvironmentModel {
   PointCloud cloud;                        ///< the points the point backends use; cloud.X_W_local places them in W
+  /// When each point of `cloud` was last seen (s of the run; NaN: never, an unobserved point), for
+  /// a live map; empty for a scan or a file, seen once before the start.
+  std::vector<float> point_seen_s;
   /// In the cloud's local frame (W unless the cloud is georeferenced); may be null for clouds without origins
   std::shared_ptr<const octomap::OcTree> octree;
   Aabb bounds;                             ///< of `cloud`, in W

@@ -5,7 +5,8 @@
 ///
 /// A dense grid of cells over the working area, each with OctoMap's occupancy model (a log-odds
 /// value per cell, hits and misses with OctoMap's default probabilities, clamped so a cell can
-/// change its state again after a bounded number of contrary observations). Every beam of a scan
+/// change its state again after a bounded number of contrary observations; the lower clamp is
+/// raised so one hit shows, see OccupancyModel). Every beam of a scan
 /// batch is traced from its own sensor origin (3D DDA): the cells it crosses are observed free,
 /// its end cell occupied, as octomap::OcTree::insertPointCloud does per batch (a cell hit and
 /// crossed in one batch counts as hit).
@@ -16,6 +17,11 @@
 /// is only what a scan observed, or what the site declares free (DeclareFree): nothing is free by
 /// implication. The grid is updated incrementally: a batch changes only the cells its beams
 /// cross, and only those and their neighbours are re-examined.
+///
+/// A map that forgets: a cell seen occupied and later seen through by beams of later batches turns
+/// free again after the clamped log-odds fall back below 0.5 (a cell hit in 5 batches or more is at
+/// the upper clamp and needs 9 batches that see through it; a free cell shows occupied at the first
+/// batch that hits it; docs/perception.md gives the ghost and the missing time this means). Each cell keeps when it was last hit.
 ///
 /// Not real-time (a batch allocates in its lists); one writer at a time.
 
@@ -35,12 +41,18 @@ namespace craneguard {
 /// The cells one grid may hold (a working area that needs more must use a coarser resolution).
 inline constexpr std::size_t kMaxObservedSpaceCells = 16u * 1024u * 1024u;
 
-/// OctoMap's default sensor model (octomap::OccupancyOcTreeBase): hit 0.7, miss 0.4, clamped to
-/// [0.1192, 0.971], occupied above 0.5, as log-odds.
+/// The cells' sensor model: OctoMap's defaults (octomap::OccupancyOcTreeBase: hit 0.7, miss 0.4,
+/// occupied above 0.5, clamped above at 0.971) as log-odds, except the lower clamp. OctoMap's
+/// 0.1192 (−2.0) makes a cell long seen free need 3 batches that hit it before it shows occupied;
+/// a person walking at 1.6 m/s crosses a 5 cm cell in two 0.1 s merges, and was measured in the
+/// map at 2 of 25 merges (tests/environment/map_forgetting_test.cc). At 0.31 (−0.8), above minus
+/// one hit, the first batch that hits a free cell makes it occupied, and one that sees through it
+/// afterwards makes it free again unless it was hit in several: what is there shows at once, and
+/// what stood long leaves a ghost for up to 9 batches (docs/perception.md).
 struct OccupancyModel {
   float log_odds_hit = 0.8473f;    ///< log(0.7 / 0.3)
   float log_odds_miss = -0.4055f;  ///< log(0.4 / 0.6)
-  float clamp_min = -2.0f;         ///< log-odds of 0.1192
+  float clamp_min = -0.8f;         ///< log-odds of 0.31, above −log_odds_hit
   float clamp_max = 3.5f;          ///< log-odds of 0.971
 };
 
@@ -92,8 +104,9 @@ class ObservedSpace {
 
   /// Traces every beam of the scan from the origin of its line. Returns beyond `max_range` (m,
   /// > 0) and no-return beams (up to `no_return_range`, 0: not at all) carve free space only.
-  /// Points not finite, or lines without a finite origin, are skipped.
-  ObservedSpaceUpdate Insert(const Scan& scan, double max_range, double no_return_range);
+  /// Points not finite, or lines without a finite origin, are skipped. `time_s`: when the batch
+  /// was taken (s, the caller's clock), kept per cell as the time it was last seen occupied.
+  ObservedSpaceUpdate Insert(const Scan& scan, double max_range, double no_return_range, double time_s = 0.0);
 
   /// Declares every cell whose centre lies in `box_W` free until a scan sees it occupied.
   void DeclareFree(const Aabb& box_W);
@@ -109,6 +122,11 @@ class ObservedSpace {
   /// The environment points: centres of the occupied cells, then of the frontier cells, in W.
   /// `occupied_count` (may be null) receives how many come first.
   PointCloud EnvironmentCloud(std::size_t* occupied_count = nullptr) const;
+  /// When each point of EnvironmentCloud() was last seen (s, the batch's time_s): an occupied
+  /// cell's last hit; NaN for the frontier cells, never observed.
+  std::vector<float> EnvironmentSeenTimes() const;
+  /// The time the cell holding p was last hit (s); NaN when never, or outside the grid.
+  double LastHitAt(const Eigen::Vector3d& p_W) const;
 
   ObservedSpaceCounts Counts() const;
 
@@ -160,6 +178,8 @@ class ObservedSpace {
   std::vector<uint8_t> flags_;         // kObserved | kDeclaredFree | kFrontier
   // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
   std::vector<uint32_t> stamp_;
+  std::vector<float> last_hit_s_;      // per cell: the time of the last batch that hit it (NaN: never)
+  float batch_time_s_ = 0;
   uint32_t batch_ = 0;
   std::vector<Index> batch_hits_, batch_misses_;
   std::vector<Index> occupied_, frontier_;       // lists of cells, for the cloud

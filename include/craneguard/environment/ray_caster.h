@@ -1,7 +1,8 @@
 #pragma once
 /// @file
-/// Ray casting (Embree) against the static world and, optionally, the crane's own links at their
-/// current poses, so a scanner's beams stop at the crane as they do on a real machine.
+/// Ray casting (Embree) against the static world and, optionally, the crane's own links and the
+/// site's moving bodies (people, vehicles) at their current poses, so a scanner's beams stop at
+/// the crane and at whoever walks by as they do on a real machine.
 
 #include <memory>
 #include <vector>
@@ -22,15 +23,20 @@ struct RayHit {
 class RayCaster {
  public:
   /// `world_W`: the static surroundings in W (may be empty when links are given). `links_L`: one
-  /// mesh per movable body in its own frame (empty meshes allowed); they start at the identity.
+  /// mesh per crane link in its own frame (empty meshes allowed); they start at the identity.
+  /// `movers_B`: one mesh per moving body in its own frame; they start at the identity, present.
   /// @throws ArgumentError when there are no triangles at all.
-  explicit RayCaster(const TriangleMesh& world_W, const std::vector<TriangleMesh>& links_L = {});
+  explicit RayCaster(const TriangleMesh& world_W, const std::vector<TriangleMesh>& links_L = {},
+                     const std::vector<TriangleMesh>& movers_B = {});
   ~RayCaster();
   RayCaster(const RayCaster&) = delete;
   RayCaster& operator=(const RayCaster&) = delete;
 
   /// Places every link (one pose per mesh given to the constructor) and commits the scene.
   void SetLinkPoses(const std::vector<Eigen::Isometry3d>& X_WL);
+  /// Places every moving body (one pose per mesh given to the constructor), leaves out those not
+  /// `present`, and commits the scene.
+  void SetMoverPoses(const std::vector<Eigen::Isometry3d>& X_WB, const std::vector<bool>& present);
 
   /// The first surface along the unit direction within max_range.
   RayHit Cast(const Eigen::Vector3d& origin_W, const Eigen::Vector3d& dir_W, double max_range) const;

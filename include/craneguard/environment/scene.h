@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "craneguard/environment/moving_body.h"
 #include "craneguard/geometry/box.h"
 #include "craneguard/geometry/triangle_mesh.h"
 
@@ -88,13 +89,17 @@ struct Scene {
   /// (docs/perception.md) counts them free until a scan sees something there. Nothing else is
   /// free by implication.
   std::vector<Aabb> declared_free;
+  /// People, vehicles and stacks that move or come and go (`moving:`): seen only by the live
+  /// map's scanners (a scenario with them needs a `perception:` section), judged at every step.
+  std::vector<MovingBody> moving;
 
   /// Every object's surface in one mesh, in W.
   TriangleMesh CombinedMesh() const;
 };
 
 /// @throws LoadError naming the file and key: unknown primitive or key, a missing mesh,
-///         non-positive sizes or resolutions, a scanner inside an obstacle.
+///         non-positive sizes or resolutions, a scanner inside an obstacle, a moving body whose
+///         path is out of order or faster than its kind moves.
 Scene LoadScene(const std::string& path);
 
 }  // namespace craneguard

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// The strict judge of a simulated run: the signed clearance of the crane's true link meshes
-/// against every true scene object and against each other (link–link, non-adjacent pairs, the
+/// against every true scene object, every moving body present (people, vehicles, stacks, where
+/// their paths have them at that time) and each other (link–link, non-adjacent pairs, the
 /// scenario's designed contacts excepted), at every simulation step. Positive: the surface
 /// distance (FCL, mesh against mesh). Negative: minus the penetration depth, when the surfaces
 /// cross or one mesh lies wholly inside the other (which a surface distance alone reads as
@@ -45,6 +46,16 @@ struct JudgeStats {
   };
   std::vector<PairBreach> below_d_safe;  ///< every pair that went below d_safe, in the judge's pair order
   bool BelowDSafe() const { return steps_below_d_safe > 0; }
+
+  /// Separation from people: the smallest clearance of any link (the base included) to any
+  /// person present, exact below Judge::kPersonExactWithin (beyond, a lower bound).
+  double min_person_separation = std::numeric_limits<double>::infinity();  ///< m
+  double min_person_separation_time = 0;  ///< s
+  std::string min_person_separation_pair;
+  double separation = 0;                  ///< m, the separation measured against (MeasureSeparation)
+  int steps_within_separation = 0;        ///< steps with some link closer to a person than it
+  double time_within_separation = 0;      ///< s
+  bool WithinSeparation() const { return steps_within_separation > 0; }
 };
 
 class Judge : public SimStepObserver {
@@ -54,7 +65,13 @@ class Judge : public SimStepObserver {
   /// Measures every pair against d_safe from now on (m, in [0, exact_within)): the steps, time
   /// and depth below it, per pair (JudgeStats::below_d_safe).
   void MeasureBelow(double d_safe);
+  /// Counts, from now on, the steps and time some link is closer than `separation` (m, ≥ 0) to a
+  /// person.
+  void MeasureSeparation(double separation);
   ~Judge() override;
+
+  /// Link–person pairs are judged exactly up to this clearance (m), so the separation is measured.
+  static constexpr double kPersonExactWithin = 4.0;
 
   /// Judges the crane at q (all joints) at time t; returns the smallest signed clearance.
   double Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t);
@@ -79,7 +96,9 @@ class Judge : public SimStepObserver {
  private:
   struct Body {
     std::string name;
-    int link = -1;                      // -1: a static scene object
+    int link = -1;                      // -1: a static scene object or a moving body
+    int mover = -1;                     // the scene's moving body, or -1
+    bool person = false;
     std::shared_ptr<TriangleMesh> mesh;  // in the body's frame (W for scene objects)
     mutable Eigen::Matrix3Xd samples;   // surface points (vertices and area samples), body frame; EnsureSamples
     Aabb box;                           // of the mesh, body frame
@@ -94,13 +113,16 @@ class Judge : public SimStepObserver {
     // clearance now, less how far either body has moved since (MovedSince).
     double last = -std::numeric_limits<double>::infinity();
     int breach = -1;  // index in JudgeStats::below_d_safe, once it went below d_safe
+    int mover = -1;   // the pair's moving body, or -1
+    bool person = false;  // a link against a person: never skipped, exact to kPersonExactWithin
     Eigen::Isometry3d X_WA_last = Eigen::Isometry3d::Identity(), X_WB_last = Eigen::Isometry3d::Identity();
   };
   // How far any point of a body of this radius can have moved from pose X0 to pose X1, m.
   static double MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, double radius);
   double PairClearance(const Pair& pair, const KinematicsData& kin) const;
   static void EnsureSamples(const Body& b);
-  Eigen::Isometry3d Pose(const Body& b, const KinematicsData& kin) const;
+  Eigen::Isometry3d Pose(const Body& b, const KinematicsData& kin) const;  // at now_
+  bool Present(const Pair& p) const;  // its moving body, if any, is there at now_
 
   const RobotModel* model_;
   std::unique_ptr<DistanceBackend> fcl_;
@@ -108,6 +130,8 @@ class Judge : public SimStepObserver {
   std::vector<Pair> pairs_;
   std::vector<double> bound_;  // per pair, this step's lower bound (Evaluate)
   KinematicsData kin_;
+  std::vector<MovingBody> movers_;
+  double now_ = 0;  // s, the step being judged (the moving bodies' poses)
   double exact_within_;
   JudgeStats stats_;
   double cycle_min_ = std::numeric_limits<double>::infinity();

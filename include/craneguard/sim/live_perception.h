@@ -92,7 +92,8 @@ class LivePerception {
 
   /// Fires every lidar over [t0, t1) with the links moving from q_a (at t0) to q_b (at t1),
   /// linearly in joint space, and merges when a merge period has passed. True when the map
-  /// changed (Environment() is new).
+  /// changed (Environment() is new). The crane's links and the scene's moving bodies stand where
+  /// they are at t1 for the interval (a control cycle: a walking person moves 16 mm in 10 ms).
   bool Advance(double t0, double t1, const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b);
 
   /// The environment from the map as it stands: occupied cells, then unobserved frontier cells
@@ -110,6 +111,7 @@ class LivePerception {
  private:
   void CheckDeclaredFree(const Scene& scene, const std::string& key);
   void PoseLinks(const Eigen::VectorXd& q);
+  void PoseMovers(double t);  // the scene's moving bodies where they are at t (occluders and targets)
   bool OnCrane(const Eigen::Vector3d& p_W) const;
   Scan SelfFilter(const Scan& scan);
   void Rebuild();
@@ -119,6 +121,7 @@ class LivePerception {
   const RobotModel* model_;
   ObservedSpace space_;
   std::vector<int> mesh_links_;  // model link of each caster mesh
+  std::vector<MovingBody> movers_;  // the scene's people, vehicles and stacks
   std::unique_ptr<RayCaster> caster_;
   std::vector<SpinningLidar> lidars_;
   std::vector<int> lidar_link_;
