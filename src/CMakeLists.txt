@@ -44,6 +44,7 @@ add_library(craneguard SHARED
   sim/judge.cc
   sim/scene_family.cc
   sim/live_perception.cc
+  sim/people_separation.cc
   sim/failure_reason.cc
   sim/motion_smoothness.cc
   server/protocol.cc

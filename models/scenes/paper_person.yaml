@@ -1,5 +1,5 @@
-# The paper's scene with a person walking through the working area: along the obstacle's right
-# side from the column's side to beyond the goal and back, at 1.0 m/s, under the lidars' view.
+# The paper's scene with a person walking into the working area beside the crane's first goal,
+# standing there for 7 s and leaving again, in the lidars' and the mast scanner's view.
 scene:
   name: paper_person
   objects:
@@ -42,9 +42,10 @@ scene:
   moving:
     - name: worker
       kind: person                  # 0.5 x 0.3 x 1.8 m
-      path:
-        - {t: 0, p: [0.8, -1.6, 0.0]}
-        - {t: 2, p: [0.8, -1.6, 0.0]}
-        - {t: 6.5, p: [5.3, -1.6, 0.0]}
-        - {t: 8, p: [5.3, -1.6, 0.0]}
-        - {t: 12.5, p: [0.8, -1.6, 0.0]}
+      path:                         # in from beside the yard at 1.25 m/s, 2.2 m from the goal for 7 s, and out again
+        - {t: 0, p: [4.6, -2.6, 0.0]}
+        - {t: 2, p: [4.6, -2.6, 0.0]}
+        - {t: 2.8, p: [4.6, -1.6, 0.0]}
+        - {t: 10, p: [4.6, -1.6, 0.0]}
+        - {t: 10.8, p: [4.6, -2.6, 0.0]}
+        - {t: 12, p: [4.6, -4.0, 0.0]}

@@ -12,6 +12,8 @@ namespace {
 constexpr uint8_t kObserved = 1;
 constexpr uint8_t kDeclaredFree = 2;
 constexpr uint8_t kFrontier = 4;
+constexpr uint8_t kSeenFree = 8;  // seen through at the lower clamp: observed free with confidence
+constexpr uint8_t kStructure = 16;  // seen occupied before it was ever seen free with confidence: what was there
 
 }  // namespace
 
@@ -298,16 +300,25 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     const auto s = static_cast<std::size_t>(idx);
     const ObservedState before = State(idx);
     const float base = (flags_[s] & kObserved) ? log_odds_[s] : 0.0f;
-    log_odds_[s] = std::clamp(base + delta, model_.clamp_min, model_.clamp_max);
+    const float upper = (flags_[s] & kSeenFree) ? model_.clamp_max_arrived : model_.clamp_max;
+    log_odds_[s] = std::clamp(base + delta, model_.clamp_min, upper);
     flags_[s] |= kObserved;
     if (State(idx) != before) changed.push_back(idx);
     else NoteKind(idx);  // a declared-free cell now observed free: the same state, another kind
   };
   for (Index idx : batch_hits_) {
     apply(idx, model_.log_odds_hit);
+    const auto c = static_cast<std::size_t>(idx);
+    if (State(idx) == ObservedState::kOccupied && !(flags_[c] & kSeenFree)) flags_[c] |= kStructure;
     last_hit_s_[static_cast<std::size_t>(idx)] = batch_time_s_;
   }
-  for (Index idx : batch_misses_) apply(idx, model_.log_odds_miss);
+  for (Index idx : batch_misses_) {
+    const auto c = static_cast<std::size_t>(idx);
+    // Seen through once more where it already was at the lower clamp: 3 batches in a row with
+    // the clamps as they are (a surface's edge cells, crossed by grazing beams between hits, rarely get there).
+    if ((flags_[c] & kObserved) && log_odds_[c] <= model_.clamp_min) flags_[c] |= kSeenFree;
+    apply(idx, model_.log_odds_miss);
+  }
   for (Index idx : changed) {
     if (State(idx) == ObservedState::kOccupied) ListInsert(&occupied_, &occupied_slot_, idx);
     else ListErase(&occupied_, &occupied_slot_, idx);
@@ -367,6 +378,34 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
   for (Index idx : frontier_) cloud.points.col(c++) = Centre(idx);
   if (occupied_count) *occupied_count = occupied_.size();
   return cloud;
+}
+
+std::vector<Eigen::Vector3f> ObservedSpace::ArrivedCentres() const {
+  std::vector<Eigen::Vector3f> c;
+  // Structure: seen occupied before it was ever seen free with confidence (it stays structure when
+  // a link shades it and grazing beams see through it). A cell beside it that is now hit, now
+  // seen through, is that surface's range noise (3σ is below a cell), not something that arrived.
+  // So is a cell beside never-observed space on the same level: the face of something whose
+  // inside no beam has crossed, where it lies on a cell boundary and its hits fall in front of
+  // it (what arrives in space seen free has its far side still seen free; above and below, the
+  // rows between a lidar's beams may be unobserved, so only the horizontal neighbours count).
+  const auto structure = [this](int i, int j, int k, bool level) {
+    if (i < 0 || j < 0 || k < 0 || i >= dims_.x() || j >= dims_.y() || k >= dims_.z()) return false;
+    const Index n = ToIndex(i, j, k);
+    return (flags_[static_cast<std::size_t>(n)] & kStructure) || (level && State(n) == ObservedState::kUnobserved);
+  };
+  for (Index idx : occupied_) {
+    const uint8_t f = flags_[static_cast<std::size_t>(idx)];
+    if (!(f & kSeenFree) || (f & kStructure)) continue;
+    const Eigen::Vector3i a = Coords(idx);
+    bool beside = false;
+    for (int dk = -1; dk <= 1 && !beside; ++dk)
+      for (int dj = -1; dj <= 1 && !beside; ++dj)
+        for (int di = -1; di <= 1 && !beside; ++di)
+          beside = structure(a.x() + di, a.y() + dj, a.z() + dk, dk == 0 && std::abs(di) + std::abs(dj) == 1);
+    if (!beside) c.push_back(Centre(idx));
+  }
+  return c;
 }
 
 std::vector<float> ObservedSpace::EnvironmentSeenTimes() const {

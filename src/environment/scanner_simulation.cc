@@ -54,34 +54,28 @@ Scan SimulateScanWithProgress(const TriangleMesh& world_W, const ScannerConfig& 
 
 namespace {
 
-Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const ScanLineCallback& on_line) {
-  std::mt19937_64 rng(s.seed);
-  std::normal_distribution<double> noise(0.0, s.range_noise_sigma > 0 ? s.range_noise_sigma : 1.0);
-  // Dropouts and outliers draw from their own stream, so a scan without them is the same scan as
-  // before they existed, and turning one on does not reshuffle the range noise.
-  std::mt19937_64 defect_rng(s.seed ^ 0x9e3779b97f4a7c15ULL);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const bool defects = s.dropout_probability > 0 || s.outlier_probability > 0;
-  const int beams = static_cast<int>(std::floor(s.field_of_view / s.angular_resolution + 1e-9)) + 1;
-  const double first_beam = -0.5 * (beams - 1) * s.angular_resolution;
-  const int lines = static_cast<int>(std::floor((s.tilt_end - s.tilt_start) / s.tilt_step() + 1e-9)) + 1;
+// The scanner's random streams and its line geometry, shared by the one-sweep and the timed forms.
+struct LineCaster {
+  explicit LineCaster(const ScannerConfig& cfg)
+      : s(cfg), rng(cfg.seed), noise(0.0, cfg.range_noise_sigma > 0 ? cfg.range_noise_sigma : 1.0), defect_rng(cfg.seed ^ 0x9e3779b97f4a7c15ULL) {
+    beams = static_cast<int>(std::floor(s.field_of_view / s.angular_resolution + 1e-9)) + 1;
+    first_beam = -0.5 * (beams - 1) * s.angular_resolution;
+    lines = static_cast<int>(std::floor((s.tilt_end - s.tilt_start) / s.tilt_step() + 1e-9)) + 1;
+  }
 
-  Scan scan;
-  scan.range_noise.sigma_m = s.range_noise_sigma;
-  scan.range_noise.resolution_m = s.range_resolution;
-  std::vector<float> xyz;
-  xyz.reserve(static_cast<std::size_t>(beams) * static_cast<std::size_t>(lines));
-  for (int l = 0; l < lines; ++l) {
+  // Casts line l of a sweep into `scan`, its points' coordinates into `xyz`.
+  void Cast(const RayCaster& caster, int l, Scan* scan, std::vector<float>* xyz) {
+    const bool defects = s.dropout_probability > 0 || s.outlier_probability > 0;
     const double phi = s.tilt_start + l * s.tilt_step();
     const Eigen::Matrix3d R_WT = s.X_WS.linear() * Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitY()).toRotationMatrix();
     const Eigen::Vector3d p_WO = s.X_WS.translation() + R_WT * s.p_SO_tilted;
-    const int32_t line_index = static_cast<int32_t>(scan.origins_W.size());
-    scan.origins_W.push_back(p_WO);
-    scan.encoder_angle.push_back(phi);
+    const int32_t line_index = static_cast<int32_t>(scan->origins_W.size());
+    scan->origins_W.push_back(p_WO);
+    scan->encoder_angle.push_back(phi);
     for (int b = 0; b < beams; ++b) {
       const double theta = first_beam + b * s.angular_resolution;
       const Eigen::Vector3d dir_W = R_WT * Eigen::Vector3d(std::cos(theta), std::sin(theta), 0.0);
-      ++scan.rays;
+      ++scan->rays;
       const double hit = caster.Cast(p_WO, dir_W, s.max_range + 5 * s.range_noise_sigma).range;
       bool dropped = false;
       double spurious = -1.0;
@@ -91,8 +85,8 @@ Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const 
         else if (roll < s.dropout_probability + s.outlier_probability) spurious = s.min_range + unit(defect_rng) * std::max(0.0, hit - s.min_range);
       }
       if (!std::isfinite(hit) || dropped) {
-        scan.no_return_dir_W.push_back(dir_W.cast<float>());
-        scan.no_return_line.push_back(line_index);
+        scan->no_return_dir_W.push_back(dir_W.cast<float>());
+        scan->no_return_line.push_back(line_index);
         continue;
       }
       double range = hit + (s.range_noise_sigma > 0 ? noise(rng) : 0.0);
@@ -100,15 +94,67 @@ Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const 
       if (s.range_resolution > 0) range = std::round(range / s.range_resolution) * s.range_resolution;
       if (range < s.min_range || range > s.max_range) continue;
       const Eigen::Vector3d p = p_WO + range * dir_W;
-      xyz.insert(xyz.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-      scan.line.push_back(line_index);
+      xyz->insert(xyz->end(), {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
+      scan->line.push_back(line_index);
     }
-    if (on_line) on_line(l + 1, lines);
+  }
+
+  ScannerConfig s;
+  std::mt19937_64 rng;
+  std::normal_distribution<double> noise;
+  // Defects draw from their own stream so switching them on leaves every other beam's noise as it was.
+  std::mt19937_64 defect_rng;
+  std::uniform_real_distribution<double> unit{0.0, 1.0};
+  int beams = 0, lines = 0;
+  double first_beam = 0;
+};
+
+Scan SimulateTiltingScan(const RayCaster& caster, const ScannerConfig& s, const ScanLineCallback& on_line) {
+  LineCaster lc(s);
+  Scan scan;
+  scan.range_noise.sigma_m = s.range_noise_sigma;
+  scan.range_noise.resolution_m = s.range_resolution;
+  std::vector<float> xyz;
+  xyz.reserve(static_cast<std::size_t>(lc.beams) * static_cast<std::size_t>(lc.lines));
+  for (int l = 0; l < lc.lines; ++l) {
+    lc.Cast(caster, l, &scan, &xyz);
+    if (on_line) on_line(l + 1, lc.lines);
   }
   scan.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
   return scan;
 }
 
 }  // namespace
+
+struct TiltingScanner::State {
+  explicit State(const ScannerConfig& s) : lines(s) {}
+  LineCaster lines;
+  int64_t next = 0;  // the next line to cast, counted over every sweep
+};
+
+TiltingScanner::TiltingScanner(const ScannerConfig& scanner) : state_(std::make_unique<State>(scanner)) {}
+TiltingScanner::~TiltingScanner() = default;
+TiltingScanner::TiltingScanner(TiltingScanner&&) noexcept = default;
+int TiltingScanner::lines_per_sweep() const { return state_->lines.lines; }
+double TiltingScanner::sweep_period() const { return state_->lines.lines / state_->lines.s.scan_rate_hz; }
+
+int TiltingScanner::Fire(double t0, double t1, const RayCaster& caster, Scan* out) {
+  State& st = *state_;
+  const double rate = st.lines.s.scan_rate_hz;
+  // The line index at a time: line k is cast at k / rate (the sweeps follow one another).
+  const auto first_at = [rate](double t) { return static_cast<int64_t>(std::ceil(t * rate - 1e-9)); };
+  st.next = std::max(st.next, first_at(t0));
+  const int64_t end = first_at(t1);
+  if (st.next >= end) return 0;
+  Scan batch;
+  batch.range_noise.sigma_m = st.lines.s.range_noise_sigma;
+  batch.range_noise.resolution_m = st.lines.s.range_resolution;
+  std::vector<float> xyz;
+  int cast = 0;
+  for (; st.next < end; ++st.next, ++cast) st.lines.Cast(caster, static_cast<int>(st.next % st.lines.lines), &batch, &xyz);
+  batch.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+  out->Append(batch);
+  return cast;
+}
 
 }  // namespace craneguard

@@ -203,7 +203,7 @@ TriangleMesh Scene::CombinedMesh() const {
 Scene LoadScene(const std::string& path) {
   const YamlReader root_file = YamlReader::LoadFile(path);
   const YamlReader root = root_file.Has("scene") ? root_file.Child("scene") : root_file;
-  root.CheckKeys({"name", "objects", "scanner", "processing", "declared_free", "moving"});
+  root.CheckKeys({"name", "objects", "scanner", "processing", "declared_free", "moving", "people_zones"});
   Scene scene;
   scene.file = path;
   scene.name = root.String("name", "scene");
@@ -212,18 +212,21 @@ Scene LoadScene(const std::string& path) {
   for (std::size_t i = 0; i < objects.size(); ++i) scene.objects.push_back(ReadObject(objects[i], static_cast<int>(i)));
   if (root.Has("scanner")) scene.scanner = ReadScanner(root.Child("scanner"));
   if (root.Has("processing")) scene.processing = ReadProcessing(root.Child("processing"));
-  if (root.Has("declared_free")) {
-    const auto list = root.Child("declared_free");
+  auto read_boxes = [&root](const char* key, const char* what, std::vector<Aabb>* out) {
+    if (!root.Has(key)) return;
+    const auto list = root.Child(key);
     if (!list.IsSequence()) throw LoadError(list.Where(), "expected a list of boxes {min: [x, y, z], max: [x, y, z]}");
     for (std::size_t i = 0; i < list.size(); ++i) {
       const auto b = list[i];
       b.CheckKeys({"min", "max"});
       const Aabb box{b.Vector3("min"), b.Vector3("max")};
       if (box.empty() || !box.min.allFinite() || !box.max.allFinite())
-        throw LoadError(b.Where(), "a declared-free box needs finite corners with min below max on every axis");
-      scene.declared_free.push_back(box);
+        throw LoadError(b.Where(), std::string(what) + " needs finite corners with min below max on every axis");
+      out->push_back(box);
     }
-  }
+  };
+  read_boxes("declared_free", "a declared-free box", &scene.declared_free);
+  read_boxes("people_zones", "a people zone", &scene.people_zones);
   if (root.Has("moving")) {
     const auto list = root.Child("moving");
     if (!list.IsSequence() || list.size() > 64) throw LoadError(list.Where(), "expected a list of at most 64 moving bodies");

@@ -303,7 +303,7 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
       stats_.min_person_separation_time = t;
       stats_.min_person_separation_pair = pairs_[static_cast<std::size_t>(nearest_person_pair)].name;
     }
-    if (nearest_person < stats_.separation) {
+    if (nearest_person < stats_.separation && crane_moving_) {
       ++stats_.steps_within_separation;
       stats_.time_within_separation += dt;
     }
@@ -327,6 +327,9 @@ double Judge::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t) {
 }
 
 void Judge::OnStep(const CraneSim& sim) {
+  crane_moving_ = false;
+  for (const Joint& j : model_->joints())
+    if (j.actuated_index >= 0 && std::abs(sim.q_dot()[j.q_index]) > kMovingSpeed) crane_moving_ = true;
   Evaluate(sim.q(), sim.time());
   stats_.peak_tcp_acceleration = std::max(stats_.peak_tcp_acceleration, sim.tcp_acceleration().norm());
   stats_.peak_swing = std::max(stats_.peak_swing, std::hypot(sim.swing_pitch(), sim.swing_roll()));

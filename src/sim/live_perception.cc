@@ -61,7 +61,8 @@ PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
   PerceptionParams p;
   if (!root.Has("perception")) return p;
   const auto r = root.Child("perception");
-  r.CheckKeys({"resolution", "self_filter_padding", "start_free", "merge_period", "map_max_range", "no_return_as_free", "scanners"});
+  r.CheckKeys({"resolution", "self_filter_padding", "start_free", "merge_period", "map_max_range", "no_return_as_free", "fixed_scanner",
+               "scanners"});
   p.enabled = true;
   p.resolution = r.Double("resolution", p.resolution, 0.02, 0.5, "m");
   p.self_filter_padding = r.Double("self_filter_padding", p.self_filter_padding, 0, 0.5, "m");
@@ -69,6 +70,11 @@ PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
   p.merge_period = r.Double("merge_period", p.merge_period, 0.01, 2, "s");
   p.map_max_range = r.Double("map_max_range", p.map_max_range, 1e-3, 200, "m");
   p.no_return_as_free = r.Bool("no_return_as_free", p.no_return_as_free);
+  if (r.Has("fixed_scanner")) {
+    const std::string mode = r.String("fixed_scanner");
+    if (mode != "repeat" && mode != "once") throw LoadError(r.Where("fixed_scanner"), "expected 'repeat' or 'once', got '" + mode + "'");
+    p.fixed_scanner_repeats = mode == "repeat";
+  }
   if (r.Has("scanners")) {
     const auto list = r.Child("scanners");
     if (!list.IsSequence()) throw LoadError(list.Where(), "expected a list of scanners");
@@ -167,6 +173,11 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
     SpinningLidar first(lidars_[i].config());
     first.Fire(0.0, rev, [&X_WS](double) { return X_WS; }, *caster_, &s);
     space_.Insert(SelfFilter(s), params.map_max_range, no_return);
+  }
+  if (params.fixed_scanner_repeats) {
+    ScannerConfig sweeping = scene.scanner;
+    sweeping.seed = scene.scanner.seed + 1;  // its later sweeps' noise is not the start sweep's again
+    fixed_ = std::make_unique<TiltingScanner>(sweeping);
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
@@ -286,7 +297,7 @@ Scan LivePerception::SelfFilter(const Scan& scan) {
 }
 
 bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b) {
-  if (lidars_.empty() || !(t1 > t0)) return false;
+  if ((lidars_.empty() && !fixed_) || !(t1 > t0)) return false;
   // Occluders and the self-filter at the end of the interval (a control cycle: the links move
   // millimetres in it); each column's origin and direction from the mount's pose at its own time.
   PoseLinks(q_b);
@@ -301,6 +312,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
       return kin_t_.X_WL[link] * X_LS;
     }, *caster_, &fired);
   }
+  if (fixed_) fixed_->Fire(t0, t1, *caster_, &fired);
   pending_.Append(SelfFilter(fired));
   if (t1 + 1e-9 < next_merge_t_) return false;
   next_merge_t_ += params_.merge_period * std::max(1.0, std::floor((t1 - next_merge_t_) / params_.merge_period + 1));

@@ -21,7 +21,7 @@ namespace craneguard {
 
 Scenario Scenario::Load(const std::string& path) {
   const auto root = internal::YamlReader::LoadFile(path);
-  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance", "perception"});
+  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance", "perception", "people"});
   const auto r = root.Child("scenario");
   r.CheckKeys({"name", "model", "scene", "environment", "start", "goals", "control_period"});
   Scenario s;
@@ -73,6 +73,7 @@ Scenario Scenario::Load(const std::string& path) {
   s.actuators = LoadActuatorParams(path);
   s.guidance = LoadGuidanceParams(path);
   s.perception = LoadPerceptionParams(path);
+  s.people = LoadPeopleParams(path);
   if (s.perception.enabled && !s.environment.empty())
     throw LoadError(r.Where("environment.file"), "a scenario with a perception section builds its map from its scanners, not from a file");
   return s;
@@ -233,10 +234,26 @@ Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const Robot
   return q0;
 }
 
+// What the scanners see when they first look is taken as the site's structure (only what arrives
+// later where a scan saw nothing is kept at the people separation), so the crane starts with
+// nobody in its working area. A simulation knows where everybody is: it refuses a scene that
+// breaks this.
+void CheckNobodyInTheWorkingAreaAtTheStart(const Scene& scene) {
+  for (const MovingBody& b : scene.moving) {
+    if (b.kind != MovingKind::kPerson || !b.PresentAt(0.0)) continue;
+    const Aabb box = Aabb::Of((b.X_WB(0.0) * b.mesh_B.vertices).cast<float>());
+    if (!box.Intersection(scene.processing.working_area).empty())
+      throw LoadError(scene.file + ": moving." + b.name,
+                      "a person stands in the working area at the start; the crane takes what its first scans see as the site's "
+                      "structure, so start them outside it or have them appear later");
+  }
+}
+
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   RunResult run;
   const RobotModel model = LoadUrdf(scenario.model);
   const Scene scene = options.scene ? *options.scene : LoadScene(scenario.scene);
+  CheckNobodyInTheWorkingAreaAtTheStart(scene);
   // Moving bodies are seen only by scanners that keep looking: one scan before the start would
   // leave a person where they stood, and every place they walk to free.
   if (!scene.moving.empty() && (!scenario.perception.enabled || scenario.perception.scanners.empty()))
@@ -249,6 +266,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::unique_ptr<ServerClient> client;
   std::unique_ptr<RemoteWorld> remote;
   std::unique_ptr<LivePerception> perception;
+  std::unique_ptr<PeopleSeparation> people;
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   if (options.server.empty()) {
     const bool live = scenario.perception.enabled;
@@ -278,6 +296,16 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         if (p.link_b < 0) watched.push_back(p.link_a);
       perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0);
       run.environment = perception->Environment();
+      if (scenario.people.enabled) {
+        double slowest_revolution = 0;
+        for (const MountedLidar& m : scenario.perception.scanners) slowest_revolution = std::max(slowest_revolution, 1.0 / m.lidar.rotation_rate_hz);
+        run.separation = ResolveSeparation(scenario.people, scenario.perception.merge_period, slowest_revolution, scenario.control_period,
+                                           scenario.controller.stop_ramp_time, scenario.actuators.command_delay,
+                                           scenario.actuators.time_constant, scenario.controller.p_dot_max);
+        run.separation_kept = true;
+        people = std::make_unique<PeopleSeparation>(model, watched, scene.people_zones);
+        people->SetArrived(perception->map().ArrivedCentres());
+      }
       world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
     }
     world->SetMappedVolume(run.environment.mapped_volume_W);
@@ -305,6 +333,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   // other, at every simulation step.
   Judge judge(model, scene, scenario.collision, std::max(0.3, scenario.controller.d_safe + 0.1));
   judge.MeasureBelow(scenario.controller.d_safe);  // the filter's promise, kept or broken
+  // No moving link within the intrusion allowance of a person: what the separation keeps.
+  if (run.separation_kept) judge.MeasureSeparation(std::min(run.separation.intrusion, Judge::kPersonExactWithin - 0.01));
+  bool protective_stop = false;
+  double clear_since = 0;  // s, when every link was last found clear of the separation
   int cycles_below_d_safe = 0;
   const double deadband_speed_fraction = scenario.actuators.deadband_compensation ? 0.0 : scenario.actuators.deadband;  // 0: no deadband to be held by
   std::vector<double> v_max;
@@ -368,9 +400,34 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (options.realtime) std::this_thread::sleep_until(wall_start + std::chrono::duration<double>(run.cycles * scenario.control_period));
       const auto t0 = std::chrono::steady_clock::now();
       const uint32_t flags = world ? WorldFlags(world->Update(q)) : remote->Update(q);
+      if (people) {
+        // Speed and separation: stop while a link is within S of anything that arrived where a
+        // scan saw nothing; move again once clear of it for resume_after.
+        int link = -1;
+        Eigen::Vector3f cell = Eigen::Vector3f::Zero();
+        const double d = people->Nearest(kinematics, &link, &cell);
+        if (d < run.separation.separation) {
+          if (!protective_stop) {
+            RunResult::ProtectiveStop stop;
+            stop.t = sim.time();
+            stop.distance = d;
+            stop.link = model.link(link).name;
+            stop.cell_W = cell.cast<double>();
+            run.protective_stops.push_back(stop);
+          }
+          protective_stop = true;
+          clear_since = sim.time();
+        } else if (protective_stop && sim.time() - clear_since >= scenario.people.resume_after) {
+          protective_stop = false;
+          run.protective_stops.back().duration = sim.time() - run.protective_stops.back().t;
+        }
+      }
       const auto t1 = std::chrono::steady_clock::now();
       ApfStepInfo info;
-      if (flags != 0) {
+      if (protective_stop && flags == 0) {
+        controller.StopStep(u);
+        ++run.protective_stop_cycles;
+      } else if (flags != 0) {
         // Untrusted distances: ramp the command down, never jump it to zero.
         controller.StopStep(u);
         ++run.stop_cycles;
@@ -413,6 +470,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       sample.filter_changed = info.filter.changed;
       sample.filter_stop = info.filter.safety_stop;
       sample.untrusted = flags != 0;
+      sample.protective_stop = protective_stop && flags == 0;
       if (deadband_speed_fraction > 0) {
         // Held by the deadband: the valves turn most of the commanded TCP motion into nothing.
         ComputeTcpJacobian(model, judge_kin, J_tcp);
@@ -458,6 +516,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         run.environment = perception->Environment();
         world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
         perception->RecordBackendUpdate(SteadySeconds() - started);
+        if (people) people->SetArrived(perception->map().ArrivedCentres());
       }
     }
     if (!outcome.reached && deferred && world) {
@@ -478,6 +537,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       break;
     }
   }
+  if (protective_stop) run.protective_stops.back().duration = sim.time() - run.protective_stops.back().t;
   if (guidance) run.guidance_events = guidance->events();
   if (perception) {
     run.perception = perception->stats();

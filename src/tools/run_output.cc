@@ -15,6 +15,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
+#include "json_util.h"
 
 namespace craneguard::tools {
 
@@ -74,14 +75,29 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                                   {"pairs", pairs}};
   }
   j["below_d_safe"] = run.judge.BelowDSafe();
+  if (run.separation_kept) {
+    nlohmann::json stops = nlohmann::json::array();
+    for (const auto& st : run.protective_stops)
+      stops.push_back({{"t_s", st.t}, {"distance_m", st.distance}, {"link", st.link}, {"cell", Vec3(st.cell_W)}, {"duration_s", st.duration}});
+    const SeparationTerms& t = run.separation;
+    j["people_separation"] = {{"separation_m", t.separation},
+                              {"approach_speed_m_s", t.approach_speed},
+                              {"crane_speed_m_s", t.crane_speed},
+                              {"reaction_time_s", t.reaction_time},
+                              {"stopping_time_s", t.stopping_time},
+                              {"intrusion_m", t.intrusion},
+                              {"protective_stop_cycles", run.protective_stop_cycles},
+                              {"protective_stops", stops}};
+  }
   if (!run.judge.min_person_separation_pair.empty() || run.judge.separation > 0) {
     auto or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
     j["judge"]["people"] = {{"min_separation_m", or_null(run.judge.min_person_separation)},
                             {"min_separation_time_s", run.judge.min_person_separation_time},
                             {"min_separation_pair", run.judge.min_person_separation_pair},
-                            {"separation_m", run.judge.separation},
-                            {"steps_within_separation", run.judge.steps_within_separation},
-                            {"time_within_separation_s", run.judge.time_within_separation}};
+                            {"moving_within_m", run.judge.separation},
+                            {"steps_moving_within", run.judge.steps_within_separation},
+                            {"time_moving_within_s", run.judge.time_within_separation},
+                            {"breached", run.judge.WithinSeparation()}};
   }
   j["safety_filter"] = {{"changed_cycles", run.filter_cycles},
                         {"task_altered_cycles", run.task_altered_cycles},

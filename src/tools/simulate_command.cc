@@ -126,9 +126,23 @@ void Run(const SimulateArgs& args) {
   } else {
     std::cout << "; never below d_safe " << run.judge.d_safe << " m";
   }
-  if (!run.judge.min_person_separation_pair.empty())
+  if (!run.judge.min_person_separation_pair.empty()) {
     std::cout << "\n  people: closest " << run.judge.min_person_separation << " m (" << run.judge.min_person_separation_pair << " at "
               << run.judge.min_person_separation_time << " s)";
+    if (run.judge.WithinSeparation())
+      std::cout << "; MOVING WITHIN " << run.judge.separation << " m of a person for " << run.judge.time_within_separation << " s";
+    else if (run.judge.separation > 0)
+      std::cout << "; never moving within " << run.judge.separation << " m of one";
+  }
+  if (run.separation_kept) {
+    const SeparationTerms& t = run.separation;
+    std::cout << "\n  people separation " << t.separation << " m = (" << t.approach_speed << " + " << t.crane_speed << " m/s) x ("
+              << t.reaction_time << " + " << t.stopping_time << " s) + " << t.intrusion << " m: " << run.protective_stops.size()
+              << " protective stops (" << run.protective_stop_cycles << " cycles)";
+    for (const auto& st : run.protective_stops)
+      std::cout << "\n    at " << st.t << " s for " << st.duration << " s: " << st.link << " " << st.distance << " m from what arrived at ("
+                << st.cell_W.x() << ", " << st.cell_W.y() << ", " << st.cell_W.z() << ")";
+  }
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
             << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
             << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "

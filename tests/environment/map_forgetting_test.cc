@@ -46,11 +46,13 @@ bool Covers(const MovingBody& b, double t, const Eigen::Vector3d& c, double pad)
 }
 
 TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
-  // A: stands 3 m from the lidar's foot for 2 s, then walks away sideways at 1.6 m/s.
-  // B: appears at 3.0 s, 3 m away on the other side, in space the lidar has seen free for 3 s.
+  // A: stands 3 m from the lidar's foot from the start (what the first scans see: structure to
+  // the map) for 2 s, then walks away sideways at 1.6 m/s.
+  // B: appears at 3.0 s, 3 m away on the other side, in space the lidar has seen free for 3 s
+  // (what arrives), stands there until 4.5 s and walks away too.
   const std::vector<MovingBody> people = {
       Person("A", {{0.0, {3, 0, 0}}, {2.0, {3, 0, 0}}, {2.0 + 5.0 / 1.6, {3, 5, 0}}}),
-      Person("B", {{0.0, {-3, 1, 0}}}, 3.0),
+      Person("B", {{3.0, {-3, 1, 0}}, {4.5, {-3, 1, 0}}, {4.5 + 4.0 / 1.6, {-3, 5, 0}}}, 3.0),
   };
   std::vector<TriangleMesh> meshes;
   for (const MovingBody& b : people) meshes.push_back(b.mesh_B);
@@ -69,15 +71,15 @@ TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
   // cell's half-diagonal and 3σ of the range noise.
   const double pad = map.cell_half_diagonal() + 3 * c.range_noise_sigma;
 
-  std::unordered_map<int64_t, double> last_covered;  // cell → when a person last covered it
+  std::unordered_map<int64_t, std::pair<double, int>> last_covered;  // cell → when and which person last covered it
   auto key = [&](const Eigen::Vector3d& p) {
     const Eigen::Vector3i k = ((p - map.area().min) / res).array().floor().cast<int>();
     return (static_cast<int64_t>(k.z()) * 1000 + k.y()) * 1000 + k.x();
   };
-  double ghost = 0, b_seen_at = std::numeric_limits<double>::quiet_NaN();
+  double ghost = 0, ghost_arrived = 0, b_seen_at = std::numeric_limits<double>::quiet_NaN();
   int merges_a_walking = 0, merges_a_in_map = 0;
   Scan pending;
-  for (int n = 0; n < 600; ++n) {
+  for (int n = 0; n < 750; ++n) {
     const double t0 = n * step, t1 = t0 + step;
     std::vector<Eigen::Isometry3d> poses;
     std::vector<bool> present;
@@ -94,7 +96,7 @@ TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
         for (int j = lo.y(); j <= hi.y(); ++j)
           for (int i = lo.x(); i <= hi.x(); ++i) {
             const Eigen::Vector3d centre = map.area().min + (Eigen::Vector3d(i, j, k).array() + 0.5).matrix() * res;
-            if (Covers(b, t1, centre, pad)) last_covered[key(centre)] = t1;
+            if (Covers(b, t1, centre, pad)) last_covered[key(centre)] = {t1, static_cast<int>(&b - people.data())};
           }
     }
     caster.SetMoverPoses(poses, present);
@@ -117,7 +119,8 @@ TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
       // Occupied where nobody is: a ghost, as old as the time since a person last covered it.
       const auto it = last_covered.find(key(p));
       ASSERT_NE(it, last_covered.end()) << "an occupied cell nobody ever stood in, at " << p.transpose() << " at " << t1 << " s, A at " << people[0].X_WB(t1).translation().transpose();
-      ghost = std::max(ghost, t1 - it->second);
+      double& g = it->second.second == 0 ? ghost : ghost_arrived;
+      g = std::max(g, t1 - it->second.first);
     }
     if (t1 > 2.0 && people[0].X_WB(t1).translation().y() < 4.5) {
       ++merges_a_walking;
@@ -125,11 +128,13 @@ TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
     }
   }
   const double missing = b_seen_at - 3.0;
-  std::cout << "ghost of a walked-away person: " << ghost << " s; a new person missing from the map for " << missing << " s\n";
+  std::cout << "ghost of a walked-away person: " << ghost << " s seen from the start, " << ghost_arrived
+            << " s arrived later; a new person missing from the map for " << missing << " s\n";
   RecordProperty("ghost_s", std::to_string(ghost));
+  RecordProperty("ghost_arrived_s", std::to_string(ghost_arrived));
   RecordProperty("missing_s", std::to_string(missing));
-  // The policy's bounds (one observation per cell per merge): a cell at the upper clamp turns free
-  // after ceil(3.5 / 0.405) = 9 merges that see through it; a cell at the lower clamp turns
+  // The policy's bounds (one observation per cell per merge): a cell of structure at the upper
+  // clamp turns free after ceil(3.5 / 0.405) = 9 merges that see through it; a cell at the lower clamp turns
   // occupied at the first merge that hits it (ceil(0.8 / 0.847) = 1). One merge period more for
   // the batch in flight, and one more for a revolution that starts just after the event.
   const OccupancyModel model;
@@ -137,6 +142,9 @@ TEST(MapForgetting, AWalkedAwayPersonsGhostAndANewPersonsAbsenceAreBounded) {
   const double to_occupied = std::ceil(-model.clamp_min / model.log_odds_hit);
   EXPECT_GT(ghost, 0.0) << "the map keeps a walked-away person for a while";
   EXPECT_LE(ghost, (to_free + 1) * merge_period + 1.0 / c.rotation_rate_hz + 1e-6);
+  // What arrived is clamped lower: ceil(1.2 / 0.405) = 3 merges that see through it.
+  const double arrived_to_free = std::ceil(model.clamp_max_arrived / -model.log_odds_miss);
+  EXPECT_LE(ghost_arrived, (arrived_to_free + 1) * merge_period + 1.0 / c.rotation_rate_hz + 1e-6);
   ASSERT_FALSE(std::isnan(b_seen_at)) << "the arriving person never showed in the map";
   EXPECT_LE(missing, (to_occupied + 1) * merge_period + 1.0 / c.rotation_rate_hz + 1e-6);
   // While walking, the person is in the map at every merge (the cells they walk into are hit).

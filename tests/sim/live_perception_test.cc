@@ -195,6 +195,34 @@ TEST(LivePerception, TheCraneWithItsOwnLidarsReachesThePapersGoalsThroughObserve
   EXPECT_GT(run.perception.merges, 100) << "the map is merged while the crane runs";
   EXPECT_GT(run.perception.counts.occupied, 0u);
   EXPECT_GT(run.perception.self_filtered, 0u) << "the lidars see the crane itself";
+  // Nothing moves in this scene: nothing arrives, and the separation never stops the crane.
+  EXPECT_TRUE(run.separation_kept);
+  EXPECT_TRUE(run.protective_stops.empty()) << run.protective_stops.size() << " stops, the first by " << run.protective_stops[0].link
+                                            << " at " << run.protective_stops[0].t << " s, " << run.protective_stops[0].distance << " m";
+}
+
+// The person walks in and along the crane's side while it works: the crane stops while they are
+// within the separation, never moves with a link within the intrusion allowance of them, and
+// reaches its goals once they have left.
+TEST(LivePerception, TheCraneStopsForAPersonWithinTheSeparationAndGoesOnWhenTheyLeave) {
+  const Scenario s = LoadAt("scenarios/paper_person.yaml");
+  RunOptions options;
+  options.record = false;
+  const RunResult run = RunScenario(s, options);
+  ASSERT_TRUE(run.separation_kept);
+  EXPECT_NEAR(run.separation.separation, (1.6 + s.controller.p_dot_max) * (run.separation.reaction_time + run.separation.stopping_time) + 0.85, 1e-12);
+  EXPECT_FALSE(run.collided) << run.judge.min_clearance_pair;
+  EXPECT_FALSE(run.judge.BelowDSafe());
+  EXPECT_FALSE(run.judge.WithinSeparation()) << "moving within " << run.judge.separation << " m of the worker for "
+                                             << run.judge.time_within_separation << " s";
+  EXPECT_GE(run.protective_stops.size(), 1u) << "the worker comes within " << run.separation.separation << " m";
+  for (const auto& stop : run.protective_stops) {
+    EXPECT_LT(stop.distance, run.separation.separation);
+    EXPECT_GT(stop.duration, 0.0);
+  }
+  ASSERT_EQ(run.goals.size(), 2u) << run.failure;
+  EXPECT_TRUE(run.goals[0].reached) << run.failure;
+  EXPECT_TRUE(run.goals[1].reached) << run.failure;
 }
 #endif
 

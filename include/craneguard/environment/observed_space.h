@@ -54,6 +54,10 @@ struct OccupancyModel {
   float log_odds_miss = -0.4055f;  ///< log(0.4 / 0.6)
   float clamp_min = -0.8f;         ///< log-odds of 0.31, above −log_odds_hit
   float clamp_max = 3.5f;          ///< log-odds of 0.971
+  /// The upper clamp of a cell that was observed free with confidence before it was hit (what
+  /// arrived: a person, a vehicle): log-odds of 0.77, so 3 batches seeing through it make it free
+  /// again (a walked-away person's ghost), where structure, never seen free, needs 9.
+  float clamp_max_arrived = 1.2f;
 };
 
 /// What a cell is, as the crane may use it.
@@ -125,6 +129,14 @@ class ObservedSpace {
   /// When each point of EnvironmentCloud() was last seen (s, the batch's time_s): an occupied
   /// cell's last hit; NaN for the frontier cells, never observed.
   std::vector<float> EnvironmentSeenTimes() const;
+  /// Centres of the occupied cells that were observed free with confidence before (seen through
+  /// once more at the lower clamp: three batches in a row): something arrived there, where a scan had seen it
+  /// empty (a person, a vehicle, a load put down). Cells seen occupied before they were ever seen
+  /// free with confidence are structure, what was there when the scanners first looked, for good
+  /// (a person standing exactly where a removed stack stood is counted only by their cells
+  /// outside it); an arrived cell beside structure (26-neighbours) or beside unobserved space on
+  /// its own level (4 neighbours) is the range noise of a surface and is not listed either.
+  std::vector<Eigen::Vector3f> ArrivedCentres() const;
   /// The time the cell holding p was last hit (s); NaN when never, or outside the grid.
   double LastHitAt(const Eigen::Vector3d& p_W) const;
 

@@ -3,6 +3,7 @@
 /// A tilting 2D laser scanner simulated by ray casting (Embree) against triangle meshes.
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "craneguard/environment/environment_bound.h"
@@ -43,5 +44,25 @@ class RayCaster;
 /// The same sweep against a caster that may hold the crane's links at their poses: their returns
 /// are in the scan (a real scanner reports them); the self-filter removes them.
 Scan SimulateScan(const RayCaster& caster, const ScannerConfig& scanner);
+
+/// The tilting scanner sweeping over and over while the crane runs: line k of sweep n is cast at
+/// time n·sweep_period() + k / scan_rate_hz (each sweep from tilt_start to tilt_end, the
+/// mechanism returning to tilt_start at once), so the fixed scanner sees what moves too. The same
+/// lines, noise and defects as SimulateScan for the first sweep.
+class TiltingScanner {
+ public:
+  explicit TiltingScanner(const ScannerConfig& scanner);
+  ~TiltingScanner();
+  TiltingScanner(TiltingScanner&&) noexcept;
+  int lines_per_sweep() const;
+  double sweep_period() const;  ///< s
+  /// Casts every line whose time lies in [t0, t1) not cast yet, appending them to `out`; returns
+  /// how many.
+  int Fire(double t0, double t1, const RayCaster& caster, Scan* out);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 }  // namespace craneguard

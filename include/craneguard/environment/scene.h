@@ -92,6 +92,9 @@ struct Scene {
   /// People, vehicles and stacks that move or come and go (`moving:`): seen only by the live
   /// map's scanners (a scenario with them needs a `perception:` section), judged at every step.
   std::vector<MovingBody> moving;
+  /// Where people may be (`people_zones: [{min, max}, …]`, W): the crane keeps its separation from
+  /// whatever arrives there (sim/people_separation.h). Empty: the whole working area.
+  std::vector<Aabb> people_zones;
 
   /// Every object's surface in one mesh, in W.
   TriangleMesh CombinedMesh() const;

@@ -20,11 +20,13 @@ enum class FailureReason {
   kSafetyFilter,     ///< held by the safety filter (it would not let the crane approach further)
   kTooSlow,          ///< still making progress when the time ran out
   kUntrustedData,    ///< stopped (ramped down) because the distance data could not be trusted
+  kProtectiveStop,   ///< stopped for speed and separation: something arrived within the people separation
 };
 
 /// "stalled in a local minimum", "oscillating", "held by the deadband", "goal unreachable (out
 /// of reach, inside an obstacle or unknown space, or at the mapped volume's boundary)", "stopped by the safety filter", "too slow",
-/// "stopped: distance data untrusted", or "" for kNone.
+/// "stopped: distance data untrusted", "protective stop: something arrived within the people
+/// separation", or "" for kNone.
 const char* ToString(FailureReason reason);
 /// A short identifier for tables and CSV: "local_minimum", "oscillating", "deadband", …
 const char* ShortName(FailureReason reason);
@@ -36,6 +38,7 @@ struct MotionSample {
   bool filter_stop = false;      ///< the safety filter dropped the task
   bool in_deadband = false;      ///< every non-zero command was inside the uncompensated deadband
   bool untrusted = false;        ///< the cycle ramped down for untrusted data
+  bool protective_stop = false;  ///< the cycle ramped down for the people separation
 };
 
 struct FailureContext {

@@ -53,7 +53,10 @@ struct JudgeStats {
   double min_person_separation_time = 0;  ///< s
   std::string min_person_separation_pair;
   double separation = 0;                  ///< m, the separation measured against (MeasureSeparation)
-  int steps_within_separation = 0;        ///< steps with some link closer to a person than it
+  /// Steps with some link closer to a person than `separation` while the crane moves (an
+  /// actuated joint faster than kMovingSpeed): a breach. A person may walk up to a crane that
+  /// has stopped; a moving crane must never be that close.
+  int steps_within_separation = 0;
   double time_within_separation = 0;      ///< s
   bool WithinSeparation() const { return steps_within_separation > 0; }
 };
@@ -72,6 +75,8 @@ class Judge : public SimStepObserver {
 
   /// Link–person pairs are judged exactly up to this clearance (m), so the separation is measured.
   static constexpr double kPersonExactWithin = 4.0;
+  /// rad/s or m/s: an actuated joint slower than this is standing (the grabber may still swing).
+  static constexpr double kMovingSpeed = 1e-3;
 
   /// Judges the crane at q (all joints) at time t; returns the smallest signed clearance.
   double Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q, double t);
@@ -132,6 +137,7 @@ class Judge : public SimStepObserver {
   KinematicsData kin_;
   std::vector<MovingBody> movers_;
   double now_ = 0;  // s, the step being judged (the moving bodies' poses)
+  bool crane_moving_ = true;  // OnStep: from the actuated joints' speeds; Evaluate alone: assumed
   double exact_within_;
   JudgeStats stats_;
   double cycle_min_ = std::numeric_limits<double>::infinity();

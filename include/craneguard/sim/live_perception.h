@@ -1,8 +1,8 @@
 #pragma once
 /// @file
-/// What the crane sees while it runs (docs/perception.md): the scene's fixed scanner, taken once
-/// at the start with the crane standing in its beams, and lidars mounted on the crane's links,
-/// fired in time as the crane moves. Every return goes through the self-filter against the
+/// What the crane sees while it runs (docs/perception.md): the scene's fixed scanner, swept at the
+/// start with the crane standing in its beams and then on in time, and lidars mounted on the
+/// crane's links, fired in time as the crane moves. Every return goes through the self-filter against the
 /// crane's own links, then into the live map (environment/observed_space.h), whose occupied and
 /// unobserved-frontier cells are the environment the distance backends see: the crane may move
 /// only through space observed free (or declared free).
@@ -47,6 +47,9 @@ struct PerceptionParams {
   double merge_period = 0.1;     ///< s between merges of the lidars' returns into the map, [0.01, 2]
   double map_max_range = 12.0;   ///< m: farther returns only carve free space up to it, (0, 200]
   bool no_return_as_free = true; ///< beams with no echo carve free space up to map_max_range
+  /// The scene's fixed scanner sweeps on while the crane runs (`fixed_scanner: repeat`, the
+  /// default), so it sees what moves and forgets where it was; `once`: its sweep at the start only.
+  bool fixed_scanner_repeats = true;
   std::vector<MountedLidar> scanners;
 
   /// @throws LoadError naming `where` and the key when a value is outside its range.
@@ -124,6 +127,7 @@ class LivePerception {
   std::vector<MovingBody> movers_;  // the scene's people, vehicles and stacks
   std::unique_ptr<RayCaster> caster_;
   std::vector<SpinningLidar> lidars_;
+  std::unique_ptr<TiltingScanner> fixed_;  // the scene's scanner sweeping in time, when it repeats
   std::vector<int> lidar_link_;
   KinematicsData kin_, kin_t_;
   struct CraneBody;

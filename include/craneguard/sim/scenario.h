@@ -15,6 +15,7 @@
 #include "craneguard/sim/failure_reason.h"
 #include "craneguard/sim/judge.h"
 #include "craneguard/sim/live_perception.h"
+#include "craneguard/sim/people_separation.h"
 #include "craneguard/sim/motion_smoothness.h"
 #include "craneguard/world/collision_world.h"
 
@@ -49,6 +50,7 @@ struct Scenario {
   /// The optional `perception:` section: scanners on the crane and the live map, where the crane
   /// moves only through space observed free (docs/perception.md). Absent: one scan before the run.
   PerceptionParams perception;
+  PeopleParams people;      ///< the optional `people:` section: speed and separation, with a live map
   ActuatorParams actuators;
   Eigen::Vector3d start_tcp = Eigen::Vector3d::Zero();
   std::vector<double> start_seed;  ///< optional actuated joint values to start the IK from
@@ -146,6 +148,20 @@ struct RunResult {
   GoalSmoothness smoothness;           ///< the goals' smoothness combined (CombineSmoothness)
   PerceptionStats perception;          ///< with a `perception:` section: the live map's merges and counts
   std::vector<MapInterval> map_history;  ///< with a `perception:` section: the live map over time (the viewer's)
+
+  /// Speed and separation (with a live map and `people.enabled`): the terms, the protective stops
+  /// it made (each a start time, the distance and the link that caused it) and their cycles.
+  bool separation_kept = false;        ///< the monitor ran
+  SeparationTerms separation;
+  struct ProtectiveStop {
+    double t = 0;                      ///< s, when it began
+    double distance = 0;               ///< m, from the link's box to the arrived cell
+    std::string link;
+    Eigen::Vector3d cell_W = Eigen::Vector3d::Zero();
+    double duration = 0;               ///< s, until the crane moved again (to the end of the goal if it did not)
+  };
+  std::vector<ProtectiveStop> protective_stops;
+  int protective_stop_cycles = 0;
 };
 
 /// Builds the environment (scan or file), the world, the controller and the simulator, and runs

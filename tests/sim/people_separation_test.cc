@@ -1,0 +1,122 @@
+// Speed and separation: the separation's terms, the distance from the links' boxes to what
+// arrived (against brute force), the people zones, and what counts as arrived in the map.
+
+#include "craneguard/sim/people_separation.h"
+
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "craneguard/environment/observed_space.h"
+#include "craneguard/kinematics/inverse_kinematics.h"
+#include "craneguard/model/urdf_loader.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+TEST(PeopleSeparation, TheSeparationIsIso13855sSumWithItsTermsDerivedFromTheCrane) {
+  PeopleParams p;
+  // 10 Hz lidars merged every 0.1 s, a 10 ms cycle; a 0.3 s stop ramp, a 10 ms valve delay and a
+  // 0.12 s lag; the TCP at most 0.35 m/s.
+  const SeparationTerms t = ResolveSeparation(p, 0.1, 0.1, 0.01, 0.3, 0.01, 0.12, 0.35);
+  EXPECT_NEAR(t.reaction_time, 0.21, 1e-12);
+  EXPECT_NEAR(t.stopping_time, 0.79, 1e-12);
+  EXPECT_NEAR(t.separation, (1.6 + 0.35) * 1.0 + 0.85, 1e-12);
+  p.reaction_time = 0.5;
+  p.stopping_time = 2.0;
+  p.intrusion = 0.2;
+  p.approach_speed = 1.0;
+  EXPECT_NEAR(ResolveSeparation(p, 0.1, 0.1, 0.01, 0.3, 0.01, 0.12, 0.35).separation, 1.35 * 2.5 + 0.2, 1e-12);
+}
+
+TEST(PeopleSeparation, NearestIsTheBruteForceDistanceFromTheLinksBoxesToTheCellsInAZone) {
+  const RobotModel model = LoadUrdf(test::CraneUrdf());
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(6);  // slew, lift, fold, telescope, two swing angles
+  q.head(4) << 0.3, 0.5, -1.2, 0.3;
+  SetPlumbPassiveAngles(model, &q);
+  KinematicsData kin(model);
+  ComputeForwardKinematics(model, q, &kin);
+  std::vector<int> links;
+  for (const char* name : {"boom", "jib", "extension", "grabber"}) links.push_back(model.FindLink(name));
+  const Aabb zone{Eigen::Vector3d(-10, -10, 0), Eigen::Vector3d(10, 0, 2.5)};  // y < 0, below 2.5 m
+  PeopleSeparation sep(model, links, {zone});
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-6, 6), h(0, 4);
+  std::vector<Eigen::Vector3f> cells;
+  for (int i = 0; i < 400; ++i) cells.emplace_back(u(rng), u(rng), h(rng));
+  sep.SetArrived(cells);
+  double expected = std::numeric_limits<double>::infinity();
+  std::size_t in_zone = 0;
+  for (const Eigen::Vector3f& c : cells) {
+    if (!zone.Contains(c.cast<double>())) continue;
+    ++in_zone;
+    for (int l : links) {
+      const TriangleMesh& m = model.link(l).collision_mesh;
+      const Eigen::Vector3d p_L = kin.X_WL[static_cast<std::size_t>(l)].inverse() * c.cast<double>();
+      // The box's distance as the sum over axes of what lies outside it.
+      double d_sq = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double out = std::max({m.BoundsMin()[a] - p_L[a], 0.0, p_L[a] - m.BoundsMax()[a]});
+        d_sq += out * out;
+      }
+      expected = std::min(expected, std::sqrt(d_sq));
+    }
+  }
+  ASSERT_GT(in_zone, 50u);
+  EXPECT_EQ(sep.arrived(), in_zone);
+  int link = -1;
+  Eigen::Vector3f cell;
+  EXPECT_NEAR(sep.Nearest(kin, &link, &cell), expected, 1e-9);
+  EXPECT_TRUE(zone.Contains(cell.cast<double>()));
+  EXPECT_NE(std::find(links.begin(), links.end(), link), links.end());
+  sep.SetArrived({});
+  EXPECT_EQ(sep.Nearest(kin, nullptr, nullptr), std::numeric_limits<double>::infinity());
+}
+
+Scan Beam(const Eigen::Vector3d& o, const Eigen::Vector3d& p) {
+  Scan s;
+  s.origins_W.push_back(o);
+  s.points.points = p.cast<float>();
+  s.line.push_back(0);
+  return s;
+}
+
+TEST(PeopleSeparation, ArrivedIsOccupiedWhereThreeBatchesHadSeenThroughAwayFromStructure) {
+  ObservedSpace m(Aabb{Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(3, 1, 1)}, 0.1);
+  const Eigen::Vector3d o(0.05, 0.55, 0.25), wall(1.05, 0.55, 0.25), far(2.55, 0.55, 0.25);
+  // Rows of cells along x: two above the wall's cell, the one next to it, and one higher up.
+  const Eigen::Vector3d up(0, 0, 0.2), beside(0, 0, 0.1), early(0, 0, 0.5);
+  // One batch: the row's beam and its neighbours on either side (y ± 0.1), so each row's cells
+  // have observed neighbours on their own level, as in a scanned area.
+  auto beam = [&](const Eigen::Vector3d& row, const Eigen::Vector3d& end) {
+    Scan s;
+    for (double dy : {-0.1, 0.0, 0.1}) s.Append(Beam(o + row + Eigen::Vector3d(0, dy, 0), end + row + Eigen::Vector3d(0, dy, 0)));
+    m.Insert(s, 100, 0);
+  };
+  beam(Eigen::Vector3d::Zero(), wall);  // first seen occupied: structure, what was there
+  EXPECT_TRUE(m.ArrivedCentres().empty());
+  for (const Eigen::Vector3d& row : {up, beside, early}) {
+    beam(row, far);  // seen through once
+    beam(row, far);  // twice: at the lower clamp
+  }
+  beam(early, wall);  // hit after two batches seeing through: not yet free with confidence
+  EXPECT_TRUE(m.ArrivedCentres().empty());
+  EXPECT_EQ(m.StateAt(wall + early), ObservedState::kOccupied);
+  for (const Eigen::Vector3d& row : {up, beside}) beam(row, far);  // seen through at the clamp: free with confidence
+  for (int k = 0; k < 5; ++k) beam(early, far);                    // free again, and at the clamp, but structure for good
+  // Something stands at x = 1.05 in every row now: arrived two rows above the wall's cell;
+  // beside the wall's cell it is that surface's range noise; the early row's cell is structure.
+  for (const Eigen::Vector3d& row : {up, beside, early}) beam(row, wall);
+  EXPECT_EQ(m.StateAt(wall + beside), ObservedState::kOccupied);
+  EXPECT_EQ(m.StateAt(wall + early), ObservedState::kOccupied);
+  const std::vector<Eigen::Vector3f> arrived = m.ArrivedCentres();
+  // Its neighbours at y ± 0.1 are beside unobserved space on their own level (y ± 0.2): a
+  // surface's edge to the map, not listed.
+  ASSERT_EQ(arrived.size(), 1u);
+  EXPECT_TRUE(arrived[0].isApprox((wall + up).cast<float>()));
+}
+
+}  // namespace
+}  // namespace craneguard
