@@ -1,6 +1,7 @@
 #include "sweep_records.h"
 
 #include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -33,6 +34,9 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"collided", r.collided},
           {"below_d_safe", r.below_d_safe},
           {"time_below_d_safe_s", r.time_below_d_safe_s},
+          {"people_breach", r.people_breach},
+          {"protective_stops", r.protective_stops},
+          {"min_person_separation_m", std::isfinite(r.min_person_separation_m) ? nlohmann::json(r.min_person_separation_m) : nlohmann::json(nullptr)},
           {"stalled", r.stalled},
           {"judge_min_clearance_m", r.judge_min_clearance_m},
           {"query_median_us", r.query_median_us},
@@ -63,6 +67,10 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
     r.collided = j.at("collided").get<bool>();
     r.below_d_safe = j.value("below_d_safe", false);
     r.time_below_d_safe_s = j.value("time_below_d_safe_s", 0.0);
+    r.people_breach = j.value("people_breach", false);
+    r.protective_stops = j.value("protective_stops", 0);
+    if (j.contains("min_person_separation_m") && j["min_person_separation_m"].is_number())
+      r.min_person_separation_m = j["min_person_separation_m"].get<double>();
     r.stalled = j.at("stalled").get<bool>();
     r.judge_min_clearance_m = j.at("judge_min_clearance_m").get<double>();
     r.query_median_us = j.at("query_median_us").get<double>();
@@ -110,7 +118,8 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   j["redrawn_infeasible_goals"] = meta.redrawn_infeasible_goals;
   j["variants"] = nlohmann::json::array();
   for (const std::string& name : meta.variants) {
-    int runs = 0, success = 0, collisions = 0, below = 0, stalled = 0, slow = 0, snaking_runs = 0, max_cycles = 0;
+    int runs = 0, success = 0, collisions = 0, below = 0, people_breaches = 0, protective_stops = 0, stalled = 0, slow = 0, snaking_runs = 0,
+        max_cycles = 0;
     int goals = 0, reachable = 0, goals_reached = 0, refused = 0;
     std::map<std::string, int> reasons;
     double max_swing = 0;
@@ -118,9 +127,11 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
     for (const auto& r : records) {
       if (r.variant != name) continue;
       ++runs;
-      success += r.reached && !r.collided && !r.below_d_safe;
+      success += r.reached && !r.collided && !r.below_d_safe && !r.people_breach;
       collisions += r.collided;
       below += r.below_d_safe;
+      people_breaches += r.people_breach;
+      protective_stops += r.protective_stops;
       if (!r.reached) (r.stalled ? stalled : slow)++;
       goals += r.goals;
       goals_reached += r.goals_reached;
@@ -143,6 +154,8 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
                              {"success", success},
                              {"collisions", collisions},
                              {"runs_below_d_safe", below},
+                             {"runs_moving_near_people", people_breaches},
+                             {"protective_stops", protective_stops},
                              {"goals", goals},
                              {"goals_refused_unreachable", refused},
                              {"goals_reachable_attempted", reachable},
@@ -161,12 +174,13 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   // failures are studied from this list (simulate/campaign --only K writes their logs).
   j["failures"] = nlohmann::json::array();
   for (const auto& r : records) {
-    if (r.reached && !r.collided && !r.below_d_safe) continue;
+    if (r.reached && !r.collided && !r.below_d_safe && !r.people_breach) continue;
     j["failures"].push_back({{"run", r.run},
                              {"variant", r.variant},
                              {"collided", r.collided},
                              {"below_d_safe", r.below_d_safe},
                              {"time_below_d_safe_s", r.time_below_d_safe_s},
+                             {"people_breach", r.people_breach},
                              {"reason", r.reason},
                              {"failure", r.failure},
                              {"judge_min_clearance_m", r.judge_min_clearance_m},

@@ -4,6 +4,7 @@
 // prints, because both build it from the records with the same function.
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,12 @@ struct SweepRecord {
   /// Records written before these existed read as false / 0.
   bool below_d_safe = false;
   double time_below_d_safe_s = 0;
+  /// Speed and separation: a moving link within the intrusion allowance of a person (a failure,
+  /// beside a collision), the protective stops the run made, and the closest approach to a person
+  /// (m; +inf without people). Records written before these existed read as false / 0 / +inf.
+  bool people_breach = false;
+  int protective_stops = 0;
+  double min_person_separation_m = std::numeric_limits<double>::infinity();
   double query_median_us = 0, query_p99_us = 0;  ///< timing: the only fields that differ between reruns
   std::string failure;
   // Smoothness (GoalSmoothness over the run; the judge's peaks). Records written before these
