@@ -1,5 +1,7 @@
 #include "craneguard/sim/scene_family.h"
 
+#include "craneguard/environment/moving_body.h"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -190,7 +192,7 @@ SceneFamily SceneFamily::Load(const std::string& path) {
   const auto root = YamlReader::LoadFile(path);
   root.CheckKeys({"family"});
   const auto r = root.Child("family");
-  r.CheckKeys({"name", "base", "backend", "seed", "ground", "region", "start", "obstacles", "goals", "scanner", "processing", "hydraulics"});
+  r.CheckKeys({"name", "base", "backend", "seed", "ground", "region", "start", "obstacles", "goals", "scanner", "processing", "hydraulics", "people"});
   SceneFamily f;
   f.file = path;
   f.name = r.String("name");
@@ -257,6 +259,17 @@ SceneFamily SceneFamily::Load(const std::string& path) {
     f.goal_distance = ReadRange(g, "distance", f.goal_distance, 0.1, 20);
     f.goal_time_limit = g.Double("time_limit", f.goal_time_limit, 1, kMaxGoalTimeLimit, "s");
     f.return_to_start = g.Bool("return_to_start", f.return_to_start);
+  }
+  if (r.Has("people")) {
+    const auto p = r.Child("people");
+    p.CheckKeys({"count", "speed", "appear", "stand", "beyond"});
+    ReadCount(p, "count", &f.people.count_min, &f.people.count_max, 8);
+    f.people.speed = ReadRange(p, "speed", f.people.speed, 0.1, MaxSpeed(MovingKind::kPerson));
+    f.people.appear = ReadRange(p, "appear", f.people.appear, 0, 1e4);
+    f.people.stand = ReadRange(p, "stand", f.people.stand, 0, 1e4);
+    f.people.beyond = ReadRange(p, "beyond", f.people.beyond, 0, 20);
+    if (f.people.count_max > 0 && (!f.base.perception.enabled || f.base.perception.scanners.empty()))
+      throw LoadError(p.Where(), "people are seen only by a live map: the base scenario needs a perception section with scanners");
   }
   if (r.Has("scanner")) {
     const auto s = r.Child("scanner");
@@ -567,9 +580,60 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
         continue;
       }
     }
+    // The people, each across the work beyond the first goal.
+    std::ostringstream who;
+    who.precision(3);
+    {
+      const int count = DrawCount(f.people.count_min, f.people.count_max, rng);
+      const Eigen::Vector2d g = s.goals.front().p_WG.head<2>();
+      const double r_goal = (g - axis).norm(), theta_goal = std::atan2(g.y() - axis.y(), g.x() - axis.x());
+      // How far from p along d (unit, horizontal) the working area's edge lies, with the area
+      // grown by 0.6 m: a person there stands wholly outside it.
+      const auto to_edge = [&area](const Eigen::Vector2d& p, const Eigen::Vector2d& d) {
+        double t = std::numeric_limits<double>::infinity();
+        for (int a = 0; a < 2; ++a)
+          if (std::abs(d[a]) > 1e-9) t = std::min(t, ((d[a] > 0 ? area.max[a] + 0.6 : area.min[a] - 0.6) - p[a]) / d[a]);
+        return t;
+      };
+      int placed_people = 0;
+      for (int attempt = 0; attempt < 60 && placed_people < count; ++attempt) {
+        const double theta = theta_goal + (2 * unit(rng) - 1) * 15 * kDeg;
+        const Eigen::Vector2d P = Polar(r_goal + f.people.beyond.Draw(rng), theta, axis);
+        const Eigen::Vector2d dir = (unit(rng) < 0.5 ? 1.0 : -1.0) * Eigen::Vector2d(-std::sin(theta), std::cos(theta));
+        const double speed = f.people.speed.Draw(rng), appear = f.people.appear.Draw(rng), stand = f.people.stand.Draw(rng);
+        if (!(P.x() > area.min.x() + 0.4 && P.x() < area.max.x() - 0.4 && P.y() > area.min.y() + 0.4 && P.y() < area.max.y() - 0.4)) continue;
+        const double back = to_edge(P, -dir), ahead = to_edge(P, dir);  // from outside the area to outside it
+        bool clear = true;
+        for (double u = -back; u <= ahead && clear; u += 0.1)
+          clear = clear_of_all(Eigen::Vector3d(P.x() + u * dir.x(), P.y() + u * dir.y(), area.min.z() + 0.9), 0.35 + 0.3);
+        if (!clear) continue;
+        MovingBody b;
+        b.name = "person" + std::to_string(placed_people);
+        b.kind = MovingKind::kPerson;
+        b.yaw = std::atan2(dir.y(), dir.x());
+        const double z = area.min.z();
+        const Eigen::Vector3d E(P.x() - back * dir.x(), P.y() - back * dir.y(), z), C(P.x(), P.y(), z),
+            X(P.x() + ahead * dir.x(), P.y() + ahead * dir.y(), z);
+        const double t_at = appear + back / speed;
+        b.path.push_back({appear, E});
+        b.path.push_back({t_at, C});
+        if (stand > 1e-3) b.path.push_back({t_at + stand, C});
+        b.path.push_back({t_at + stand + ahead / speed, X});
+        b.appear_s = appear;
+        b.disappear_s = b.path.back().t;
+        b.mesh_B = MovingBodyMesh(b.size);
+        who << "; " << b.name << " " << speed << " m/s from " << appear << " s, stands " << stand << " s at (" << P.x() << ", " << P.y() << ")";
+        scene.moving.push_back(std::move(b));
+        ++placed_people;
+      }
+      if (placed_people < count) {
+        reject("no path for a person");
+        continue;
+      }
+    }
     std::ostringstream d;
     d.precision(3);
-    d << f.name << " #" << index << ":" << what.str() << "; start " << p_start.transpose() << "; goals";
+    d << f.name << " #" << index << ":" << what.str() << who.str() << "; start " << p_start.transpose() << "; goals";
     for (const auto& g : s.goals) d << " (" << g.p_WG.transpose() << ")";
     d << "; lag " << s.actuators.time_constant << " s, deadband " << s.actuators.deadband << ", delay " << s.actuators.command_delay
       << " s, damping " << s.actuators.pendulum_damping << ", accel x" << s.actuators.max_acceleration_factor << "; dropout "

@@ -151,6 +151,48 @@ TEST(SceneFamily, AFamilyWhoseObstaclesCannotFitSaysWhyItsDrawsFailed) {
   EXPECT_NE(error.find("near an obstacle"), std::string::npos) << error;
 }
 
+// The people family: every member's people start outside the working area (absent at the
+// start), walk no faster than a person, keep clear of every obstacle, cross beyond the first
+// goal, and leave; a base without a live map is refused.
+TEST(SceneFamily, PeopleCrossBeyondTheGoalFromOutsideTheAreaToOutsideIt) {
+  const SceneFamily f = SceneFamily::Load(test::SourcePath("scenarios/families/people.yaml"));
+  const RobotModel model = LoadUrdf(f.base.model);
+  for (int i = 0; i < 12; ++i) {
+    const FamilyMember m = DrawFamilyMember(f, model, i);
+    ASSERT_GE(m.scene.moving.size(), 1u) << m.description;
+    ASSERT_LE(m.scene.moving.size(), 2u) << m.description;
+    const Aabb& area = m.scene.processing.working_area;
+    for (const MovingBody& b : m.scene.moving) {
+      EXPECT_EQ(b.kind, MovingKind::kPerson);
+      EXPECT_FALSE(b.PresentAt(0.0) && area.Contains(b.X_WB(0.0).translation())) << m.description;
+      EXPECT_LE(b.PeakSpeed(), MaxSpeed(MovingKind::kPerson) + 1e-9) << m.description;
+      EXPECT_GE(b.appear_s, 0.0);
+      // Outside the area (by its half-width at least) where they appear and where they vanish.
+      for (const Eigen::Vector3d& p : {b.path.front().p_W, b.path.back().p_W})
+        EXPECT_FALSE(area.Inflated(0.3).Contains(p + Eigen::Vector3d(0, 0, 0.5))) << m.description;
+      EXPECT_DOUBLE_EQ(b.disappear_s, b.path.back().t);
+      // Clear of every obstacle along the walk (its box's vertices against the obstacles' surfaces).
+      for (double t = b.appear_s; t < b.disappear_s; t += 0.2)
+        for (const SceneObject& o : m.scene.objects) {
+          if (IsGroundObject(f, o)) continue;
+          const Eigen::Matrix3Xd v = b.X_WB(t) * b.mesh_B.vertices;
+          for (Eigen::Index k = 0; k < v.cols(); ++k) EXPECT_GT(Judge::SignedPointDistance(o.mesh_W, v.col(k)), 0.0) << m.description;
+        }
+    }
+  }
+  // The same family on a base without a live map.
+  const std::string dir = test::TempDir("people_family");
+  std::ofstream(dir + "/people.yaml") << "family:\n  name: p\n  base: " << test::SourcePath("scenarios/paper.yaml")
+                                      << "\n  obstacles:\n    - {kind: box}\n  people: {count: 1}\n";
+  try {
+    SceneFamily::Load(dir + "/people.yaml");
+    FAIL() << "people without a live map";
+  } catch (const LoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("people"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("perception"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ScannerDefects, DropoutsBecomeNoReturnsAndOutliersLieShortOfTheSurface) {
   const test::WallAhead scene = test::WallAheadOfTheScanner();
   const TriangleMesh& wall = scene.wall;

@@ -42,6 +42,18 @@ struct ObstacleSpec {
   DrawRange bottom{2.8, 3.4};                     ///< m, overhead: the underside's height
 };
 
+/// People a family sends across the work: each appears at the working area's edge, walks at a
+/// drawn speed to a point beyond the first goal (the goal's azimuth ± 15°, `beyond` m farther out
+/// than the goal from the slew axis), stands there, and walks on out of the area; its path
+/// keeps 0.35 m from every obstacle.
+struct PeopleSpec {
+  int count_min = 0, count_max = 0;
+  DrawRange speed{0.8, 1.6};    ///< m/s, at most a person's 1.6
+  DrawRange appear{0, 15};      ///< s, when they step into the area's edge
+  DrawRange stand{0, 8};        ///< s, standing beyond the goal
+  DrawRange beyond{1.0, 2.0};   ///< m beyond the goal's radius
+};
+
 enum class GoalPlacement {
   kBehind,  ///< beyond the first obstacle as seen along the slew from the start
   kBeside,  ///< within `distance` of the first obstacle, on any side
@@ -78,6 +90,7 @@ struct SceneFamily {
   Eigen::Vector3d scanner_offset = Eigen::Vector3d(0.5, 0.5, 0.2);  ///< ± m about the base scene's
   double scanner_heading_deg = 15;                                  ///< ± about W z
   DrawRange dropout{0, 0}, outliers{0, 0};
+  PeopleSpec people;  ///< none unless the family's `people:` says so (its base needs a live map)
   DrawRange time_constant{0.12, 0.12}, deadband{0.05, 0.05}, pendulum_damping{0.5, 0.5},
       max_acceleration_factor{2.0, 2.0}, command_delay{0.01, 0.01};
 
