@@ -13,13 +13,17 @@ set(python_test_env
   "PYTHONDONTWRITEBYTECODE=1")
 if(CRANEGUARD_SANITIZE)
   # The interpreter is not instrumented: the ASan runtime must come first, and CPython's own
-  # allocations at exit are not leaks of ours (the C++ tests check the library for leaks).
+  # allocations at exit are not leaks of ours (the C++ tests check the library for leaks). The C++
+  # runtime is preloaded with it: ASan looks up the __cxa_throw it intercepts when it starts, and
+  # the interpreter, which does not link libstdc++, would leave it unresolved (the module's first
+  # thrown exception then aborts in ASan's interceptor instead of reaching Python).
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
-  if(NOT IS_ABSOLUTE "${asan_runtime}" OR NOT EXISTS "${asan_runtime}")
-    message(STATUS "craneguard: the compiler names no ASan runtime to preload; the Python tests are skipped in this build")
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so OUTPUT_VARIABLE cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT IS_ABSOLUTE "${asan_runtime}" OR NOT EXISTS "${asan_runtime}" OR NOT IS_ABSOLUTE "${cxx_runtime}" OR NOT EXISTS "${cxx_runtime}")
+    message(STATUS "craneguard: the compiler names no ASan or C++ runtime to preload; the Python tests are skipped in this build")
     return()
   endif()
-  list(APPEND python_test_env "LD_PRELOAD=${asan_runtime}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  list(APPEND python_test_env "LD_PRELOAD=${asan_runtime}:${cxx_runtime}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
 
 foreach(name IN ITEMS clouds model distance world simulate errors example)
