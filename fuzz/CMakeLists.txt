@@ -24,18 +24,52 @@ set_tests_properties(protocol_fuzzer PROPERTIES TIMEOUT 600 ENVIRONMENT "ASAN_OP
 # The file readers' libFuzzer targets: PLY and PCD, URDF, OctoMap, scenario, scene-family and server YAML. The
 # parsing sources are compiled into each target with clang's coverage and ASan/UBSan; everything
 # else they call comes from the release libcraneguard (a sanitized build's library has gcc's ASan
-# runtime, which cannot meet clang's in one process, so they are built in unsanitized builds only).
+# runtime, which cannot meet clang's in one process, so they are built in unsanitized builds only;
+# the sanitized build replays their inputs instead, below).
 # Seeds are generated at test time from ../shared/testdata and the project's own files.
 set(CRANEGUARD_PARSER_FUZZ_SECONDS 20 CACHE STRING "Seconds each file-reader fuzzer runs in the tests")
 set(CRANEGUARD_TESTDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/testdata" CACHE PATH "Third-party test files (fuzz seeds)")
-if(CRANEGUARD_SANITIZE)
-  return()
-endif()
 set(fuzz_work ${CMAKE_CURRENT_BINARY_DIR}/work)
 file(MAKE_DIRECTORY ${fuzz_work}/fuzz)
 foreach(d models scenarios configs)
   file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${d} ${fuzz_work}/${d} SYMBOLIC)
 endforeach()
+
+set(testdata ${CRANEGUARD_TESTDATA_DIR})
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ascii.ply
+       ${testdata}/scans/pcl/bun0.pcd ${testdata}/scans/pcl/milk.pcd ${CMAKE_CURRENT_SOURCE_DIR}/seeds/organized.pcd)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
+       ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
+
+if(CRANEGUARD_SANITIZE)
+  # Each fuzz target's harness built by gcc with ASan + UBSan over the instrumented library (the
+  # clang fuzzers instrument only the parsing sources) and run once on every input CTest gives it
+  # (replay_main.cc): its seeds, which hold the inputs of fixed findings (seeds/free_root_leaf.ot),
+  # and the corpus the unsanitized build's fuzzing grew, when that build has run its tests
+  # (CRANEGUARD_FUZZ_REPLAY_CORPORA: CI's release stage runs before this one).
+  set(CRANEGUARD_FUZZ_REPLAY_CORPORA "${PROJECT_SOURCE_DIR}/build/release/fuzz" CACHE PATH
+      "The fuzz folder of an unsanitized build whose grown corpora the sanitized build replays")
+  set(CRANEGUARD_FUZZ_SEEDS_protocol_fuzzer "")
+  foreach(name cloud urdf octomap yaml protocol)
+    add_executable(${name}_fuzzer_replay ${name}_fuzzer.cc replay_main.cc)
+    target_link_libraries(${name}_fuzzer_replay PRIVATE craneguard)
+    target_include_directories(${name}_fuzzer_replay PRIVATE ${PROJECT_SOURCE_DIR}/src)
+    string(REPLACE "|" ";" inputs "${CRANEGUARD_FUZZ_SEEDS_${name}_fuzzer}")
+    if(name STREQUAL "protocol")
+      list(APPEND inputs ${CRANEGUARD_FUZZ_REPLAY_CORPORA}/corpus)  # the protocol fuzzer's corpus, as above
+    else()
+      list(APPEND inputs ${CRANEGUARD_FUZZ_REPLAY_CORPORA}/${name}_fuzzer_corpus)
+    endif()
+    add_test(NAME fuzz_replay.${name} COMMAND ${name}_fuzzer_replay ${inputs})
+    set_tests_properties(fuzz_replay.${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "CRANEGUARD_FUZZ_WORKDIR=${fuzz_work}")
+  endforeach()
+  return()
+endif()
+
 function(craneguard_parser_fuzzer name target_source defines)
   set(out ${CMAKE_CURRENT_BINARY_DIR}/${name})
   set(sources ${ARGN})
@@ -59,16 +93,6 @@ function(craneguard_parser_fuzzer name target_source defines)
   set_tests_properties(${name} PROPERTIES TIMEOUT 300
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp:print_suppressions=0;CRANEGUARD_FUZZ_WORKDIR=${fuzz_work}")
 endfunction()
-
-set(testdata ${CRANEGUARD_TESTDATA_DIR})
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ascii.ply
-       ${testdata}/scans/pcl/bun0.pcd ${testdata}/scans/pcl/milk.pcd ${CMAKE_CURRENT_SOURCE_DIR}/seeds/organized.pcd)
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
-       ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
-       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot)
-string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
-       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 
 # PLY and PCD share one binary, the scenario and server loaders another: half the clang builds.
 craneguard_parser_fuzzer(cloud_fuzzer cloud_fuzzer.cc "" io/cloud_io.cc)
