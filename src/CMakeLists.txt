@@ -29,6 +29,7 @@ add_library(craneguard SHARED
   environment/environment.cc
   environment/unknown_space.cc
   environment/observed_space.cc
+  environment/live_map.cc
   environment/ray_caster.cc
   environment/spinning_lidar.cc
   environment/octree_keys.cc

@@ -41,6 +41,7 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
   flags_.assign(n, 0);
   stamp_.assign(n, 0);
   last_hit_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
+  brick_seen_s_.assign(n >> (3 * kBrickBits), -std::numeric_limits<double>::infinity());
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
 }
@@ -238,6 +239,7 @@ void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, 
 ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, double no_return_range, double time_s) {
   ObservedSpaceUpdate u;
   batch_time_s_ = static_cast<float>(time_s);
+  batch_time_d_ = time_s;
   if (++batch_ >= (1u << 31)) {  // the stamps would wrap: clear them so no old batch matches
     std::fill(stamp_.begin(), stamp_.end(), 0u);
     batch_ = 1;
@@ -311,6 +313,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     const auto c = static_cast<std::size_t>(idx);
     if (State(idx) == ObservedState::kOccupied && !(flags_[c] & kSeenFree)) flags_[c] |= kStructure;
     last_hit_s_[static_cast<std::size_t>(idx)] = batch_time_s_;
+    brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
   }
   for (Index idx : batch_misses_) {
     const auto c = static_cast<std::size_t>(idx);
@@ -318,6 +321,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     // the clamps as they are (a surface's edge cells, crossed by grazing beams between hits, rarely get there).
     if ((flags_[c] & kObserved) && log_odds_[c] <= model_.clamp_min) flags_[c] |= kSeenFree;
     apply(idx, model_.log_odds_miss);
+    brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
   }
   for (Index idx : changed) {
     if (State(idx) == ObservedState::kOccupied) ListInsert(&occupied_, &occupied_slot_, idx);
@@ -443,6 +447,38 @@ ObservedSpaceCounts ObservedSpace::Counts() const {
   n.unobserved = cells_ - n.occupied - n.free - n.declared_free;
   n.frontier = frontier_.size();
   return n;
+}
+
+}  // namespace craneguard
+
+namespace craneguard {
+
+ObservationTimes ObservedSpace::Observations() const {
+  ObservationTimes t;
+  t.area = area_;
+  t.brick_m = resolution_ * kBrick;
+  t.bricks = bricks_;
+  t.newest_s = brick_seen_s_;
+  return t;
+}
+
+double ObservationTimes::NewestIn(const Aabb& box_W) const noexcept {
+  double newest = -std::numeric_limits<double>::infinity();
+  if (!(brick_m > 0) || newest_s.empty() || !box_W.min.allFinite() || !box_W.max.allFinite()) return newest;
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    // Clamped in double before the cast: a box far outside the grid cannot overflow an int.
+    const double l = std::floor((box_W.min[a] - area.min[a]) / brick_m), h = std::floor((box_W.max[a] - area.min[a]) / brick_m);
+    if (h < 0 || l >= bricks[a] || l > h) return newest;
+    lo[a] = static_cast<int>(std::max(0.0, l));
+    hi[a] = static_cast<int>(std::min(static_cast<double>(bricks[a] - 1), h));
+  }
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i)
+        newest = std::max(newest, newest_s[(static_cast<std::size_t>(k) * static_cast<std::size_t>(bricks[1]) + static_cast<std::size_t>(j)) *
+                                               static_cast<std::size_t>(bricks[0]) + static_cast<std::size_t>(i)]);
+  return newest;
 }
 
 }  // namespace craneguard

@@ -96,26 +96,10 @@ PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
   return p;
 }
 
-// One link's sampled cloud in its own frame with a k-d tree, for the self-filter.
-struct LivePerception::CraneBody {
-  int link = -1;
-  Eigen::Matrix3Xf points_L;
-  internal::CloudAdaptor adaptor{&points_L};
-  internal::CloudKdTree tree{3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10)};
-  Eigen::Vector3d centre_L = Eigen::Vector3d::Zero();
-  double radius = 0;  // bounding sphere of the points about centre_L
-  double filter_radius = 0;  // covering radius + padding
-  // Where the link stands now (PoseLinks): most returns are far from most links, and the sphere
-  // test in W rejects them without transforming the point.
-  Eigen::Isometry3d X_LW = Eigen::Isometry3d::Identity();
-  Eigen::Vector3d centre_W = Eigen::Vector3d::Zero();
-  explicit CraneBody(const Eigen::Matrix3Xf& p) : points_L(p) {}
-};
-
 LivePerception::LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
                                const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
-                               const Eigen::VectorXd& q0)
-    : params_(params), model_(&model), space_(scene.processing.working_area, params.resolution), kin_(model), kin_t_(model) {
+                               const Eigen::VectorXd& q0, bool keep_raw_batches)
+    : params_(params), model_(&model), kin_(model), kin_t_(model), keep_raw_(keep_raw_batches) {
   std::vector<TriangleMesh> meshes;
   for (int l = 0; l < model.num_links(); ++l) {
     if (model.link(l).collision_mesh.empty()) continue;
@@ -126,53 +110,48 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   std::vector<TriangleMesh> mover_meshes;
   for (const MovingBody& b : movers_) mover_meshes.push_back(b.mesh_B);
   caster_ = std::make_unique<RayCaster>(scene.CombinedMesh(), meshes, mover_meshes);
-  for (const LinkCloud* c : link_clouds) {
-    if (!c || c->surface.cloud.empty()) continue;
-    auto b = std::make_shared<CraneBody>(c->surface.cloud.points);
-    b->tree.buildIndex();
-    b->link = c->link;
-    const Aabb box = Aabb::Of(b->points_L);
-    b->centre_L = box.center();
-    for (Eigen::Index i = 0; i < b->points_L.cols(); ++i)
-      b->radius = std::max(b->radius, (b->points_L.col(i).cast<double>() - b->centre_L).norm());
-    b->filter_radius = c->surface.covering_radius_m + params.self_filter_padding;
-    bodies_.push_back(std::move(b));
-  }
   for (const MountedLidar& m : params.scanners) {
     const int link = model.FindLink(m.link);
     if (link < 0) throw LoadError("perception.scanners." + m.name + ".link", "no link named '" + m.link + "' in the crane '" + model.name() + "'");
     lidars_.emplace_back(m.lidar);
     lidar_link_.push_back(link);
   }
-  noise_.sigma_m = scene.scanner.range_noise_sigma;
-  noise_.resolution_m = scene.scanner.range_resolution;
+  RangeNoise noise;
+  noise.sigma_m = scene.scanner.range_noise_sigma;
+  noise.resolution_m = scene.scanner.range_resolution;
   for (const MountedLidar& m : params.scanners) {
-    noise_.sigma_m = std::max(noise_.sigma_m, m.lidar.range_noise_sigma);
-    noise_.resolution_m = std::max(noise_.resolution_m, m.lidar.range_resolution);
+    noise.sigma_m = std::max(noise.sigma_m, m.lidar.range_noise_sigma);
+    noise.resolution_m = std::max(noise.resolution_m, m.lidar.range_resolution);
   }
+  LiveMapOptions map_options;
+  map_options.resolution = params.resolution;
+  map_options.self_filter_padding = params.self_filter_padding;
+  map_options.map_max_range = params.map_max_range;
+  map_options.no_return_as_free = params.no_return_as_free;
+  map_ = std::make_unique<LiveMap>(scene.processing.working_area, map_options, link_clouds, noise);
   // The start: the site's declared-free space, the crane's own surroundings, the fixed scanner's
   // sweep with the crane standing in its beams, and one revolution of every lidar.
-  for (const Aabb& box : scene.declared_free) space_.DeclareFree(box);
+  for (const Aabb& box : scene.declared_free) map_->space().DeclareFree(box);
   CheckDeclaredFree(scene, "declared_free (scene '" + scene.file + "')");
   PoseLinks(q0);
   PoseMovers(0.0);
   if (params.start_free > 0) {
-    for (const auto& b : bodies_) {
-      if (std::find(start_free_links.begin(), start_free_links.end(), b->link) == start_free_links.end()) continue;
-      const Eigen::Matrix3Xd p = kin_.X_WL[static_cast<std::size_t>(b->link)] * b->points_L.cast<double>();
-      space_.DeclareFreeNear(p, params.start_free);
-    }
+    // An empty list would mean every link: the base and column stand on the ground.
+    if (!start_free_links.empty()) map_->DeclareFreeAroundCrane(start_free_links, params.start_free);
     CheckDeclaredFree(scene, "perception.start_free");
   }
   const double no_return = params.no_return_as_free ? params.map_max_range : 0.0;
-  space_.Insert(SelfFilter(SimulateScan(*caster_, scene.scanner)), params.map_max_range, no_return);
+  const Scan start_sweep = SimulateScan(*caster_, scene.scanner);
+  if (keep_raw_) raw_pending_.Append(start_sweep);
+  map_->space().Insert(map_->SelfFilter(start_sweep), params.map_max_range, no_return);
   for (std::size_t i = 0; i < lidars_.size(); ++i) {
     const double rev = 1.0 / lidars_[i].config().rotation_rate_hz;
     const Eigen::Isometry3d X_WS = kin_.X_WL[static_cast<std::size_t>(lidar_link_[i])] * params.scanners[i].X_LS;
     Scan s;
     SpinningLidar first(lidars_[i].config());
     first.Fire(0.0, rev, [&X_WS](double) { return X_WS; }, *caster_, &s);
-    space_.Insert(SelfFilter(s), params.map_max_range, no_return);
+    if (keep_raw_) raw_pending_.Append(s);
+    map_->space().Insert(map_->SelfFilter(s), params.map_max_range, no_return);
   }
   if (params.fixed_scanner_repeats) {
     ScannerConfig sweeping = scene.scanner;
@@ -181,13 +160,17 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
-  space_.RecordKindChanges();
+  if (keep_raw_) {
+    raw_batch_ = std::move(raw_pending_);
+    raw_pending_ = Scan{};
+  }
+  map_->space().RecordKindChanges();
   RecordHistory(0.0);
 }
 
 void LivePerception::RecordHistory(double t) {
-  const Eigen::Vector3i dims = space_.dims();
-  for (const CellKindChange& c : space_.TakeKindChanges()) {
+  const Eigen::Vector3i dims = map_->space().dims();
+  for (const CellKindChange& c : map_->space().TakeKindChanges()) {
     const uint64_t key = (static_cast<uint64_t>(c.cell.z()) * static_cast<uint64_t>(dims.y()) + static_cast<uint64_t>(c.cell.y())) *
                              static_cast<uint64_t>(dims.x()) + static_cast<uint64_t>(c.cell.x());
     if (const auto it = open_interval_.find(key); it != open_interval_.end()) {
@@ -205,8 +188,8 @@ void LivePerception::RecordHistory(double t) {
 // trust a false statement. Every declared cell must lie clear of every object by more than the
 // cell's half-diagonal (the whole cell is free).
 void LivePerception::CheckDeclaredFree(const Scene& scene, const std::string& key) {
-  const std::vector<Eigen::Vector3d> cells = space_.DeclaredFreeCentres();
-  const double half = space_.cell_half_diagonal();
+  const std::vector<Eigen::Vector3d> cells = map_->space().DeclaredFreeCentres();
+  const double half = map_->space().cell_half_diagonal();
   for (const SceneObject& object : scene.objects) {
     const Aabb box = Aabb::Of(object.mesh_W.vertices.cast<float>()).Inflated(half);
     for (const Eigen::Vector3d& c : cells) {
@@ -228,11 +211,7 @@ void LivePerception::PoseLinks(const Eigen::VectorXd& q) {
   poses.reserve(mesh_links_.size());
   for (int l : mesh_links_) poses.push_back(kin_.X_WL[static_cast<std::size_t>(l)]);
   caster_->SetLinkPoses(poses);
-  for (const auto& b : bodies_) {
-    const Eigen::Isometry3d& X_WL = kin_.X_WL[static_cast<std::size_t>(b->link)];
-    b->X_LW = X_WL.inverse();
-    b->centre_W = X_WL * b->centre_L;
-  }
+  map_->PoseCrane(kin_.X_WL);
 }
 
 void LivePerception::PoseMovers(double t) {
@@ -244,56 +223,6 @@ void LivePerception::PoseMovers(double t) {
     present.push_back(b.PresentAt(t));
   }
   caster_->SetMoverPoses(poses, present);
-}
-
-bool LivePerception::OnCrane(const Eigen::Vector3d& p_W) const {
-  for (const auto& b : bodies_) {
-    const double reach = b->radius + b->filter_radius;
-    if ((p_W - b->centre_W).squaredNorm() > reach * reach) continue;
-    const Eigen::Vector3f q = (b->X_LW * p_W).cast<float>();
-    unsigned index;
-    float d_sq;
-    b->tree.knnSearch(q.data(), 1, &index, &d_sq);
-    if (d_sq <= static_cast<float>(b->filter_radius * b->filter_radius)) return true;
-  }
-  return false;
-}
-
-// The crane's own returns become beams known free up to short of the crane: the space between
-// the scanner and the crane is observed free, the crane's surface is not an obstacle.
-Scan LivePerception::SelfFilter(const Scan& scan) {
-  Scan out;
-  out.origins_W = scan.origins_W;
-  out.encoder_angle = scan.encoder_angle;
-  out.rays = scan.rays;
-  out.range_noise = scan.range_noise;
-  out.no_return_dir_W = scan.no_return_dir_W;
-  out.no_return_line = scan.no_return_line;
-  out.no_return_range_m.assign(out.no_return_dir_W.size(), std::numeric_limits<float>::infinity());
-  double keep = 0;  // the largest removal radius: a removed return's beam is free up to it short
-  for (const auto& b : bodies_) keep = std::max(keep, b->filter_radius);
-  std::vector<float> xyz;
-  xyz.reserve(3 * scan.points.size());
-  for (Eigen::Index i = 0; i < scan.points.points.cols(); ++i) {
-    const Eigen::Vector3d p = scan.points.PointInW(i);
-    const int32_t line = scan.line[static_cast<std::size_t>(i)];
-    ++stats_.returns;
-    if (!OnCrane(p)) {
-      xyz.insert(xyz.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-      out.line.push_back(line);
-      continue;
-    }
-    ++stats_.self_filtered;
-    const Eigen::Vector3d o = scan.origins_W[static_cast<std::size_t>(line)];
-    const double range = (p - o).norm();
-    if (range > keep && range > 0) {
-      out.no_return_dir_W.push_back(((p - o) / range).cast<float>());
-      out.no_return_line.push_back(line);
-      out.no_return_range_m.push_back(static_cast<float>(range - keep));
-    }
-  }
-  out.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
-  return out;
 }
 
 bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b) {
@@ -313,15 +242,21 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
     }, *caster_, &fired);
   }
   if (fixed_) fixed_->Fire(t0, t1, *caster_, &fired);
-  pending_.Append(SelfFilter(fired));
+  pending_.Append(map_->SelfFilter(fired));
+  if (keep_raw_) raw_pending_.Append(fired);
   if (t1 + 1e-9 < next_merge_t_) return false;
   next_merge_t_ += params_.merge_period * std::max(1.0, std::floor((t1 - next_merge_t_) / params_.merge_period + 1));
   const double start = SteadySeconds();
-  const ObservedSpaceUpdate u = space_.Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0, t1);
+  const ObservedSpaceUpdate u = map_->space().Insert(pending_, params_.map_max_range, params_.no_return_as_free ? params_.map_max_range : 0.0, t1);
   stats_.beams_traced += u.beams;
   stats_.cells_crossed += u.cells_crossed;
   pending_ = Scan{};
   Rebuild();
+  if (keep_raw_) {
+    raw_batch_ = std::move(raw_pending_);
+    raw_pending_ = Scan{};
+    raw_batch_time_ = t1;
+  }
   stats_.merge_seconds.push_back(SteadySeconds() - start);
   ++stats_.merges;
   RecordHistory(t1);  // the viewer's record, not part of the merge
@@ -329,21 +264,10 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
 }
 
 void LivePerception::Rebuild() {
-  const uint64_t version = environment_.version;
-  EnvironmentModel m;
-  m.cloud = space_.EnvironmentCloud(&occupied_points_);
-  m.point_seen_s = space_.EnvironmentSeenTimes();
-  if (m.cloud.empty()) throw LoadError("perception", "the live map holds nothing the crane could touch (no free space observed or declared)");
-  m.bounds = BoundsInW(m.cloud);
-  m.mapped_volume_W = space_.area();
-  m.bound.voxel_m = space_.cell_half_diagonal();
-  m.bound.noise = noise_;
-  m.unknown.frontier_cells = m.cloud.size() - occupied_points_;
-  m.unknown.shadow_cells = m.unknown.frontier_cells;
-  m.version = version + 1;
-  m.built_at_s = SteadySeconds();
-  environment_ = std::move(m);
-  stats_.counts = space_.Counts();
+  map_->Rebuild();
+  stats_.counts = map_->space().Counts();
+  stats_.returns = map_->counts().returns;
+  stats_.self_filtered = map_->counts().self_filtered;
 }
 
 }  // namespace craneguard

@@ -91,6 +91,20 @@ struct CellKindChange {
   CellKind kind;               ///< what it shows as from now on
 };
 
+/// When each brick of a map (8 × 8 × 8 cells) was last observed, crossed or hit by a beam: what
+/// a client of the map may ask about a region ("how old is the newest data near this link")
+/// without the map itself, so a copy can be read while the map takes the next batch.
+struct ObservationTimes {
+  Aabb area;                 ///< the grid's area (W)
+  double brick_m = 0;        ///< m, a brick's edge
+  Eigen::Vector3i bricks = Eigen::Vector3i::Zero();
+  std::vector<double> newest_s;  ///< per brick (x fastest): the newest batch time; −inf: never observed
+
+  /// The newest observation of any brick overlapping `box_W` (−inf when none was observed, or
+  /// the box misses the grid). No allocation.
+  double NewestIn(const Aabb& box_W) const noexcept;
+};
+
 /// What one batch did.
 struct ObservedSpaceUpdate {
   std::size_t beams = 0;          ///< traced (returns and no-return beams)
@@ -141,6 +155,8 @@ class ObservedSpace {
   double LastHitAt(const Eigen::Vector3d& p_W) const;
 
   ObservedSpaceCounts Counts() const;
+  /// When each brick was last observed (declared-free cells are not observations).
+  ObservationTimes Observations() const;
 
   /// From now on, every change of a cell's CellKind is kept for TakeKindChanges (one byte more
   /// per cell). The first call lists every cell that is not kNone as a change.
@@ -191,7 +207,9 @@ class ObservedSpace {
   // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
   std::vector<uint32_t> stamp_;
   std::vector<float> last_hit_s_;      // per cell: the time of the last batch that hit it (NaN: never)
+  std::vector<double> brick_seen_s_;   // per brick: the time of the last batch that crossed or hit a cell of it
   float batch_time_s_ = 0;
+  double batch_time_d_ = 0;
   uint32_t batch_ = 0;
   std::vector<Index> batch_hits_, batch_misses_;
   std::vector<Index> occupied_, frontier_;       // lists of cells, for the cloud

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "craneguard/environment/environment.h"
+#include "craneguard/environment/live_map.h"
 #include "craneguard/environment/observed_space.h"
 #include "craneguard/environment/ray_caster.h"
 #include "craneguard/environment/spinning_lidar.h"
@@ -89,9 +90,11 @@ class LivePerception {
   ///         scene's declared_free, start_free) is not free in the true scene; ArgumentError for a bad grid.
   /// `start_free_links`: the links whose surroundings at q0 are declared free (those watched
   /// against the environment; the base and column stand on the ground).
+  /// `keep_raw_batches`: keep each merge's scans as the scanners gave them, before the
+  /// self-filter (raw_batch()), for a collision server that keeps its own map of them.
   LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
                  const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
-                 const Eigen::VectorXd& q0);
+                 const Eigen::VectorXd& q0, bool keep_raw_batches = false);
 
   /// Fires every lidar over [t0, t1) with the links moving from q_a (at t0) to q_b (at t1),
   /// linearly in joint space, and merges when a merge period has passed. True when the map
@@ -101,28 +104,31 @@ class LivePerception {
 
   /// The environment from the map as it stands: occupied cells, then unobserved frontier cells
   /// (EnvironmentModel::unknown.shadow_cells counts those), with the grid's cell bound.
-  const EnvironmentModel& Environment() const { return environment_; }
-  const ObservedSpace& map() const { return space_; }
+  const EnvironmentModel& Environment() const { return map_->environment(); }
+  const ObservedSpace& map() const { return map_->space(); }
+  /// With keep_raw_batches: what the scanners gave since the previous merge, as they gave it
+  /// (the crane's own returns in it), and the time of the merge that took it (the start's
+  /// sweep and revolutions at time 0, until the first merge).
+  const Scan& raw_batch() const { return raw_batch_; }
+  double raw_batch_time() const { return raw_batch_time_; }
   const PerceptionStats& stats() const { return stats_; }
   /// Every cell's kinds over time since the start (see MapInterval).
   const std::vector<MapInterval>& history() const { return history_; }
   /// The caller's time to hand the new environment to its distance backend, for the stats.
   void RecordBackendUpdate(double seconds) { stats_.backend_update_seconds.push_back(seconds); }
   /// How many of the environment's points come first as observed occupied cells.
-  std::size_t occupied_points() const { return occupied_points_; }
+  std::size_t occupied_points() const { return map_->occupied_points(); }
 
  private:
   void CheckDeclaredFree(const Scene& scene, const std::string& key);
   void PoseLinks(const Eigen::VectorXd& q);
   void PoseMovers(double t);  // the scene's moving bodies where they are at t (occluders and targets)
-  bool OnCrane(const Eigen::Vector3d& p_W) const;
-  Scan SelfFilter(const Scan& scan);
   void Rebuild();
   void RecordHistory(double t);
 
   PerceptionParams params_;
   const RobotModel* model_;
-  ObservedSpace space_;
+  std::unique_ptr<LiveMap> map_;
   std::vector<int> mesh_links_;  // model link of each caster mesh
   std::vector<MovingBody> movers_;  // the scene's people, vehicles and stacks
   std::unique_ptr<RayCaster> caster_;
@@ -130,13 +136,11 @@ class LivePerception {
   std::unique_ptr<TiltingScanner> fixed_;  // the scene's scanner sweeping in time, when it repeats
   std::vector<int> lidar_link_;
   KinematicsData kin_, kin_t_;
-  struct CraneBody;
-  std::vector<std::shared_ptr<CraneBody>> bodies_;
   Scan pending_;
+  bool keep_raw_ = false;
+  Scan raw_pending_, raw_batch_;
+  double raw_batch_time_ = 0;
   double next_merge_t_ = 0;
-  RangeNoise noise_;
-  EnvironmentModel environment_;
-  std::size_t occupied_points_ = 0;
   PerceptionStats stats_;
   std::vector<MapInterval> history_;
   std::unordered_map<uint64_t, std::size_t> open_interval_;  // cell → its interval still open
