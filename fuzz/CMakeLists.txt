@@ -41,15 +41,16 @@ string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.pl
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
        ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
-       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot)
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.ot)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 
 if(CRANEGUARD_SANITIZE)
   # Each fuzz target's harness built by gcc with ASan + UBSan over the instrumented library (the
   # clang fuzzers instrument only the parsing sources) and run once on every input CTest gives it
-  # (replay_main.cc): its seeds, which hold the inputs of fixed findings (seeds/free_root_leaf.ot),
-  # and the corpus the unsanitized build's fuzzing grew, when that build has run its tests
+  # (replay_main.cc): its seeds, which hold the inputs of fixed findings (seeds/free_root_leaf.ot;
+  # seeds/deep.bt and seeds/deep.ot nest one level deeper than OctoMap's tree), and the corpus
+  # the unsanitized build's fuzzing grew, when that build has run its tests
   # (CRANEGUARD_FUZZ_REPLAY_CORPORA: CI's release stage runs before this one).
   set(CRANEGUARD_FUZZ_REPLAY_CORPORA "${PROJECT_SOURCE_DIR}/build/release/fuzz" CACHE PATH
       "The fuzz folder of an unsanitized build whose grown corpora the sanitized build replays")
@@ -97,7 +98,7 @@ endfunction()
 # PLY and PCD share one binary, the scenario and server loaders another: half the clang builds.
 craneguard_parser_fuzzer(cloud_fuzzer cloud_fuzzer.cc "" io/cloud_io.cc)
 craneguard_parser_fuzzer(urdf_fuzzer urdf_fuzzer.cc "" model/urdf_loader.cc model/robot_model.cc)
-craneguard_parser_fuzzer(octomap_fuzzer octomap_fuzzer.cc "" environment/occupancy_map.cc environment/octree_keys.cc
+craneguard_parser_fuzzer(octomap_fuzzer octomap_fuzzer.cc "" environment/occupancy_map.cc environment/octomap_stream.cc environment/octree_keys.cc
     environment/unknown_space.cc)
 craneguard_parser_fuzzer(yaml_fuzzer yaml_fuzzer.cc "" common/yaml_reader.cc sim/scenario.cc distance/backend_config.cc
     world/collision_world.cc control/apf_controller.cc sim/crane_sim.cc server/server_config.cc sim/scene_family.cc)

@@ -26,6 +26,7 @@ add_library(craneguard SHARED
   environment/scanner_simulation.cc
   environment/cloud_filters.cc
   environment/occupancy_map.cc
+  environment/octomap_stream.cc
   environment/environment.cc
   environment/unknown_space.cc
   environment/observed_space.cc

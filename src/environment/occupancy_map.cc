@@ -13,6 +13,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
+#include "environment/octomap_stream.h"
 #include "environment/octree_keys.h"
 
 namespace craneguard {
@@ -120,6 +121,7 @@ std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
   in.seekg(0);
   if (ext == ".bt") {
     if (first.rfind("# Octomap OcTree binary file", 0) != 0) throw LoadError(path, "not an OctoMap binary (.bt) file");
+    internal::CheckOctoMapStream(in, internal::OctoMapEncoding::kBinary, path);
     auto tree = std::make_shared<octomap::OcTree>(0.1);
     if (!tree->readBinary(in)) throw LoadError(path, "malformed or truncated OctoMap binary file");
     CheckResolution(path, *tree);
@@ -127,6 +129,7 @@ std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
   }
   if (ext == ".ot") {
     if (first.rfind("# Octomap OcTree file", 0) != 0) throw LoadError(path, "not an OctoMap (.ot) file");
+    internal::CheckOctoMapStream(in, internal::OctoMapEncoding::kFull, path);
     std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(in));
     auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
     if (!oc) throw LoadError(path, "malformed, truncated or not an OcTree (only OcTree maps are supported)");

@@ -41,8 +41,10 @@ void SaveOctoMap(const octomap::OcTree& tree, const std::string& path);
 inline constexpr double kMinOctoMapResolution_m = 0.001;
 inline constexpr double kMaxOctoMapResolution_m = 10.0;
 
-/// Reads .bt or .ot. @throws LoadError naming the file when missing, malformed, not an OcTree or
-/// with a resolution outside kMinOctoMapResolution_m .. kMaxOctoMapResolution_m.
+/// Reads .bt or .ot. Its nodes are walked before the octomap library reads them (the library
+/// recurses once per nested node). @throws LoadError naming the file when missing, malformed,
+/// truncated, nested deeper than OctoMap's 16 levels, with a node count other than its header's
+/// size, not an OcTree or with a resolution outside kMinOctoMapResolution_m .. kMaxOctoMapResolution_m.
 std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path);
 
 /// Centres of the occupied leaf voxels inside `area` (at full resolution). With
