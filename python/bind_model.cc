@@ -1,6 +1,7 @@
 // Robot models (URDF + meshes), forward kinematics and link sampling.
 
 #include <memory>
+#include <optional>
 
 #include "bindings.h"
 #include "conversions.h"
@@ -63,8 +64,14 @@ void BindModel(py::module_& m) {
       .def_readonly("upper", &Joint::upper, "rad or m; +inf for continuous joints.")
       .def_readonly("max_velocity", &Joint::max_velocity, "rad/s or m/s; +inf when the description gives none.")
       .def_readonly("passive", &Joint::passive, "Not actuated; read from a sensor (the grabber's free swing axes).")
-      .def_readonly("q_index", &Joint::q_index, "Position in the full joint vector q; -1 for fixed joints.")
-      .def_readonly("actuated_index", &Joint::actuated_index, "Position in the actuated subset (q_dot); -1 for fixed or passive joints.")
+      .def_readonly("q_index", &Joint::q_index, "Position in the full joint vector q; -1 for fixed and mimic joints.")
+      .def_readonly("actuated_index", &Joint::actuated_index, "Position in the actuated subset (q_dot); -1 for fixed, passive or mimic joints.")
+      .def_property_readonly("mimic_joint", [](const Joint& j) -> std::optional<std::string> {
+        if (!j.is_movable() || !j.is_mimic()) return std::nullopt;
+        return j.mimic_joint;
+      }, "The joint a mimic joint follows (URDF <mimic>), or None.")
+      .def_readonly("mimic_multiplier", &Joint::mimic_multiplier, "A mimic joint's position is multiplier * leader + offset.")
+      .def_readonly("mimic_offset", &Joint::mimic_offset, "rad or m.")
       .def("__repr__", [](const Joint& j) { return "<craneguard.Joint '" + j.name + "' " + ToString(j.type) + ">"; });
 
   py::class_<GeometrySource>(m, "GeometrySource", "One file or primitive of a link's collision geometry.")

@@ -23,10 +23,10 @@ KinematicsStatus ComputeForwardKinematics(const RobotModel& model, const Eigen::
       case JointType::kFixed: break;
       case JointType::kRevolute:
       case JointType::kContinuous:
-        X_WC.linear() = X_WJ.linear() * Eigen::AngleAxisd(q[joint.q_index], joint.axis_J).toRotationMatrix();
+        X_WC.linear() = X_WJ.linear() * Eigen::AngleAxisd(joint.Position(q), joint.axis_J).toRotationMatrix();
         break;
       case JointType::kPrismatic:
-        X_WC.translation() += X_WJ.linear() * (joint.axis_J * q[joint.q_index]);
+        X_WC.translation() += X_WJ.linear() * (joint.axis_J * joint.Position(q));
         break;
     }
     data->X_WL[static_cast<std::size_t>(joint.child_link)] = X_WC;
@@ -44,14 +44,17 @@ KinematicsStatus ComputePointJacobian(const RobotModel& model, const KinematicsD
   J.setZero();
   for (int j : model.movable_chain(link)) {
     const Joint& joint = model.joint(j);
-    const int c = columns == JacobianColumns::kActuated ? joint.actuated_index : joint.q_index;
-    if (c < 0) continue;  // a passive joint: not commanded, its column is not part of J
+    // A mimic joint moves with the independent joint it follows: its motion adds to that joint's
+    // column, times the chain's multiplier.
+    const int source = joint.source_q_index;
+    const int c = columns == JacobianColumns::kActuated ? model.joint(model.joint_of_position(source)).actuated_index : source;
+    if (c < 0) continue;  // a passive joint (or one following it): not commanded, not part of J
     const Eigen::Isometry3d& X_WJ = data.X_WJ[static_cast<std::size_t>(j)];
     const Eigen::Vector3d a_W = X_WJ.linear() * joint.axis_J;
     if (joint.type == JointType::kPrismatic) {
-      J.col(c) = a_W;
+      J.col(c) += joint.source_multiplier * a_W;
     } else {
-      J.col(c) = a_W.cross(p_WO - X_WJ.translation());
+      J.col(c) += joint.source_multiplier * a_W.cross(p_WO - X_WJ.translation());
     }
   }
   return KinematicsStatus::kOk;

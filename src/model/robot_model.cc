@@ -79,7 +79,9 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
   for (std::size_t j = 0; j < joints_.size(); ++j) {
     Joint& jt = joints_[j];
     links_[static_cast<std::size_t>(jt.child_link)].parent_joint = static_cast<int>(j);
-    jt.q_index = jt.actuated_index = -1;
+    jt.q_index = jt.actuated_index = jt.source_q_index = -1;
+    jt.source_multiplier = 1.0;
+    jt.source_offset = 0.0;
     if (!jt.is_movable()) continue;
     CG_THROW_UNLESS(jt.axis_J.norm() > 1e-9, "joint '", jt.name, "' has a zero axis");
     jt.axis_J.normalize();
@@ -87,10 +89,15 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
       jt.lower = -std::numeric_limits<double>::infinity();
       jt.upper = std::numeric_limits<double>::infinity();
     }
-    jt.q_index = num_positions_++;
+    if (jt.is_mimic()) {
+      CG_THROW_UNLESS(!jt.passive, "joint '", jt.name, "' mimics '", jt.mimic_joint, "' and cannot also be passive");
+      continue;
+    }
+    jt.q_index = jt.source_q_index = num_positions_++;
     q_to_joint_.push_back(static_cast<int>(j));
     if (!jt.passive) jt.actuated_index = num_actuated_++;
   }
+  ResolveMimicJoints();
 
   chains_.resize(links_.size());
   for (int l = 0; l < nl; ++l) {
@@ -109,13 +116,44 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
     std::size_t best_depth = 0;
     for (int l = 0; l < nl; ++l) {
       std::size_t depth = 0;
-      for (int j : chains_[static_cast<std::size_t>(l)]) depth += joints_[static_cast<std::size_t>(j)].passive ? 0 : 1;
+      for (int j : chains_[static_cast<std::size_t>(l)]) depth += joints_[static_cast<std::size_t>(j)].actuated_index >= 0 ? 1 : 0;
       if (depth > best_depth) { best = l; best_depth = depth; }
     }
     tcp_link_ = best;
   } else {
     tcp_link_ = FindLink(tcp_link);
     CG_THROW_UNLESS(tcp_link_ >= 0, "TCP link '", tcp_link, "' is not a link of robot '", name_, "'");
+  }
+}
+
+void RobotModel::ResolveMimicJoints() {
+  for (Joint& jt : joints_) {
+    if (!jt.is_movable() || !jt.is_mimic()) continue;
+    // Walk the chain mimic → leader → … to an independent joint, composing
+    // q_this = m · q_at + o with q_at = multiplier · q_leader + offset at each step.
+    double m = 1.0, o = 0.0;
+    std::vector<std::string> path{jt.name};
+    const Joint* at = &jt;
+    while (at->is_mimic()) {
+      CG_THROW_UNLESS(at->mimic_joint != at->name, "joint '", at->name, "' mimics itself");
+      const int l = FindJoint(at->mimic_joint);
+      CG_THROW_UNLESS(l >= 0, "joint '", at->name, "' mimics '", at->mimic_joint, "', which is not a joint of robot '", name_, "'");
+      const Joint& leader = joints_[static_cast<std::size_t>(l)];
+      CG_THROW_UNLESS(leader.is_movable(), "joint '", at->name, "' mimics '", leader.name, "', a fixed joint");
+      o += m * at->mimic_offset;
+      m *= at->mimic_multiplier;
+      const bool loop = std::find(path.begin(), path.end(), leader.name) != path.end();
+      path.push_back(leader.name);
+      if (loop) {
+        std::string chain;
+        for (const auto& n : path) chain += (chain.empty() ? "" : " -> ") + n;
+        throw ArgumentError("the mimic chain from joint '" + jt.name + "' comes back on itself (" + chain + ")");
+      }
+      at = &leader;
+    }
+    jt.source_q_index = at->q_index;
+    jt.source_multiplier = m;
+    jt.source_offset = o;
   }
 }
 

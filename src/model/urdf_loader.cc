@@ -1,5 +1,6 @@
 #include "craneguard/model/urdf_loader.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string_view>
@@ -173,6 +174,37 @@ void RefuseXacro(const tinyxml2::XMLDocument& doc, const std::string& path) {
   }
 }
 
+// A movable joint's <mimic>: its leader is another movable joint of the robot, its numbers are
+// finite, and following leaders from it ends at an independent joint (no loop). Errors name the
+// file and line of the mimic joint (RobotModel resolves the chain).
+void CheckMimic(const urdf::ModelInterface& robot, const tinyxml2::XMLDocument& doc, const std::string& path, const Joint& j) {
+  const std::string where = ElementWhere(doc, path, "joint", j.name);
+  if (j.passive) throw LoadError(where, "joint '" + j.name + "' mimics '" + j.mimic_joint + "' and cannot also be passive");
+  if (!std::isfinite(j.mimic_multiplier) || !std::isfinite(j.mimic_offset))
+    throw LoadError(where, "joint '" + j.name + "': <mimic> multiplier " + NumberText(j.mimic_multiplier) + " and offset " +
+                               NumberText(j.mimic_offset) + " must be finite");
+  std::vector<std::string> chain{j.name};
+  for (urdf::JointConstSharedPtr at = robot.getJoint(j.name); at && at->mimic;) {
+    const std::string& leader = at->mimic->joint_name;
+    if (leader == at->name)
+      throw LoadError(ElementWhere(doc, path, "joint", at->name), "joint '" + at->name + "' mimics itself");
+    const urdf::JointConstSharedPtr next = robot.getJoint(leader);
+    if (!next)
+      throw LoadError(ElementWhere(doc, path, "joint", at->name),
+                      "joint '" + at->name + "': <mimic joint=\"" + leader + "\"> names no joint of the robot");
+    if (next->type == urdf::Joint::FIXED)
+      throw LoadError(ElementWhere(doc, path, "joint", at->name), "joint '" + at->name + "' mimics '" + leader + "', a fixed joint");
+    const bool loop = std::find(chain.begin(), chain.end(), leader) != chain.end();
+    chain.push_back(leader);
+    if (loop) {
+      std::string text;
+      for (const auto& n : chain) text += (text.empty() ? "" : " -> ") + n;
+      throw LoadError(where, "the mimic chain from joint '" + j.name + "' comes back on itself (" + text + ")");
+    }
+    at = next;
+  }
+}
+
 }  // namespace
 
 RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
@@ -218,16 +250,9 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
   }
 
   std::vector<Joint> joints;
+  std::vector<std::string> mimic_warnings;
   for (const auto& [name, uj] : urdf_model->joints_) {
     const std::string where = ElementWhere(doc, path, "joint", name);
-    // A mimic joint is refused rather than silently treated as independent.
-    if (uj->mimic) {
-      const std::string& leader = uj->mimic->joint_name;
-      if (!urdf_model->getJoint(leader))
-        throw LoadError(where, "joint '" + name + "': <mimic joint=\"" + leader + "\"> names no joint of the robot");
-      throw LoadError(where, "joint '" + name + "' mimics '" + leader +
-                                 "': mimic joints are not supported (remove <mimic> to make it an independent joint, or make it fixed)");
-    }
     Joint j;
     j.name = name;
     switch (uj->type) {
@@ -265,10 +290,18 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
     }
     j.passive = passive_names.count(name) > 0;
     if (j.passive && !j.is_movable()) throw LoadError(path, "joint '" + name + "' is fixed and cannot be passive");
+    if (uj->mimic && j.is_movable()) {
+      j.mimic_joint = uj->mimic->joint_name;
+      j.mimic_multiplier = uj->mimic->multiplier;
+      j.mimic_offset = uj->mimic->offset;
+      CheckMimic(*urdf_model, doc, path, j);
+    } else if (uj->mimic) {
+      mimic_warnings.push_back("joint '" + name + "' is fixed; its <mimic> is ignored");
+    }
     joints.push_back(j);
   }
 
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings = std::move(mimic_warnings);
   if (options.load_geometry) {
     PackageResolver resolver(options.package_paths, options.use_ros_package_path);
     for (const auto& [name, ul] : urdf_model->links_) {

@@ -1,5 +1,6 @@
 // craneguard model-info URDF: joints, limits, links and their collision meshes.
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -53,7 +54,11 @@ void Run(const ModelInfoArgs& args) {
                              {"parent", model.link(jt.parent_link).name}, {"child", model.link(jt.child_link).name},
                              {"lower", Number(jt.lower)}, {"upper", Number(jt.upper)},
                              {"max_velocity", Number(jt.max_velocity)}, {"q_index", jt.q_index},
-                             {"axis", Vec3(jt.axis_J)}});
+                             {"axis", Vec3(jt.axis_J)},
+                             {"mimic", jt.is_mimic() && jt.is_movable()
+                                           ? nlohmann::json{{"joint", jt.mimic_joint}, {"multiplier", jt.mimic_multiplier},
+                                                            {"offset", jt.mimic_offset}}
+                                           : nlohmann::json(nullptr)}});
     }
     j["links"] = nlohmann::json::array();
     for (const auto& l : model.links()) {
@@ -72,25 +77,45 @@ void Run(const ModelInfoArgs& args) {
     return;
   }
   for (const auto& w : model.warnings()) std::cerr << "craneguard: warning: " << args.urdf << ": " << w << "\n";
+  int mimics = 0;
+  std::size_t width = 24;  // the name column: the longest joint or link name, at least 23 characters
+  for (const auto& jt : model.joints()) {
+    mimics += jt.is_movable() && jt.is_mimic() ? 1 : 0;
+    width = std::max(width, jt.name.size() + 2);
+  }
+  for (const auto& l : model.links()) width = std::max(width, l.name.size() + 2);
+  const int w = static_cast<int>(width);
   std::cout << "robot " << model.name() << " (" << args.urdf << ")\n"
             << "  " << model.num_positions() << " movable joints: " << model.num_actuated() << " actuated, "
-            << model.num_positions() - model.num_actuated() << " passive; TCP link '"
-            << model.link(model.tcp_link()).name << "'\n\n";
-  std::cout << std::left << std::setw(24) << "joint" << std::setw(11) << "type" << std::setw(9) << "role"
+            << model.num_positions() - model.num_actuated() << " passive";
+  if (mimics > 0) std::cout << "; " << mimics << " mimic joint" << (mimics == 1 ? "" : "s") << " following them";
+  std::cout << "; TCP link '" << model.link(model.tcp_link()).name << "'\n\n";
+  std::cout << std::left << std::setw(w) << "joint" << std::setw(11) << "type" << std::setw(9) << "role"
             << std::setw(14) << "lower" << std::setw(14) << "upper" << "max speed\n";
   for (const auto& jt : model.joints()) {
-    std::cout << std::left << std::setw(24) << jt.name << std::setw(11) << ToString(jt.type) << std::setw(9)
-              << (jt.is_movable() ? (jt.passive ? "passive" : "actuated") : "-") << std::setw(14)
-              << Limit(jt.lower, jt.type) << std::setw(14) << Limit(jt.upper, jt.type) << Speed(jt.max_velocity, jt.type)
-              << "\n";
+    const char* role = !jt.is_movable() ? "-" : jt.is_mimic() ? "mimic" : jt.passive ? "passive" : "actuated";
+    std::cout << std::left << std::setw(w) << jt.name << std::setw(11) << ToString(jt.type) << std::setw(9) << role
+              << std::setw(14) << Limit(jt.lower, jt.type) << std::setw(14) << Limit(jt.upper, jt.type)
+              << Speed(jt.max_velocity, jt.type) << "\n";
   }
-  std::cout << "\n" << std::left << std::setw(24) << "link" << std::setw(11) << "triangles" << std::setw(12) << "area m^2"
+  if (mimics > 0) {
+    std::cout << "\nmimic joints (position = multiplier * leader + offset)\n";
+    for (const auto& jt : model.joints()) {
+      if (!jt.is_movable() || !jt.is_mimic()) continue;
+      std::cout << "  " << jt.name << " = " << jt.mimic_multiplier << " * " << jt.mimic_joint;
+      if (jt.mimic_offset != 0) std::cout << (jt.mimic_offset < 0 ? " - " : " + ") << std::abs(jt.mimic_offset);
+      const std::string& source = model.joint(model.joint_of_position(jt.source_q_index)).name;
+      if (source != jt.mimic_joint) std::cout << "  (= " << jt.source_multiplier << " * " << source << " + " << jt.source_offset << ")";
+      std::cout << "\n";
+    }
+  }
+  std::cout << "\n" << std::left << std::setw(w) << "link" << std::setw(11) << "triangles" << std::setw(12) << "area m^2"
             << "collision geometry\n";
   for (const auto& l : model.links()) {
     std::string src;
     for (const auto& s : l.collision_sources) src += (src.empty() ? "" : ", ") + s.description;
     if (l.collision_from_visual) src += " (visual)";
-    std::cout << std::left << std::setw(24) << l.name << std::setw(11) << l.collision_mesh.num_triangles()
+    std::cout << std::left << std::setw(w) << l.name << std::setw(11) << l.collision_mesh.num_triangles()
               << std::setw(12) << std::fixed << std::setprecision(3) << (l.collision_mesh.empty() ? 0.0 : l.collision_mesh.Area())
               << (src.empty() ? "-" : src) << "\n";
   }

@@ -145,24 +145,6 @@ TEST(LoadUrdf, ErrorsNameTheFileAndWhatIsWrong) {
   EXPECT_THAT(LoadErrorMessage(floating), AllOf(HasSubstr("floating.urdf"), HasSubstr("free"), HasSubstr("not supported")));
 }
 
-// A mimic joint is never silently treated as independent: refused, and a mimic of an
-// unknown joint says which name is unknown. Both name the joint's line.
-TEST(LoadUrdf, MimicJointsAreRefusedNamingTheJoint) {
-  const std::string dir = test::TempDir("urdf_mimic");
-  const std::string links = R"(
-  <link name="a"/><link name="b"/><link name="c"/>
-  <joint name="lead" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-)";
-  const std::string mimic = WriteUrdf(dir, "mimic.urdf", links + R"(  <joint name="follow" type="revolute"><parent link="b"/><child link="c"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="lead" multiplier="2"/></joint>
-)");
-  EXPECT_THAT(LoadErrorMessage(mimic), AllOf(HasSubstr("mimic.urdf:6"), HasSubstr("'follow' mimics 'lead'"), HasSubstr("not supported")));
-  const std::string ghost = WriteUrdf(dir, "ghost.urdf", links + R"(  <joint name="follow" type="revolute"><parent link="b"/><child link="c"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="nobody"/></joint>
-)");
-  EXPECT_THAT(LoadErrorMessage(ghost), AllOf(HasSubstr("ghost.urdf"), HasSubstr("'follow'"), HasSubstr("nobody"), HasSubstr("names no joint")));
-}
-
 TEST(LoadUrdf, InvalidGeometryValuesAreErrorsNamingTheLink) {
   const std::string dir = test::TempDir("urdf_geometry");
   struct Case {

@@ -33,10 +33,26 @@ struct Joint {
   /// A non-actuated joint the controller cannot command but reads from a sensor (the grabber's
   /// free swing axes). Marked in the URDF's <craneguard> element.
   bool passive = false;
-  int q_index = -1;         ///< position in the full joint vector q; -1 for fixed joints
-  int actuated_index = -1;  ///< position in the actuated subset; -1 for fixed or passive
+  /// A mimic joint (URDF <mimic>) has no coordinate of its own: its position is
+  /// mimic_multiplier · (position of joint `mimic_joint`) + mimic_offset. Empty: an independent joint.
+  std::string mimic_joint;
+  double mimic_multiplier = 1.0;
+  double mimic_offset = 0.0;  ///< rad or m
+  int q_index = -1;         ///< position in the full joint vector q; -1 for fixed and mimic joints
+  int actuated_index = -1;  ///< position in the actuated subset; -1 for fixed, passive or mimic
+  /// Set by RobotModel for a mimic joint, its chain of mimics resolved: the joint's position is
+  /// source_multiplier · q[source_q_index] + source_offset, source_q_index the independent joint
+  /// at the chain's end. An independent movable joint has its own q_index, 1 and 0.
+  int source_q_index = -1;
+  double source_multiplier = 1.0;
+  double source_offset = 0.0;
 
   bool is_movable() const { return type != JointType::kFixed; }
+  bool is_mimic() const { return !mimic_joint.empty(); }
+  /// The joint's position (rad or m) in the full joint vector q. A movable joint only.
+  double Position(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+    return source_multiplier * q[source_q_index] + source_offset;
+  }
 };
 
 /// One file or primitive that makes up a link's collision geometry.
@@ -62,7 +78,9 @@ class RobotModel {
 
   /// Builds the model from links and joints in any order; sorts joints so that every joint comes
   /// after the joint of its parent link and assigns q and actuated indices in that order.
-  /// @throws ArgumentError when the links and joints do not form one tree.
+  /// Resolves mimic joints to the independent joint at the end of their chain.
+  /// @throws ArgumentError when the links and joints do not form one tree, or a mimic joint
+  ///         names no movable joint, itself, or a chain of mimics that comes back to itself.
   RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints, std::string tcp_link);
 
   const std::string& name() const { return name_; }
@@ -72,7 +90,8 @@ class RobotModel {
   const Joint& joint(int i) const { return joints_[static_cast<std::size_t>(i)]; }
   int num_links() const { return static_cast<int>(links_.size()); }
   int num_joints() const { return static_cast<int>(joints_.size()); }
-  /// Size of the full joint vector q (actuated and passive movable joints).
+  /// Size of the full joint vector q (actuated and passive movable joints; a mimic joint follows
+  /// its leader and has no entry).
   int num_positions() const { return num_positions_; }
   /// Number of actuated joints: the columns of J_G and J_O.
   int num_actuated() const { return num_actuated_; }
@@ -98,6 +117,8 @@ class RobotModel {
   void AddWarning(std::string w) { warnings_.push_back(std::move(w)); }
 
  private:
+  void ResolveMimicJoints();
+
   std::string name_;
   std::vector<Link> links_;
   std::vector<Joint> joints_;
