@@ -3,6 +3,7 @@ add_library(craneguard SHARED
   geometry/triangle_mesh.cc
   io/cloud_io.cc
   io/mesh_io.cc
+  io/mesh_prescan.cc
   io/local_origin.cc
   io/scan_formats.cc
   model/robot_model.cc

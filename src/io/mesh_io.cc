@@ -18,6 +18,8 @@
 #include "common/input_file.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
+#include "common/number_text.h"
+#include "io/mesh_prescan.h"
 
 namespace craneguard {
 
@@ -72,16 +74,21 @@ std::vector<MeshInstance> CollectInstances(const std::string& path, const aiScen
 TriangleMesh LoadMesh(const std::string& path) {
   internal::CheckInputFile(path, internal::kMaxMeshBytes, "a mesh file");
   const std::string ext = LowerExtension(path);
+  if (!internal::IsMeshFormat(ext))
+    throw LoadError(path, "unsupported mesh format '" + ext + "' (craneguard reads .stl, .obj, .dae and .ply meshes)");
+  internal::PrescanMeshFile(path, ext);
   Assimp::Importer importer;
   // Keep points and lines out of the triangle list; they carry no surface to sample.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   // assimp turns every COLLADA file to Y up (rotating the root by the file's <up_axis>); the
   // rotation below takes that Y up to craneguard's Z up, so a Y_UP file and its Z_UP twin load
   // alike, and a Z_UP file comes out in its own axes (the two rotations cancel exactly).
-  const bool collada = ext == ".dae" || ext == ".zae";
+  const bool collada = ext == ".dae";
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, false);
-  const aiScene* scene = importer.ReadFile(
-      path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_FindDegenerates);
+  // assimp's own validation runs first among its steps: a face naming a vertex the mesh does not
+  // have (a PLY index of -2^31) is an error there, not a crash in the steps after it.
+  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                                     aiProcess_SortByPType | aiProcess_FindDegenerates);
   if (scene == nullptr || scene->mRootNode == nullptr)
     throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
   Eigen::Affine3d X_root = Eigen::Affine3d::Identity();
@@ -129,6 +136,21 @@ TriangleMesh LoadMesh(const std::string& path) {
     v0 += am->mNumVertices;
   }
   if (!mesh.vertices.allFinite()) throw LoadError(path, "mesh has non-finite vertex coordinates");
+  Eigen::Index far = 0;
+  const double reach = mesh.vertices.colwise().norm().maxCoeff(&far);
+  if (!(reach <= kMaxMeshCoordinate))
+    throw LoadError(path, "mesh vertex " + std::to_string(far) + " lies " + internal::NumberText(reach) + " from the file's origin, beyond the " +
+                              internal::NumberText(kMaxMeshCoordinate) + " a mesh file may reach (check its unit or scale)");
+  if (!(mesh.Area() > 0)) throw LoadError(path, "mesh has no surface: every triangle's corners coincide or lie on one line");
+  return mesh;
+}
+
+TriangleMesh LoadMeshWithin(const std::string& path, double max_reach_m) {
+  TriangleMesh mesh = LoadMesh(path);
+  const double reach = mesh.vertices.colwise().norm().maxCoeff();
+  if (!(reach <= max_reach_m))
+    throw LoadError(path, "mesh reaches " + internal::NumberText(reach) + " m from its origin, beyond the " + internal::NumberText(max_reach_m) +
+                              " m a model part may span (check the unit: a mesh in millimetres reads as meters)");
   return mesh;
 }
 

@@ -9,6 +9,7 @@
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/model/surface_sampler.h"
+#include "craneguard/model/urdf_loader.h"
 
 namespace craneguard::tools {
 
@@ -30,7 +31,7 @@ ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_
     // A return lies inside its occupied voxel: within the half-diagonal of the centre.
     object.bound = {0.5 * std::sqrt(3.0) * tree->getResolution(), kTermEnvVoxel};
   } else {
-    auto mesh = std::make_shared<TriangleMesh>(LoadMesh(path));
+    auto mesh = std::make_shared<TriangleMesh>(LoadMeshWithin(path, kMaxModelLength_m));
     SamplerOptions options;
     options.num_points = mesh_samples;
     options.seed = seed;

@@ -57,7 +57,7 @@ void Run(const SampleArgs& args) {
       if (args.link.empty() || c.link_name == args.link) clouds.push_back(std::move(c));
     if (clouds.empty()) throw LoadError(args.input, "no link has collision or visual geometry to sample");
   } else {
-    const TriangleMesh mesh = LoadMesh(args.input);
+    const TriangleMesh mesh = LoadMeshWithin(args.input, kMaxModelLength_m);
     try {
       clouds.push_back({-1, fs::path(args.input).stem().string(), SampleSurface(mesh, options)});
     } catch (const ArgumentError& e) {

@@ -91,6 +91,16 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/radius.urdf", "<robot name='r'><link name='a'><collision><geometry><sphere radius='-1'/></geometry></collision></link></robot>");
   Write(d + "/notxml.urdf", "\x89PNG\r\n");
   Write(d + "/bad.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 nan\nendloop\nendfacet\nendsolid\n");
+  // Meshes that crashed assimp or the sampler: coordinates near FLT_MAX, 300 nested COLLADA
+  // elements (assimp recursed through 100 000), a face index of -2^31, no surface at all.
+  Write(d + "/huge.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 3e38 0 0\nvertex 0 3e38 0\nendloop\nendfacet\nendsolid\n");
+  Write(d + "/line.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 2 0 0\nendloop\nendfacet\nendsolid\n");
+  std::string nested = "<?xml version=\"1.0\"?><COLLADA>";
+  for (int i = 0; i < 300; ++i) nested += "<node>";
+  Write(d + "/nested.dae", nested);
+  Write(d + "/index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+                          "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -2147483648\n");
+  Write(d + "/index.urdf", "<robot name='r'><link name='a'><collision><geometry><mesh filename='index.ply'/></geometry></collision></link></robot>");
   // Configuration values outside their ranges, and malformed YAML.
   Write(d + "/time.yaml", Scenario("time_limit: 60}", "time_limit: 1e12}"));
   Write(d + "/period.yaml", Scenario("control_period: 0.01", "control_period: 1e-12"));
@@ -136,6 +146,10 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"model-info /dev/zero", "/dev/zero"},
       {"sample " + d + "/mimic.urdf -o " + d + "/out", "mimic.urdf"},
       {"sample " + d + "/bad.stl", "bad.stl"},
+      {"sample " + d + "/huge.stl", "huge.stl"},
+      {"sample " + d + "/line.stl", "line.stl"},
+      {"query " + d + "/nested.dae " + d + "/huge.stl", "nested.dae"},
+      {"model-info " + d + "/index.urdf", "index.ply"},
       {"simulate " + d + "/time.yaml", "time_limit"},
       {"simulate " + d + "/period.yaml", "control_period"},
       {"simulate " + d + "/points.yaml", "points_per_link"},

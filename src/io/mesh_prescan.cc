@@ -1,0 +1,220 @@
+#include "io/mesh_prescan.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+#include "craneguard/common/error.h"
+
+namespace craneguard::internal {
+
+namespace {
+
+constexpr int kEof = std::char_traits<char>::eof();
+
+// The bytes of a file one at a time, through the stream's buffer.
+class Bytes {
+ public:
+  explicit Bytes(const std::string& path) : in_(path, std::ios::binary), buf_(*in_.rdbuf()) {}
+  int Next() { return buf_.sbumpc(); }
+  int Peek() { return buf_.sgetc(); }
+  // Consumes everything up to and including `terminator`; false when the file ends first.
+  bool SkipPast(std::string_view terminator) {
+    std::string last;
+    for (int c = Next(); c != kEof; c = Next()) {
+      last += static_cast<char>(c);
+      if (last.size() > terminator.size()) last.erase(0, 1);
+      if (last == terminator) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::ifstream in_;
+  std::streambuf& buf_;
+};
+
+bool IsSpace(int c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+
+std::string Trimmed(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\r\n") - b + 1);
+}
+
+// The value of attribute `name` in a start tag's text, if it has one.
+bool Attribute(const std::string& tag, const std::string& name, std::string* value) {
+  for (std::size_t at = tag.find(name); at != std::string::npos; at = tag.find(name, at + 1)) {
+    if (at > 0 && !IsSpace(tag[at - 1])) continue;
+    std::size_t i = at + name.size();
+    while (i < tag.size() && IsSpace(tag[i])) ++i;
+    if (i >= tag.size() || tag[i] != '=') continue;
+    ++i;
+    while (i < tag.size() && IsSpace(tag[i])) ++i;
+    if (i >= tag.size() || (tag[i] != '"' && tag[i] != '\'')) continue;
+    const std::size_t end = tag.find(tag[i], i + 1);
+    if (end == std::string::npos) return false;
+    *value = tag.substr(i + 1, end - i - 1);
+    return true;
+  }
+  return false;
+}
+
+// COLLADA is XML: its tags are walked without building a tree.
+void PrescanCollada(const std::string& path, std::uintmax_t file_bytes) {
+  Bytes in(path);
+  int depth = 0;
+  constexpr std::size_t kTagKept = 4096;  // of a start tag's text, enough for any attribute we read
+  for (int c = in.Next(); c != kEof; c = in.Next()) {
+    if (c != '<') continue;
+    const int next = in.Peek();
+    if (next == '!') {
+      in.Next();
+      std::string start;
+      for (int k = 0; k < 2 && in.Peek() != kEof; ++k) start += static_cast<char>(in.Next());
+      if (start == "--") in.SkipPast("-->");
+      else if (start == "[C" && in.SkipPast("[")) in.SkipPast("]]>");
+      else in.SkipPast(">");
+      continue;
+    }
+    if (next == '?') {
+      in.SkipPast("?>");
+      continue;
+    }
+    if (next == '/') {
+      in.SkipPast(">");
+      --depth;
+      continue;
+    }
+    // A start tag: its name, its attributes (quoted values may hold '>') and whether it closes itself.
+    std::string tag;
+    char quote = 0;
+    int prev = 0;
+    int ch;
+    for (ch = in.Next(); ch != kEof; prev = ch, ch = in.Next()) {
+      if (quote) {
+        if (ch == quote) quote = 0;
+      } else if (ch == '"' || ch == '\'') {
+        quote = static_cast<char>(ch);
+      } else if (ch == '>') {
+        break;
+      }
+      if (tag.size() < kTagKept) tag += static_cast<char>(ch);
+    }
+    if (ch == kEof) break;  // an unterminated tag: assimp's parser reports it
+    const bool closes_itself = prev == '/';
+    if (!closes_itself && ++depth > kMaxMeshXmlDepth)
+      throw LoadError(path, "its XML elements nest deeper than " + std::to_string(kMaxMeshXmlDepth) + " levels (a mesh file needs a few dozen)");
+    std::size_t name_end = 0;
+    while (name_end < tag.size() && !IsSpace(tag[name_end]) && tag[name_end] != '/') ++name_end;
+    std::string name = tag.substr(0, name_end);
+    if (const auto colon = name.rfind(':'); colon != std::string::npos) name = name.substr(colon + 1);
+    std::string value;
+    if (Attribute(tag, "count", &value)) {
+      const double count = std::strtod(value.c_str(), nullptr);
+      if (!(count <= static_cast<double>(file_bytes)))
+        throw LoadError(path, "its <" + name + "> says count=\"" + value + "\", more than the file's " + std::to_string(file_bytes) +
+                                  " bytes can hold");
+    }
+    if (name == "unit" && Attribute(tag, "meter", &value)) {
+      char* end = nullptr;
+      const double meter = std::strtod(value.c_str(), &end);
+      if (end == value.c_str() || !Trimmed(end).empty() || !(std::isfinite(meter) && meter > 0))
+        throw LoadError(path, "its <unit meter=\"" + value + "\"> must be a positive number of meters per unit");
+    }
+    if (name == "up_axis") {
+      std::string text;
+      while (!closes_itself && in.Peek() != kEof && in.Peek() != '<' && text.size() < 64) text += static_cast<char>(in.Next());
+      const std::string axis = Trimmed(text);
+      if (axis != "X_UP" && axis != "Y_UP" && axis != "Z_UP")
+        throw LoadError(path, "its <up_axis> is '" + axis + "', expected X_UP, Y_UP or Z_UP");
+    }
+  }
+}
+
+// The fewest bytes a PLY property takes in a binary body (a list: its count, with no entries).
+int BinarySize(const std::string& type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "int" || type == "uint" || type == "int32" || type == "uint32" || type == "float" || type == "float32") return 4;
+  if (type == "double" || type == "float64") return 8;
+  return 1;  // a type assimp does not know: it reports it
+}
+
+void PrescanPly(const std::string& path, std::uintmax_t file_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::uintmax_t header_bytes = 0;
+  bool binary = false, ended = false;
+  struct Element {
+    std::string name;
+    std::uintmax_t count = 0;
+    std::uintmax_t min_bytes = 0;  // of one element in the body
+  };
+  std::vector<Element> elements;
+  constexpr std::uintmax_t kMaxHeaderBytes = 1 << 20;
+  while (!ended && std::getline(in, line)) {
+    header_bytes += line.size() + 1;
+    if (header_bytes > kMaxHeaderBytes) throw LoadError(path, "its PLY header is longer than 1 MiB (no end_header)");
+    std::istringstream words(line);
+    std::string keyword;
+    words >> keyword;
+    if (keyword == "format") {
+      std::string format;
+      words >> format;
+      binary = format.rfind("binary", 0) == 0;
+    } else if (keyword == "element") {
+      Element e;
+      std::string count;
+      words >> e.name >> count;
+      char* end = nullptr;
+      const double n = std::strtod(count.c_str(), &end);
+      if (count.empty() || *end != '\0' || !(n >= 0) || n != std::floor(n))
+        throw LoadError(path, "its PLY header says 'element " + e.name + " " + count + "': the count must be a whole number ≥ 0");
+      if (n > static_cast<double>(file_bytes))
+        throw LoadError(path, "its PLY header declares " + count + " " + e.name + " elements, more than the file's " +
+                                  std::to_string(file_bytes) + " bytes can hold");
+      e.count = static_cast<std::uintmax_t>(n);
+      elements.push_back(e);
+    } else if (keyword == "property" && !elements.empty()) {
+      std::string type, count_type;
+      words >> type;
+      if (type == "list") words >> count_type;
+      // ASCII: at least one character and a separator per value (a list: its count).
+      elements.back().min_bytes += binary ? BinarySize(type == "list" ? count_type : type) : 2;
+    } else if (keyword == "end_header") {
+      ended = true;
+    }
+  }
+  if (!ended) return;  // assimp reports a PLY file without a header end
+  const std::uintmax_t body = file_bytes > header_bytes ? file_bytes - header_bytes : 0;
+  long double needed = 0;
+  for (const Element& e : elements) needed += static_cast<long double>(e.count) * static_cast<long double>(e.min_bytes);
+  if (needed > static_cast<long double>(body)) {
+    std::string counts;
+    for (const Element& e : elements) counts += (counts.empty() ? "" : ", ") + std::to_string(e.count) + " " + e.name;
+    throw LoadError(path, "its PLY header declares " + counts + ", more than the " + std::to_string(body) +
+                              " bytes after the header can hold");
+  }
+}
+
+}  // namespace
+
+bool IsMeshFormat(const std::string& lower_extension) {
+  return lower_extension == ".stl" || lower_extension == ".obj" || lower_extension == ".dae" || lower_extension == ".ply";
+}
+
+void PrescanMeshFile(const std::string& path, const std::string& lower_extension) {
+  std::error_code ec;
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (ec) throw LoadError(path, "cannot read its size: " + ec.message());
+  if (lower_extension == ".dae") PrescanCollada(path, bytes);
+  if (lower_extension == ".ply") PrescanPly(path, bytes);
+}
+
+}  // namespace craneguard::internal

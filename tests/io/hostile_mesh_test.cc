@@ -1,0 +1,138 @@
+// Mesh files that crashed assimp or the sampler after it, or that it read in silence as another
+// mesh: each is an error naming the file and what is wrong, from the pre-scan before assimp
+// parses it, assimp's validation, or the checks after it; the nearest legal files still load.
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "craneguard/common/error.h"
+#include "craneguard/io/mesh_io.h"
+#include "error_of.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+std::string Write(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path;
+}
+
+template <typename T>
+std::string Bytes(const std::vector<T>& values) {
+  return std::string(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+}
+
+// A binary STL of one triangle.
+std::string Stl(const std::vector<float>& corners) {
+  const uint32_t n = 1;
+  std::vector<float> record{0, 0, 1};
+  record.insert(record.end(), corners.begin(), corners.end());
+  return std::string(80, '\0') + Bytes(std::vector<uint32_t>{n}) + Bytes(record) + std::string(2, '\0');
+}
+
+// A COLLADA file of one triangle under `nesting` nested nodes, the innermost scaled by `scale`.
+std::string Collada(const std::string& unit_meter, const std::string& up_axis, int nesting = 1, const std::string& scale = "1 1 1",
+                    const std::string& float_count = "9") {
+  std::string nodes;
+  for (int i = 0; i < nesting; ++i) nodes += "<node>";
+  nodes += "<scale>" + scale + "</scale><instance_geometry url=\"#g\"/>";
+  for (int i = 0; i < nesting; ++i) nodes += "</node>";
+  return R"(<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+<asset><unit meter=")" + unit_meter + R"("/><up_axis>)" + up_axis + R"(</up_axis></asset>
+<library_geometries><geometry id="g"><mesh>
+<source id="p"><float_array id="pa" count=")" + float_count + R"(">0 0 0 1 0 0 0 1 0</float_array>
+<technique_common><accessor source="#pa" count="3" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
+<vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+<triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+</mesh></geometry></library_geometries>
+<library_visual_scenes><visual_scene id="s">)" + nodes + R"(</visual_scene></library_visual_scenes>
+<scene><instance_visual_scene url="#s"/></scene></COLLADA>
+)";
+}
+
+// A binary PLY mesh: three vertices and one triangle with the given indices, `faces` claimed.
+std::string Ply(const std::vector<int32_t>& indices, const std::string& faces = "1") {
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                             "property float z\nelement face " + faces + "\nproperty list uchar int vertex_indices\nend_header\n";
+  return header + Bytes(std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0}) + std::string(1, '\3') + Bytes(indices);
+}
+
+std::string ErrorOfLoad(const std::string& path) {
+  return test::ErrorOf([&] { LoadMesh(path); });
+}
+
+TEST(HostileMesh, CoordinatesBeyondAMeshFilesReachAreRefusedBeforeTheSamplerSquaresThem) {
+  // Squared distances of 3e38 overflowed the sampler's float k-d tree, which then found no
+  // nearest sample and read an uninitialised index (SIGSEGV).
+  const std::string dir = test::TempDir("hostile_mesh_far");
+  const std::string stl = Write(dir + "/huge.stl", Stl({0, 0, 0, 3e38f, 0, 0, 0, 3e38f, 0}));
+  EXPECT_THAT(ErrorOfLoad(stl), AllOf(HasSubstr(stl), HasSubstr("lies 3e+38 from the file's origin"), HasSubstr("1e+07")));
+  const std::string dae = Write(dir + "/scaled.dae", Collada("1", "Z_UP", 1, "1e30 1e30 1e30"));
+  EXPECT_THAT(ErrorOfLoad(dae), AllOf(HasSubstr(dae), HasSubstr("lies 1e+30")));
+  // A mesh on its own must lie within a model part's reach, as a URDF mesh of its link.
+  const std::string far = Write(dir + "/far.stl", Stl({0, 0, 0, 2000, 0, 0, 0, 1, 0}));
+  EXPECT_EQ(LoadMesh(far).num_triangles(), 1u);
+  EXPECT_THAT(test::ErrorOf([&] { LoadMeshWithin(far, 1000); }), AllOf(HasSubstr(far), HasSubstr("reaches 2000 m"), HasSubstr("1000 m")));
+  const std::string near = Write(dir + "/near.stl", Stl({0, 0, 0, 999, 0, 0, 0, 1, 0}));
+  EXPECT_EQ(LoadMeshWithin(near, 1000).num_triangles(), 1u);
+}
+
+TEST(HostileMesh, ColladaNestedDeeperThanAnyMeshIsRefusedBeforeAssimpRecursesThroughIt) {
+  // 100 000 nested nodes overflowed assimp's stack.
+  const std::string dir = test::TempDir("hostile_mesh_nested");
+  const std::string deep = Write(dir + "/deep.dae", Collada("1", "Z_UP", 100'000));
+  EXPECT_THAT(ErrorOfLoad(deep), AllOf(HasSubstr(deep), HasSubstr("nest deeper than 256 levels")));
+  // COLLADA, library_visual_scenes and visual_scene hold the nodes: 250 nested nodes are legal.
+  EXPECT_EQ(LoadMesh(Write(dir + "/nested.dae", Collada("1", "Z_UP", 250))).num_triangles(), 1u);
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/deeper.dae", Collada("1", "Z_UP", 254))), HasSubstr("nest deeper"));
+}
+
+TEST(HostileMesh, ColladaUnitsAxesAndCountsThatCannotBeRightAreRefused) {
+  const std::string dir = test::TempDir("hostile_mesh_collada");
+  // A negative unit mirrored the mesh; an unknown up axis was read as Y_UP.
+  for (const std::string unit : {"-1", "0", "abc", "inf"})
+    EXPECT_THAT(ErrorOfLoad(Write(dir + "/unit.dae", Collada(unit, "Z_UP"))),
+                AllOf(HasSubstr("unit.dae"), HasSubstr("<unit meter=\"" + unit + "\">"), HasSubstr("positive number of meters")));
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/axis.dae", Collada("1", "W_UP"))),
+              AllOf(HasSubstr("axis.dae"), HasSubstr("<up_axis> is 'W_UP'"), HasSubstr("X_UP, Y_UP or Z_UP")));
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/count.dae", Collada("1", "Z_UP", 1, "1 1 1", "4000000000"))),
+              AllOf(HasSubstr("count.dae"), HasSubstr("<float_array> says count=\"4000000000\"")));
+  for (const std::string axis : {"X_UP", "Y_UP", "Z_UP"})
+    EXPECT_EQ(LoadMesh(Write(dir + "/ok.dae", Collada("0.001", axis))).num_triangles(), 1u) << axis;
+}
+
+TEST(HostileMesh, PlyFacesNamingNoVertexAndCountsLargerThanTheFileAreRefused) {
+  const std::string dir = test::TempDir("hostile_mesh_ply");
+  // An index of -2^31 crashed a step after assimp's PLY reader; its validation now reports it.
+  for (const int32_t bad : {INT32_MIN, 3, -1})
+    EXPECT_THAT(ErrorOfLoad(Write(dir + "/index.ply", Ply({0, 1, bad}))), AllOf(HasSubstr("index.ply"), HasSubstr("out of range"))) << bad;
+  // 4e9 faces in a 200-byte file: std::bad_alloc inside assimp.
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/faces.ply", Ply({0, 1, 2}, "4000000000"))),
+              AllOf(HasSubstr("faces.ply"), HasSubstr("4000000000 face"), HasSubstr("can hold")));
+  EXPECT_EQ(LoadMesh(Write(dir + "/ok.ply", Ply({0, 1, 2}))).num_triangles(), 1u);
+}
+
+TEST(HostileMesh, AMeshWithoutSurfaceOrOfAnotherFormatIsRefusedNamingWhy) {
+  const std::string dir = test::TempDir("hostile_mesh_other");
+  // Collinear corners: the sampler's precondition text reached users.
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/line.stl", Stl({0, 0, 0, 1, 0, 0, 2, 0, 0}))),
+              AllOf(HasSubstr("line.stl"), HasSubstr("no surface"), Not(HasSubstr("precondition"))));
+  for (const std::string name : {"part.off", "part.zae", "part.gltf"})
+    EXPECT_THAT(ErrorOfLoad(Write(dir + "/" + name, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")),
+                AllOf(HasSubstr(name), HasSubstr("unsupported mesh format"), HasSubstr(".stl, .obj, .dae and .ply")));
+}
+
+}  // namespace
+}  // namespace craneguard
