@@ -47,9 +47,9 @@ find_package(embree 3 REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
-# Plugins are found next to the library at run time; this is where they go.
-set(CRANEGUARD_PLUGIN_BUILD_DIR "${CMAKE_BINARY_DIR}/plugins")
-set(CRANEGUARD_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/craneguard/plugins")
+# Plugins are found beside the library at run time, in craneguard/plugins under the library's
+# folder (src/distance/backend_registry.cc): src/ in the build tree, the libdir when installed.
+set(CRANEGUARD_PLUGIN_BUILD_DIR "${CMAKE_BINARY_DIR}/src/craneguard/plugins")
 
 add_subdirectory(src)
 add_subdirectory(plugins)
@@ -82,3 +82,8 @@ install(DIRECTORY include/craneguard DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 # resolve here when installed (src/tools/data_paths.cc).
 install(DIRECTORY models scenarios configs DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard)
 install(FILES scripts/plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard/scripts)
+# The viewer's page and script (the command embeds them; these are for reading and reuse).
+install(DIRECTORY viewer DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs DESTINATION ${CMAKE_INSTALL_DOCDIR})  # README.md links to docs/
+include(cmake/packaging.cmake)

@@ -36,6 +36,7 @@ target_include_directories(craneguard_python PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(craneguard_python PRIVATE craneguard)
 set(CRANEGUARD_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "Where the built Python module is (for PYTHONPATH)")
 set(CRANEGUARD_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "The interpreter the module is built for")
+set(CRANEGUARD_PYTHON_VERSION "${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}" CACHE INTERNAL "Its version (the package's dependency)")
 
 # Installed where Debian's /usr/bin/python3 looks for local modules (/usr/local/lib/python3.X/dist-packages
 # with the default prefix); a relative rpath finds libcraneguard under any prefix.

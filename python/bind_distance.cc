@@ -105,7 +105,7 @@ void BindDistance(py::module_& m) {
   m.def("backend_names", [] {
           BackendRegistry::Global().LoadDefaultPlugins();
           return BackendRegistry::Global().names();
-        }, "Names of every distance backend found (plugins on CRANEGUARD_PLUGIN_PATH, the build tree and the install tree).");
+        }, "Names of every distance backend found (plugins on CRANEGUARD_PLUGIN_PATH, then in craneguard/plugins beside the library).");
   m.def("backend_description", [](const std::string& name) {
           BackendRegistry::Global().LoadDefaultPlugins();
           return BackendRegistry::Global().description(name);

@@ -80,9 +80,10 @@ target_compile_definitions(craneguard PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALL
 target_link_libraries(craneguard
   PUBLIC Eigen3::Eigen ${OCTOMAP_LIBRARIES}
   PRIVATE ZLIB::ZLIB Threads::Threads urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
-set_source_files_properties(distance/backend_registry.cc PROPERTIES COMPILE_DEFINITIONS
-  "CRANEGUARD_PLUGIN_BUILD_DIR=\"${CRANEGUARD_PLUGIN_BUILD_DIR}\";CRANEGUARD_PLUGIN_INSTALL_DIR=\"${CRANEGUARD_PLUGIN_INSTALL_DIR}\"")
-set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+# The build tree's layout is the install tree's: the plugins in craneguard/plugins beside the
+# library (CRANEGUARD_PLUGIN_BUILD_DIR), where the library looks for them.
+set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 install(TARGETS craneguard EXPORT craneguardTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 

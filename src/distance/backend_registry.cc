@@ -23,6 +23,21 @@ void BackendRegistry::Register(const std::string& name, const std::string& descr
   entries_[name] = Entry{description, std::move(factory)};
 }
 
+namespace {
+
+// The folder of the libcraneguard this code was loaded from (dladdr on one of its own functions),
+// wherever it was installed or moved; empty when it cannot be told.
+fs::path LibraryFolder() {
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&LibraryFolder), &info) == 0 || info.dli_fname == nullptr || *info.dli_fname == '\0')
+    return {};
+  std::error_code ec;
+  const fs::path library = fs::canonical(info.dli_fname, ec);
+  return ec ? fs::path(info.dli_fname).parent_path() : library.parent_path();
+}
+
+}  // namespace
+
 std::vector<std::string> BackendRegistry::DefaultSearchPath() {
   std::vector<std::string> dirs;
   if (const char* env = std::getenv("CRANEGUARD_PLUGIN_PATH")) {
@@ -30,8 +45,9 @@ std::vector<std::string> BackendRegistry::DefaultSearchPath() {
     for (std::string d; std::getline(ss, d, ':');)
       if (!d.empty()) dirs.push_back(d);
   }
-  dirs.push_back(CRANEGUARD_PLUGIN_BUILD_DIR);
-  dirs.push_back(CRANEGUARD_PLUGIN_INSTALL_DIR);
+  // Beside the library: <its folder>/craneguard/plugins, in the build tree as in any install
+  // prefix (never a folder compiled in, so a moved or packaged install finds its own plugins).
+  if (const fs::path lib = LibraryFolder(); !lib.empty()) dirs.push_back((lib / "craneguard" / "plugins").string());
   return dirs;
 }
 

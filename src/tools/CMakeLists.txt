@@ -25,6 +25,9 @@ add_executable(craneguard_cli
 set_target_properties(craneguard_cli PROPERTIES OUTPUT_NAME craneguard)
 target_compile_options(craneguard_cli PRIVATE -Wall -Wextra)
 target_link_libraries(craneguard_cli PRIVATE craneguard CLI11::CLI11 nlohmann_json::nlohmann_json)
+# Installed, the command finds libcraneguard relative to itself (any prefix, also when moved).
+file(RELATIVE_PATH bin_to_lib "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${CMAKE_INSTALL_LIBDIR}")
+set_target_properties(craneguard_cli PROPERTIES INSTALL_RPATH "$ORIGIN/${bin_to_lib}")
 install(TARGETS craneguard_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The tools share the library's private helpers (YAML reading).
 target_include_directories(craneguard_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -44,9 +44,8 @@ std::string DataDir() {
     const fs::path relocated = exe.parent_path().parent_path() / "share" / "craneguard";
     if (HasData(relocated)) return relocated.string();
   }
-  const fs::path installed = CRANEGUARD_DATA_INSTALL_DIR;
-  if (HasData(installed)) return installed.string();
-  return source.string();  // last resort: the tree this was built from, if it is still there
+  // The prefix it was configured with; never the source tree it was built from.
+  return fs::path(CRANEGUARD_DATA_INSTALL_DIR).string();
 }
 
 std::string DefaultDataPath(const std::string& relative) { return (fs::path(DataDir()) / relative).string(); }

@@ -5,7 +5,8 @@
 ///   extern "C" int craneguard_plugin_abi_version();          // must equal kPluginAbiVersion
 ///   extern "C" void craneguard_register_backends(craneguard::BackendRegistry*);
 /// Modules are loaded from, in order: the folders of CRANEGUARD_PLUGIN_PATH (colon separated),
-/// the build tree's plugin folder, and the install folder.
+/// then `craneguard/plugins` beside the libcraneguard that is loaded (found from the library's own
+/// location, so the build tree, an install prefix and a moved prefix each use their own).
 
 #include <functional>
 #include <map>
@@ -50,7 +51,7 @@ class BackendRegistry {
   /// @throws LoadError naming `where` (a config key) and listing the names found when unknown.
   std::unique_ptr<DistanceBackend> Create(const std::string& name, const std::string& where = "backend") const;
 
-  /// CRANEGUARD_PLUGIN_PATH folders, then the build and install plugin folders.
+  /// CRANEGUARD_PLUGIN_PATH folders, then craneguard/plugins beside the loaded library.
   static std::vector<std::string> DefaultSearchPath();
 
  private:
