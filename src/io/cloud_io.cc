@@ -16,6 +16,7 @@
 
 #include <liblzf/lzf.h>
 
+#include "common/number_text.h"
 #include "common/checked_size.h"
 #include "common/input_file.h"
 #include "io/cloud_parse.h"
@@ -256,9 +257,12 @@ PointCloud internal::ParsePly(const std::vector<char>& data, const std::string& 
   int ix = -1, iy = -1, iz = -1;
   for (std::size_t i = 0; i < vertex_it->properties.size(); ++i) {
     const auto& n = vertex_it->properties[i].name;
-    if (n == "x") ix = static_cast<int>(i);
-    if (n == "y") iy = static_cast<int>(i);
-    if (n == "z") iz = static_cast<int>(i);
+    int* index = n == "x" ? &ix : n == "y" ? &iy : n == "z" ? &iz : nullptr;
+    if (!index) continue;
+    // One number per coordinate: a list or a second property of the same name has no one value.
+    if (vertex_it->properties[i].is_list) throw LoadError(path, "PLY vertex property '" + n + "' is a list, expected one number");
+    if (*index >= 0) throw LoadError(path, "PLY vertex element has two properties named '" + n + "'");
+    *index = static_cast<int>(i);
   }
   if (ix < 0 || iy < 0 || iz < 0) throw LoadError(path, "PLY vertex element lacks x, y or z property");
 
@@ -435,6 +439,14 @@ PointCloud internal::ParsePcd(const std::vector<char>& data, const std::string& 
   };
   const int fx = find("x"), fy = find("y"), fz = find("z");
   if (fx < 0 || fy < 0 || fz < 0) throw LoadError(path, "PCD FIELDS lack x, y or z");
+  // One number per coordinate: a field named twice or counting several values has no one value.
+  for (const int f : {fx, fy, fz}) {
+    const std::string& n = fields[static_cast<std::size_t>(f)].name;
+    if (std::count_if(fields.begin(), fields.end(), [&](const PcdField& g) { return g.name == n; }) > 1)
+      throw LoadError(path, "PCD FIELDS name '" + n + "' more than once");
+    if (fields[static_cast<std::size_t>(f)].count != 1)
+      throw LoadError(path, "PCD field '" + n + "' has COUNT " + std::to_string(fields[static_cast<std::size_t>(f)].count) + ", expected 1");
+  }
 
   PointSink sink(0);
   const std::string format = "pcd " + encoding;
@@ -575,8 +587,8 @@ PointCloud ReadXyz(const std::string& path, CloudReadReport* report) {
 PointCloud ReadPointCloud(const std::string& path, CloudReadReport* report, const CloudReadOptions& options) {
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
   if (!(options.unit_m >= 0 && options.unit_m <= kMaxCloudUnit_m))
-    throw ArgumentError("the unit must be a positive number of meters up to " + std::to_string(kMaxCloudUnit_m) + ", got " +
-                        std::to_string(options.unit_m));
+    throw ArgumentError("the unit (meters per unit of the cloud file) must be at most " + internal::NumberText(kMaxCloudUnit_m) +
+                        " m, got " + internal::NumberText(options.unit_m));
   // The formats' own units: 3DTK scans are in centimetres, everything else in meters.
   PointCloud cloud;
   if (ext == ".3d") cloud = Read3dtkScan(path, options.unit_m > 0 ? options.unit_m : 0.01, report);

@@ -149,12 +149,16 @@ void AddSendScan(CLI::App* app) {
   AddKeyOption(cmd, &args->key);
   cmd->callback([args] {
     const PointCloud cloud = ReadPointCloud(args->file);
+    if (cloud.empty()) throw LoadError(args->file, "the cloud has no points to send");
     auto client = Open(args->address, args->key, 0.2);
     const protocol::AckState state = client->SendEnvironment(cloud, Eigen::Vector3d(args->origin[0], args->origin[1], args->origin[2]),
                                                              args->replace ? protocol::ChunkMode::kReplace : protocol::ChunkMode::kMerge,
                                                              args->chunk);
+    if (state == protocol::AckState::kRejected) throw LoadError(args->address, "the server rejected the update (see its log)");
+    if (state == protocol::AckState::kBusy)
+      throw LoadError(args->address, "the server is still merging an earlier update; send again when it is done");
     if (state != protocol::AckState::kQueued)
-      throw LoadError(args->address, "the server did not accept the update (state " + std::to_string(static_cast<int>(state)) + ")");
+      throw LoadError(args->address, "no reply acknowledged the whole update (is the server running there, and does it know this key?)");
     std::cout << "sent " << cloud.size() << " points; the server is merging them (see: craneguard status " << args->address << ")\n";
   });
 }

@@ -124,6 +124,11 @@ void Run(const ScanArgs& args) {
     rays = scan.rays;
     lines = scan.origins_W.size();
     env = BuildEnvironment(scan, options, args.crane.empty() ? nullptr : &crane_points_W, &report);
+    if (env.cloud.empty())
+      throw LoadError(args.scene, "the scan leaves no points for the environment: " + std::to_string(report.outside_working_area) + " of " +
+                                      std::to_string(report.raw_points) + " returns outside the working area (" +
+                                      (args.area.empty() ? "processing.working_area" : "--area") + "), " +
+                                      std::to_string(report.self_filtered) + " self-filtered");
   }
   if (!args.octomap.empty() && !env.octree) throw ArgumentError("no OctoMap was built");
   // Both outputs writable (and neither an input) before the first is written.
@@ -215,7 +220,7 @@ void AddScanCommand(CLI::App* app) {
   cmd->add_option("--units", args->units,
                   "Meters per unit of the --input file, e.g. 0.001 for millimetres (default: the format's own: 3DTK .3d "
                   "centimetres, everything else meters)")
-      ->check(Within(1e-6, 1e6));
+      ->check(Within(1e-6, kMaxCloudUnit_m));
   cmd->callback([args] { Run(*args); });
 }
 

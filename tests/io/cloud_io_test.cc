@@ -151,6 +151,24 @@ TEST(ReadXyz, ReadsSpaceAndCommaSeparatedRowsWithAHeader) {
   EXPECT_EQ(cloud.points.col(2), Eigen::Vector3f(7, 8, 9));
 }
 
+TEST(ReadPointCloud, ACoordinateWithoutOneValueIsAnErrorNotTheFirstOrAZero) {
+  // A list-valued x read as 0 for every point; FIELDS x x y z used the first x.
+  const std::string dir = test::TempDir("cloud_coordinates");
+  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 1\n";
+  WriteFile(dir + "/list.ply", ply + "property list uchar float x\nproperty float y\nproperty float z\nend_header\n1 5 0 0\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/list.ply"), AllOf(HasSubstr("list.ply"), HasSubstr("'x' is a list")));
+  WriteFile(dir + "/twice.ply", ply + "property float x\nproperty float y\nproperty float z\nproperty float z\nend_header\n1 2 3 4\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/twice.ply"), AllOf(HasSubstr("twice.ply"), HasSubstr("two properties named 'z'")));
+  const std::string pcd = "SIZE 4 4 4 4\nTYPE F F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n";
+  WriteFile(dir + "/twice.pcd", "FIELDS x x y z\n" + pcd);
+  EXPECT_THAT(LoadErrorMessage(dir + "/twice.pcd"), AllOf(HasSubstr("twice.pcd"), HasSubstr("'x' more than once")));
+  WriteFile(dir + "/count.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 2 1\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/count.pcd"), AllOf(HasSubstr("count.pcd"), HasSubstr("'y' has COUNT 2")));
+  // Other fields may repeat or count several values.
+  WriteFile(dir + "/extra.pcd", "FIELDS x y z n n\nSIZE 4 4 4 4 4\nTYPE F F F F F\nCOUNT 1 1 1 1 3\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4 5 6 7\n");
+  EXPECT_EQ(ReadPointCloud(dir + "/extra.pcd").size(), 1u);
+}
+
 TEST(ReadPointCloud, ErrorsNameTheFileAndTheProblem) {
   const std::string dir = test::TempDir("cloud_errors");
   EXPECT_THAT(LoadErrorMessage(dir + "/missing.pcd"), AllOf(HasSubstr("missing.pcd"), HasSubstr("no such file")));

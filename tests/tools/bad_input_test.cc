@@ -100,6 +100,13 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/nested.dae", nested);
   Write(d + "/index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
                           "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -2147483648\n");
+  // Clouds whose coordinates have no one value, an empty cloud to send, a scene whose working area holds nothing.
+  Write(d + "/list.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float y\nproperty float z\n"
+                         "end_header\n1 5 0 0\n");
+  Write(d + "/twice.pcd", "FIELDS x x y z\nSIZE 4 4 4 4\nTYPE F F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n");
+  Write(d + "/none.ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
+  Write(d + "/far_area.yaml", std::regex_replace(Read(test::SourcePath("models/scenes/paper.yaml")), std::regex("working_area: \\{[^}]*\\}"),
+                                                 "working_area: {min: [100, 100, 100], max: [101, 101, 101]}"));
   Write(d + "/index.urdf", "<robot name='r'><link name='a'><collision><geometry><mesh filename='index.ply'/></geometry></collision></link></robot>");
   // Configuration values outside their ranges, and malformed YAML.
   Write(d + "/time.yaml", Scenario("time_limit: 60}", "time_limit: 1e12}"));
@@ -150,6 +157,11 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"sample " + d + "/line.stl", "line.stl"},
       {"query " + d + "/nested.dae " + d + "/huge.stl", "nested.dae"},
       {"model-info " + d + "/index.urdf", "index.ply"},
+      {"scan --input " + d + "/list.ply", "list.ply"},
+      {"scan --input " + d + "/twice.pcd", "twice.pcd"},
+      {"scan --input " + d + "/none.ply --units 5000", "--units"},
+      {"scan " + d + "/far_area.yaml -o " + d + "/far_env.ply", "processing.working_area"},
+      {"send-scan 127.0.0.1:9 " + d + "/none.ply --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"), "none.ply"},
       {"simulate " + d + "/time.yaml", "time_limit"},
       {"simulate " + d + "/period.yaml", "control_period"},
       {"simulate " + d + "/points.yaml", "points_per_link"},
