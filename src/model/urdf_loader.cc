@@ -205,6 +205,25 @@ void CheckMimic(const urdf::ModelInterface& robot, const tinyxml2::XMLDocument& 
   }
 }
 
+// A mimic joint is moved by its leader only, so its own limits are not enforced: say when the
+// leader's range takes it beyond them (a description whose mimic limits disagree with the
+// multiplier, e.g. a finger joint limited to [0, 1.57] that follows its leader with -1).
+void WarnAboutMimicRanges(RobotModel* model) {
+  for (const Joint& j : model->joints()) {
+    if (!j.is_movable() || !j.is_mimic() || j.type == JointType::kContinuous) continue;
+    const Joint& source = model->joint(model->joint_of_position(j.source_q_index));
+    if (!std::isfinite(source.lower) || !std::isfinite(source.upper)) continue;
+    const double a = j.source_multiplier * source.lower + j.source_offset;
+    const double b = j.source_multiplier * source.upper + j.source_offset;
+    const double lo = std::min(a, b), hi = std::max(a, b), tolerance = 1e-9;
+    if (lo >= j.lower - tolerance && hi <= j.upper + tolerance) continue;
+    model->AddWarning("mimic joint '" + j.name + "' reaches [" + NumberText(lo) + ", " + NumberText(hi) + "] over '" +
+                      source.name + "' from " + NumberText(source.lower) + " to " + NumberText(source.upper) +
+                      ", beyond its own limits [" + NumberText(j.lower) + ", " + NumberText(j.upper) +
+                      "] (which a mimic joint does not enforce)");
+  }
+}
+
 }  // namespace
 
 RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
@@ -364,6 +383,7 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
   try {
     RobotModel model(urdf_model->getName(), std::move(links), std::move(joints), tcp);
     for (auto& w : warnings) model.AddWarning(std::move(w));
+    WarnAboutMimicRanges(&model);
     return model;
   } catch (const ArgumentError& e) {
     throw LoadError(path, e.what());

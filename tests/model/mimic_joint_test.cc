@@ -83,6 +83,10 @@ TEST(MimicJoints, Robotiq2F85HasOneCoordinateAndFiveJointsFollowingIt) {
     EXPECT_EQ(j.source_multiplier, m) << name;
     EXPECT_EQ(j.source_offset, 0.0) << name;
   }
+  // The finger tips follow with -1 over [0, 0.8575] but are limited to [0, 1.5707] in the file:
+  // said, since a mimic joint's own limits are not enforced.
+  ASSERT_EQ(g.warnings().size(), 2u);
+  EXPECT_THAT(g.warnings()[0], AllOf(HasSubstr("finger_tip_joint' reaches [-0.8575, 0]"), HasSubstr("beyond its own limits [0, 1.5707]")));
 }
 
 TEST(MimicJoints, Robotiq2F85LinkPosesEqualTheOnesComposedByHand) {
