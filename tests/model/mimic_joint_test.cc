@@ -160,7 +160,7 @@ constexpr const char* kChain = R"(
   <joint name="mid" type="revolute"><parent link="b"/><child link="c"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-2" upper="2" effort="1" velocity="1"/><mimic joint="lead" multiplier="-0.5" offset="0.2"/></joint>
   <joint name="last" type="prismatic"><parent link="c"/><child link="d"/><origin xyz="1 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-2" upper="2" effort="1" velocity="1"/><mimic joint="mid" multiplier="2" offset="0.1"/></joint>
+    <limit lower="-2" upper="3" effort="1" velocity="1"/><mimic joint="mid" multiplier="2" offset="0.1"/></joint>
 )";
 
 TEST(MimicJoints, AChainOfMimicsResolvesToTheIndependentJoint) {
@@ -189,6 +189,24 @@ TEST(MimicJoints, AChainOfMimicsResolvesToTheIndependentJoint) {
     ASSERT_EQ(ComputePointJacobian(m, data, d, p, JacobianColumns::kActuated, J), KinematicsStatus::kOk);
     EXPECT_LT((J.col(0) - v).norm(), 1e-12) << q;
   }
+}
+
+// A mimic joint's own limits are not enforced (its leader's are): a range or a speed the leader
+// takes it beyond is a warning.
+TEST(MimicJoints, LimitsTheLeaderTakesAMimicBeyondAreWarnings) {
+  const std::string dir = test::TempDir("mimic_limits");
+  const RobotModel m = LoadUrdf(WriteUrdf(dir, "fast.urdf", R"(
+  <link name="a"/><link name="b"/><link name="c"/>
+  <joint name="lead" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="triple" type="revolute"><parent link="b"/><child link="c"/><limit lower="-2" upper="2" effort="1" velocity="2"/>
+    <mimic joint="lead" multiplier="3"/></joint>
+)"), {.load_geometry = false});
+  ASSERT_EQ(m.warnings().size(), 2u);
+  EXPECT_THAT(m.warnings()[0], AllOf(HasSubstr("'triple' moves at up to 3 per s"), HasSubstr("velocity limit 2")));
+  EXPECT_THAT(m.warnings()[1], AllOf(HasSubstr("'triple' reaches [-3, 3]"), HasSubstr("limits [-2, 2]")));
+  // Within both: no warning.
+  const RobotModel chain = LoadUrdf(WriteUrdf(dir, "chain.urdf", kChain), {.load_geometry = false});
+  EXPECT_TRUE(chain.warnings().empty()) << chain.warnings().front();
 }
 
 TEST(MimicJoints, LoopsSelfMimicsAndFixedLeadersAreRefusedNamingFileAndJoint) {
