@@ -34,6 +34,7 @@ target_include_directories(craneguard_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(craneguard_cli PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Default data paths (models/, scenarios/, configs/): the source tree when run from this build
 # tree, else the install tree (top-level CMakeLists.txt installs them to share/craneguard).
+set_source_files_properties(craneguard_main.cc PROPERTIES COMPILE_DEFINITIONS "CRANEGUARD_VERSION=\"${PROJECT_VERSION}\"")
 set_source_files_properties(data_paths.cc PROPERTIES COMPILE_DEFINITIONS
   "CRANEGUARD_BUILD_DIR=\"${PROJECT_BINARY_DIR}\";CRANEGUARD_DATA_INSTALL_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/craneguard\"")
 # The 3D viewer: the page's template and script (viewer/) compiled in; three.js is read from

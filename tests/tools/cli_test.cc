@@ -27,6 +27,19 @@ nlohmann::json RunJson(const std::string& args) {
   return nlohmann::json::parse(r.out);
 }
 
+// The top-level help says, besides the commands, where this build finds its data and plugins.
+TEST(Cli, HelpNamesTheDataAndPluginFoldersInUse) {
+  const Result help = RunCli("--help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_THAT(help.out, AllOf(HasSubstr("simulate"), HasSubstr(test::SourcePath("scenarios/paper.yaml")),
+                              HasSubstr("src/craneguard/plugins"), HasSubstr("CRANEGUARD_PLUGIN_PATH"),
+                              HasSubstr("CRANEGUARD_DATA_DIR"), HasSubstr("Exit status")));
+  const Result version = RunCli("--version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_THAT(version.out, HasSubstr("craneguard 0."));
+  EXPECT_THAT(RunCli("simulate --help").out, ::testing::Not(HasSubstr("Exit status")));
+}
+
 TEST(ModelInfoCommand, ListsTheCranesJointsAndLinksAsJson) {
   const auto j = RunJson("model-info " + test::CraneUrdf() + " --json");
   int actuated = 0, passive = 0;
