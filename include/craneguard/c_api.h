@@ -20,7 +20,7 @@
 extern "C" {
 #endif
 
-#define CG_C_API_VERSION 2 /* 2: clients take a key (the server authenticates every datagram) */
+#define CG_C_API_VERSION 3 /* 2: clients take a key (the server authenticates every datagram); 3: live maps (data ages, protective stops, stamped scans) */
 #define CG_MAX_PAIRS 256
 
 typedef enum cg_result {
@@ -43,6 +43,10 @@ typedef enum cg_result {
 #define CG_FLAG_NO_JOINTS 0x40u
 #define CG_FLAG_BUDGET_EXHAUSTED 0x80u /* a query ran out of its work budget: slow down (the stop ramp) */
 #define CG_FLAG_CLEARANCE_LOW 0x100u /* a pair's certified clearance lower bound < limits.min_clearance */
+/* speed and separation: a link is within the separation of something that arrived where a scan
+   saw nothing (a person could be there): a protective stop, the stop ramp; clears by itself once
+   every link has been clear for the scenario's people.resume_after */
+#define CG_FLAG_PROTECTIVE_STOP 0x200u
 #define CG_FLAG_LOST_SERVER 0x10000u
 
 typedef enum cg_pair_status {
@@ -64,6 +68,9 @@ typedef struct cg_pair_result {
      the terms below); may be negative (contact not ruled out); NaN when nothing was computed */
   double clearance_lower_bound;
   uint32_t clearance_terms; /* CG_TERM_* bits: what the bound subtracted */
+  /* s: age of the newest scan data in the region the link is near (a server with a live map);
+     +inf: nothing there was ever observed; NaN: not an environment pair, or no live map */
+  double data_age;
 } cg_pair_result;
 
 /* Terms of cg_pair_result.clearance_lower_bound; the same bits as the wire protocol's. */
@@ -81,6 +88,8 @@ typedef struct cg_report {
   double environment_age;       /* s: age of the newest environment data */
   double query_time;            /* s spent computing the distances */
   double round_trip;            /* s from sending to receiving (client; 0 in process) */
+  double nearest_arrival;       /* m from the nearest link to anything that arrived (+inf: none, or no live map) */
+  double separation;            /* m, the separation kept from people; NaN: none kept */
   int num_pairs;
   cg_pair_result pairs[CG_MAX_PAIRS];
 } cg_report;
@@ -91,6 +100,7 @@ typedef struct cg_server_status {
   double uptime, joint_age, environment_age, last_query_time, max_query_time;
   uint64_t datagrams, replies, rejected, deadline_misses, disagreements, environment_updates;
   int num_positions, num_pairs;
+  uint64_t protective_stops; /* protective stops begun since the server started */
 } cg_server_status;
 
 /* The message of the last failed call in this thread ("" after a success). */
@@ -147,6 +157,11 @@ cg_result cg_client_status(cg_client* client, cg_server_status* status);
 /* Sends a scan (num_points × xyz floats, W) seen from origin_W; replace != 0 replaces the
  * environment, else it is merged. Returns when the server has queued it for building. */
 cg_result cg_client_send_scan(cg_client* client, const float* xyz, size_t num_points, const double origin_W[3], int replace);
+/* One scan line for a server's live map, merged: num_points × xyz floats (W) seen from
+ * origin_W, taken sample_age s before this call (≥ 0). free_beams != 0: the points are the ends
+ * of beams that met nothing before them (no echo within range): free space up to them. */
+cg_result cg_client_send_scan_line(cg_client* client, const float* xyz, size_t num_points, const double origin_W[3],
+                                   double sample_age, int free_beams);
 
 #ifdef __cplusplus
 }

@@ -81,6 +81,8 @@ void FillReport(const std::vector<PairResult>& results, uint32_t flags, double q
   report->environment_age = 0;
   report->query_time = query_time;
   report->round_trip = 0;
+  report->nearest_arrival = std::numeric_limits<double>::infinity();
+  report->separation = std::numeric_limits<double>::quiet_NaN();
   report->num_pairs = static_cast<int>(results.size());
   for (std::size_t i = 0; i < results.size() && i < CG_MAX_PAIRS; ++i) {
     const PairResult& r = results[i];
@@ -90,6 +92,7 @@ void FillReport(const std::vector<PairResult>& results, uint32_t flags, double q
     out.distance = r.distance;
     out.clearance_lower_bound = r.clearance_lower_bound_m;
     out.clearance_terms = r.clearance_terms;
+    out.data_age = std::numeric_limits<double>::quiet_NaN();
     for (int k = 0; k < 3; ++k) {
       out.p_WCa[k] = r.p_WCa[k];
       out.p_WCb[k] = r.p_WCb[k];
@@ -105,6 +108,8 @@ void FillReport(const protocol::DistanceReport& in, double round_trip, cg_report
   report->environment_age = in.environment_age;
   report->query_time = in.query_time;
   report->round_trip = round_trip;
+  report->nearest_arrival = in.nearest_arrival;
+  report->separation = in.separation;
   report->num_pairs = in.num_pairs > CG_MAX_PAIRS ? CG_MAX_PAIRS : in.num_pairs;
   for (int i = 0; i < report->num_pairs; ++i) {
     const protocol::PairRecord& r = in.pairs[static_cast<std::size_t>(i)];
@@ -114,6 +119,7 @@ void FillReport(const protocol::DistanceReport& in, double round_trip, cg_report
     out.distance = r.distance;
     out.clearance_lower_bound = r.clearance_lower_bound;
     out.clearance_terms = r.clearance_terms;
+    out.data_age = r.data_age;
     for (int k = 0; k < 3; ++k) {
       out.p_WCa[k] = r.p_WCa[static_cast<std::size_t>(k)];
       out.p_WCb[k] = r.p_WCb[static_cast<std::size_t>(k)];
@@ -125,6 +131,8 @@ void FillReport(const protocol::DistanceReport& in, double round_trip, cg_report
 void LostReport(cg_report* report) {
   report->flags = CG_FLAG_LOST_SERVER;
   report->num_pairs = 0;
+  report->nearest_arrival = std::numeric_limits<double>::quiet_NaN();
+  report->separation = std::numeric_limits<double>::quiet_NaN();
   report->query_time = report->round_trip = 0;
   report->joint_age = report->environment_age = std::numeric_limits<double>::quiet_NaN();
 }
@@ -160,6 +168,10 @@ const char* cg_result_string(cg_result result) {
   }
   return "unknown result";
 }
+
+static_assert(CG_FLAG_PROTECTIVE_STOP == protocol::kProtectiveStop && CG_FLAG_CLEARANCE_LOW == protocol::kClearanceLow &&
+                  CG_FLAG_LOST_SERVER == protocol::kLostServer,
+              "the C API's flags are the protocol's");
 
 void cg_flags_string(uint32_t flags, char* buffer, size_t size) {
   if (buffer) protocol::FlagsToString(flags, buffer, size);
@@ -345,6 +357,7 @@ cg_result cg_client_status(cg_client* client, cg_server_status* status) {
   status->environment_updates = counter(Counter::kEnvironmentUpdates);
   status->num_positions = s.num_positions;
   status->num_pairs = s.num_pairs;
+  status->protective_stops = counter(Counter::kProtectiveStops);
   return Ok();
 }
 
@@ -361,6 +374,39 @@ cg_result cg_client_send_scan(cg_client* client, const float* xyz, size_t num_po
       return Fail(CG_ERROR_TIMEOUT, "the server at %s:%d did not acknowledge the scan", client->client->options().address.c_str(),
                   client->client->options().port);
     return Fail(CG_ERROR_REJECTED, "the server at %s:%d %s the scan", client->client->options().address.c_str(),
+                client->client->options().port, state == protocol::AckState::kBusy ? "was busy and did not take" : "rejected");
+  });
+}
+
+cg_result cg_client_send_scan_line(cg_client* client, const float* xyz, size_t num_points, const double origin_W[3],
+                                   double sample_age, int free_beams) {
+  if (!client || !xyz || !origin_W) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_send_scan_line: client, xyz and origin_W must not be NULL");
+  if (num_points == 0) return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_send_scan_line: the line has no points");
+  if (!(sample_age >= 0) || !std::isfinite(sample_age))
+    return Fail(CG_ERROR_INVALID_ARGUMENT, "cg_client_send_scan_line: sample_age must be finite and not negative, got %g", sample_age);
+  return Guard([&] {
+    Scan scan;
+    const Eigen::Vector3d o(origin_W[0], origin_W[1], origin_W[2]);
+    scan.origins_W.push_back(o);
+    if (free_beams) {
+      for (size_t i = 0; i < num_points; ++i) {
+        const Eigen::Vector3d end(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+        const double range = (end - o).norm();
+        if (!(range > 0) || !std::isfinite(range)) continue;
+        scan.no_return_dir_W.push_back(((end - o) / range).cast<float>());
+        scan.no_return_line.push_back(0);
+        scan.no_return_range_m.push_back(static_cast<float>(range));
+      }
+    } else {
+      scan.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz, 3, static_cast<Eigen::Index>(num_points));
+      scan.line.assign(num_points, 0);
+    }
+    const protocol::AckState state = client->client->SendScan(scan, sample_age, std::numeric_limits<double>::infinity());
+    if (state == protocol::AckState::kQueued) return Ok();
+    if (state == protocol::AckState::kReceiving)
+      return Fail(CG_ERROR_TIMEOUT, "the server at %s:%d did not acknowledge the scan line", client->client->options().address.c_str(),
+                  client->client->options().port);
+    return Fail(CG_ERROR_REJECTED, "the server at %s:%d %s the scan line", client->client->options().address.c_str(),
                 client->client->options().port, state == protocol::AckState::kBusy ? "was busy and did not take" : "rejected");
   });
 }

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -210,28 +211,81 @@ protocol::AckState ServerClient::SendEnvironment(const PointCloud& points_W, con
                   "points_per_chunk must be in [1, " + std::to_string(protocol::kMaxChunkPoints) + "]");
   const std::size_t total = points_W.size();
   CG_THROW_UNLESS(total > 0, "the scan to send has no points");
-  const std::size_t chunks = (total + static_cast<std::size_t>(points_per_chunk) - 1) / static_cast<std::size_t>(points_per_chunk);
-  CG_THROW_UNLESS(chunks <= 65535, "the scan needs more than 65535 chunks: use larger chunks");
+  std::vector<ChunkSpec> chunks;
+  for (std::size_t first = 0; first < total; first += static_cast<std::size_t>(points_per_chunk)) {
+    ChunkSpec c;
+    c.origin_W = origin_W;
+    c.xyz = points_W.points.data() + 3 * first;
+    c.num_points = static_cast<uint32_t>(std::min<std::size_t>(static_cast<std::size_t>(points_per_chunk), total - first));
+    chunks.push_back(c);
+  }
+  return SendChunks(chunks, mode, 0.0, timeout);
+}
+
+protocol::AckState ServerClient::SendScan(const Scan& scan, double sample_age, double free_range, double timeout) {
+  CG_THROW_UNLESS(std::isfinite(sample_age) && sample_age >= 0, "the scan's sample age must be finite and not negative");
+  // One chunk (or more, for a long line) per scan line and kind: a chunk has one origin.
+  const std::size_t lines = scan.origins_W.size();
+  std::vector<std::vector<float>> returns(lines), free_ends(lines);
+  for (Eigen::Index i = 0; i < scan.points.points.cols(); ++i) {
+    const auto line = static_cast<std::size_t>(scan.line[static_cast<std::size_t>(i)]);
+    if (line >= lines) continue;
+    const Eigen::Vector3d p = scan.points.PointInW(i);
+    returns[line].insert(returns[line].end(), {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
+  }
+  const bool per_beam = scan.no_return_range_m.size() == scan.no_return_dir_W.size();
+  for (std::size_t k = 0; k < scan.no_return_dir_W.size() && k < scan.no_return_line.size(); ++k) {
+    const auto line = static_cast<std::size_t>(scan.no_return_line[k]);
+    if (line >= lines) continue;
+    double range = free_range;
+    if (per_beam) range = std::min(range > 0 ? range : std::numeric_limits<double>::infinity(), static_cast<double>(scan.no_return_range_m[k]));
+    if (!(range > 0) || !std::isfinite(range)) continue;
+    const Eigen::Vector3d end = scan.origins_W[line] + range * scan.no_return_dir_W[k].cast<double>();
+    free_ends[line].insert(free_ends[line].end(), {static_cast<float>(end.x()), static_cast<float>(end.y()), static_cast<float>(end.z())});
+  }
+  std::vector<ChunkSpec> chunks;
+  for (std::size_t line = 0; line < lines; ++line) {
+    for (const auto* list : {&returns[line], &free_ends[line]}) {
+      const std::size_t n = list->size() / 3;
+      for (std::size_t first = 0; first < n; first += static_cast<std::size_t>(protocol::kMaxChunkPoints)) {
+        ChunkSpec c;
+        c.origin_W = scan.origins_W[line];
+        c.kind = list == &returns[line] ? protocol::ChunkKind::kReturns : protocol::ChunkKind::kFreeBeams;
+        c.xyz = list->data() + 3 * first;
+        c.num_points = static_cast<uint32_t>(std::min<std::size_t>(static_cast<std::size_t>(protocol::kMaxChunkPoints), n - first));
+        chunks.push_back(c);
+      }
+    }
+  }
+  CG_THROW_UNLESS(!chunks.empty(), "the scan to send has no returns and no free beams");
+  return SendChunks(chunks, protocol::ChunkMode::kMerge, sample_age, timeout);
+}
+
+protocol::AckState ServerClient::SendChunks(const std::vector<ChunkSpec>& chunks, protocol::ChunkMode mode, double sample_age, double timeout) {
+  CG_THROW_UNLESS(chunks.size() <= 65535, "the scan needs more than 65535 chunks: use larger chunks");
+  const auto started = std::chrono::steady_clock::now();
   protocol::EnvironmentChunk c;
   c.update_id = next_update_++;
-  c.chunk_count = static_cast<uint16_t>(chunks);
+  c.chunk_count = static_cast<uint16_t>(chunks.size());
   c.mode = mode;
-  for (int k = 0; k < 3; ++k) c.origin_W[static_cast<std::size_t>(k)] = origin_W[k];
-  std::vector<uint8_t> acknowledged(chunks, 0);
+  std::vector<uint8_t> acknowledged(chunks.size(), 0);
   protocol::AckState state = protocol::AckState::kReceiving;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  const auto deadline = started + std::chrono::duration<double>(timeout);
   // Send every chunk not yet acknowledged, collect the acks, repeat: lost datagrams are resent.
   while (std::chrono::steady_clock::now() < deadline) {
-    for (std::size_t i = 0; i < chunks; ++i) {
+    for (std::size_t i = 0; i < chunks.size(); ++i) {
       if (acknowledged[i]) continue;
-      const std::size_t first = i * static_cast<std::size_t>(points_per_chunk);
       c.chunk_index = static_cast<uint16_t>(i);
-      c.num_points = static_cast<uint32_t>(std::min<std::size_t>(static_cast<std::size_t>(points_per_chunk), total - first));
+      c.num_points = chunks[i].num_points;
+      c.kind = chunks[i].kind;
+      for (int k = 0; k < 3; ++k) c.origin_W[static_cast<std::size_t>(k)] = chunks[i].origin_W[k];
+      // The points' age when this chunk leaves: their age when handed over plus the time spent sending.
+      c.sample_age = sample_age + std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       // Wait for this chunk's ack: the stop-and-wait keeps the server's receive buffer small. A
       // session challenge is answered by sending the chunk again at once.
       for (int attempt = 0; attempt < 2; ++attempt) {
         const protocol::Header h = NextHeader(MessageType::kEnvironmentChunk);
-        SendSealed(out_, protocol::EncodeEnvironmentChunk(h, c, points_W.points.data() + 3 * first, out_, sizeof out_));
+        SendSealed(out_, protocol::EncodeEnvironmentChunk(h, c, chunks[i].xyz, out_, sizeof out_));
         const uint8_t* payload = nullptr;
         std::size_t size = 0;
         protocol::EnvironmentAck ack;
@@ -244,7 +298,7 @@ protocol::AckState ServerClient::SendEnvironment(const PointCloud& points_W, con
           if (state == protocol::AckState::kRejected) return state;
           if (state == protocol::AckState::kBusy) {
             // The builder is still on the previous update: wait and repeat this chunk.
-            ::usleep(20000);
+            ::usleep(5000);
             break;
           }
           acknowledged[i] = 1;

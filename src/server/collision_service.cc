@@ -1,6 +1,8 @@
 #include "craneguard/server/collision_service.h"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -23,6 +25,11 @@ struct CollisionService::WorldSet {
   std::unique_ptr<CollisionWorld> monitor;
   uint32_t version = 0;
   double data_time = 0;  // steady s when the newest data in it arrived
+  // With a live map: scans merged into it so far, when each part of it was last observed (s
+  // since the service started), and the separation check with the arrivals as this version has them.
+  uint64_t scans = 0;
+  ObservationTimes observed;
+  std::unique_ptr<PeopleSeparation> people;
 };
 
 namespace {
@@ -59,7 +66,16 @@ CollisionService::CollisionService(const ServerConfig& config, const Scene* scen
                   config_.scenario.model + ": more joints than the protocol carries (" + std::to_string(protocol::kMaxPositions) + ")");
   const Scene loaded = scene ? *scene : LoadScene(config_.scenario.scene);
   environment_options_ = ScenarioEnvironmentOptions(config_.scenario, loaded);
-  EnvironmentModel initial = BuildScenarioEnvironment(config_.scenario, loaded);
+  live_ = config_.scenario.perception.enabled;
+  EnvironmentModel initial;
+  if (live_) {
+    // Nothing observed yet: the world starts with one point far outside the working area, and
+    // every report says stale_environment until the first scan is merged.
+    initial.cloud.points = (loaded.processing.working_area.max.array() + 1e3).cast<float>().matrix();
+    initial.mapped_volume_W = loaded.processing.working_area;
+  } else {
+    initial = BuildScenarioEnvironment(config_.scenario, loaded);
+  }
   start_time_ = SteadySeconds();
   live_environment_ = std::make_unique<LiveEnvironment>(std::move(initial), environment_options_);
   current_ = BuildWorldSet(live_environment_->Current());
@@ -70,6 +86,36 @@ CollisionService::CollisionService(const ServerConfig& config, const Scene* scen
                   config_.file + ": more pairs than the protocol carries");
   for (int l = 0; l < model_->num_links(); ++l)
     if (const LinkCloud* c = world.link_cloud(l)) crane_clouds_.push_back(*c);
+  link_box_L_.assign(static_cast<std::size_t>(model_->num_links()), Aabb{});
+  for (const LinkCloud& c : crane_clouds_)
+    link_box_L_[static_cast<std::size_t>(c.link)] = Aabb::Of(c.surface.cloud.points).Inflated(c.surface.covering_radius_m);
+  for (const WatchedPair& p : world.pairs())
+    if (p.link_b < 0 && std::find(watched_links_.begin(), watched_links_.end(), p.link_a) == watched_links_.end())
+      watched_links_.push_back(p.link_a);
+  if (live_) {
+    const PerceptionParams& perception = config_.scenario.perception;
+    LiveMapOptions options;
+    options.resolution = perception.resolution;
+    options.self_filter_padding = perception.self_filter_padding;
+    options.map_max_range = perception.map_max_range;
+    options.no_return_as_free = perception.no_return_as_free;
+    RangeNoise noise;
+    noise.sigma_m = loaded.scanner.range_noise_sigma;
+    noise.resolution_m = loaded.scanner.range_resolution;
+    for (const MountedLidar& m : perception.scanners) {
+      noise.sigma_m = std::max(noise.sigma_m, m.lidar.range_noise_sigma);
+      noise.resolution_m = std::max(noise.resolution_m, m.lidar.range_resolution);
+    }
+    std::vector<const LinkCloud*> clouds;
+    for (const LinkCloud& c : crane_clouds_) clouds.push_back(&c);
+    live_map_ = std::make_unique<LiveMap>(loaded.processing.working_area, options, clouds, noise);
+    for (const Aabb& box : loaded.declared_free) live_map_->space().DeclareFree(box);
+    if (config_.scenario.people.enabled) {
+      separation_ = ScenarioSeparation(config_.scenario);
+      separation_kept_ = true;
+      people_template_ = std::make_unique<PeopleSeparation>(*model_, watched_links_, loaded.people_zones);
+    }
+  }
 
   // The names block of the status reply: backends, then pairs.
   auto add_name = [&](const std::string& n) {
@@ -97,6 +143,7 @@ CollisionService::CollisionService(const ServerConfig& config, const Scene* scen
     u->points.reserve(3 * config_.max_update_points);
     u->line.reserve(config_.max_update_points);
     u->origins_W.reserve(65536);
+    u->line_kind.reserve(65536);
     u->q = q_;
   }
   std::random_device rd;
@@ -223,6 +270,8 @@ uint32_t CollisionService::CurrentFlags(double now) const noexcept {
   else if (joint_sample_age_ + (now - joint_received_at_) > config_.limits.joint_max_age) flags |= protocol::kStaleJoints;
   if (config_.limits.environment_max_age > 0 && now - current_->data_time > config_.limits.environment_max_age)
     flags |= protocol::kStaleEnvironment;
+  if (live_ && current_->scans == 0) flags |= protocol::kStaleEnvironment;  // a live map nothing was merged into
+  if (protective_stop_) flags |= protocol::kProtectiveStop;
   if (disagreeing_pairs_ > 0) flags |= protocol::kDisagreement;
   if (last_deadline_missed_) flags |= protocol::kDeadlineMissed;
   return flags;
@@ -402,6 +451,8 @@ void CollisionService::PairlessReport(double now, uint64_t request_sequence, uin
   report_.joint_sequence = joint_sequence_;
   report_.joint_age = have_joints_ ? joint_sample_age_ + (now - joint_received_at_) : std::nan("");
   report_.environment_age = now - current_->data_time;
+  report_.nearest_arrival = std::numeric_limits<double>::infinity();
+  report_.separation = separation_kept_ ? separation_.separation : std::nan("");
 }
 
 void CollisionService::Query(double now, uint64_t request_sequence, uint64_t request_time_ns) noexcept {
@@ -434,6 +485,26 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
       disagreeing_[i] = disagree ? 1 : 0;
     }
   }
+  // Speed and separation: stop while a watched link is within S of anything that arrived where a
+  // scan saw nothing; clear again once it has been clear for people.resume_after.
+  double nearest_arrival = std::numeric_limits<double>::infinity();
+  if (set.people) {
+    int link = -1;
+    Eigen::Vector3f cell = Eigen::Vector3f::Zero();
+    nearest_arrival = set.people->Nearest(set.world->kinematics(), &link, &cell);
+    if (nearest_arrival < separation_.separation) {
+      if (!protective_stop_) {
+        ++counters_[static_cast<std::size_t>(Counter::kProtectiveStops)];
+        Log("protective stop: link '%.40s' %.3f m from something that arrived at (%.2f, %.2f, %.2f), within the separation %.3f m",
+            model_->link(link).name.c_str(), nearest_arrival, cell.x(), cell.y(), cell.z(), separation_.separation);
+      }
+      protective_stop_ = true;
+      clear_since_ = now;
+    } else if (protective_stop_ && now - clear_since_ >= config_.scenario.people.resume_after) {
+      protective_stop_ = false;
+      Log("protective stop ended: every link clear of the separation for %.2f s", now - clear_since_);
+    }
+  }
   ++cycle_;
   const double dt = SecondsSince(t0);
   last_query_time_ = dt;
@@ -455,7 +526,10 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   report_.environment_age = now - set.data_time;
   report_.query_time = dt;
   report_.joint_sequence = joint_sequence_;
+  report_.nearest_arrival = nearest_arrival;
+  report_.separation = separation_kept_ ? separation_.separation : std::nan("");
   report_.num_pairs = static_cast<uint16_t>(pairs.size());
+  const KinematicsData& kin = set.world->kinematics();
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const PairResult& r = results[i];
     protocol::PairRecord& rec = report_.pairs[i];
@@ -468,6 +542,23 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
       rec.p_WCa[static_cast<std::size_t>(k)] = r.p_WCa[k];
       rec.p_WCb[static_cast<std::size_t>(k)] = r.p_WCb[k];
       rec.nhat_BA_W[static_cast<std::size_t>(k)] = r.nhat_BA_W[k];
+    }
+    rec.data_age = std::nan("");
+    if (live_ && pairs[i].link_b < 0) {
+      // The newest scan data in the region the link is near: its box posed in W, grown by the margin.
+      const Aabb& box_L = link_box_L_[static_cast<std::size_t>(pairs[i].link_a)];
+      const Eigen::Isometry3d& X_WL = kin.X_WL[static_cast<std::size_t>(pairs[i].link_a)];
+      Aabb box_W{Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                 Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())};
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3d corner((c & 1) ? box_L.max.x() : box_L.min.x(), (c & 2) ? box_L.max.y() : box_L.min.y(),
+                                     (c & 4) ? box_L.max.z() : box_L.min.z());
+        const Eigen::Vector3d p = X_WL * corner;
+        box_W.min = box_W.min.cwiseMin(p);
+        box_W.max = box_W.max.cwiseMax(p);
+      }
+      const double newest = set.observed.NewestIn(box_W.Inflated(pairs[i].margin));
+      rec.data_age = std::isfinite(newest) ? (now - start_time_) - newest : std::numeric_limits<double>::infinity();
     }
   }
 }
@@ -508,6 +599,15 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
     u.points.clear();
     u.line.clear();
     u.origins_W.clear();
+    u.line_kind.clear();
+    u.captured_at = std::numeric_limits<double>::infinity();
+  }
+  if (live_ && c.mode == protocol::ChunkMode::kReplace) {
+    // A live map forgets by seeing through, never by being replaced wholesale.
+    if (ShouldLogKind(kLogChunkMismatch)) Log("environment update %u rejected: this server keeps a live map, scans are merged into it, not replaced",
+        c.update_id);
+    u.active = false;
+    return reply_ack(protocol::AckState::kRejected);
   }
   if (c.chunk_count != u.chunk_count || c.mode != u.mode) {
     if (ShouldLogKind(kLogChunkMismatch)) Log("environment update %u: chunk %u says %u chunks (mode %u), the update has %u (mode %u): rejected", c.update_id, c.chunk_index,
@@ -529,6 +629,8 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
       u.line.push_back(line);
     }
     u.origins_W.emplace_back(c.origin_W[0], c.origin_W[1], c.origin_W[2]);
+    u.line_kind.push_back(static_cast<uint8_t>(c.kind));
+    u.captured_at = std::min(u.captured_at, now - c.sample_age);
     u.received[c.chunk_index] = 1;
     ++u.chunks_received;
   }
@@ -582,7 +684,12 @@ void CollisionService::BuilderLoop() {
       builder_wake_.wait_for(lock, std::chrono::milliseconds(20),
                              [&] { return builder_state_.load() != kIdle || retired_.load() != nullptr; });
     }
-    delete retired_.exchange(nullptr);
+    if (WorldSet* old = retired_.exchange(nullptr)) {
+      // With a live map the next version's world is this one with the new environment (its
+      // crane's clouds are kept: sampling them again would take longer than the merge).
+      if (live_ && !spare_) spare_.reset(old);
+      else delete old;
+    }
     FlushLog();
     const int state = builder_state_.load();
     if (state == kStop) return;
@@ -590,13 +697,10 @@ void CollisionService::BuilderLoop() {
     builder_state_.store(kBuilding);
     const auto t0 = std::chrono::steady_clock::now();
     try {
-      Scan scan;
-      scan.points.points = Eigen::Map<const Eigen::Matrix3Xf>(building_.points.data(), 3,
-                                                               static_cast<Eigen::Index>(building_.points.size() / 3));
-      scan.line = building_.line;
-      scan.origins_W = building_.origins_W;
-      scan.encoder_angle.assign(scan.origins_W.size(), 0.0);
-      scan.rays = scan.points.size();
+      if (live_) {
+        MergeIntoLiveMap(&kinematics);
+      } else {
+      Scan scan = BuiltScan(false);
       // The crane as it stood when the scan arrived, so its own returns are filtered out.
       PointCloud crane_W;
       if (ComputeForwardKinematics(*model_, building_.q, &kinematics) == KinematicsStatus::kOk) {
@@ -641,12 +745,87 @@ void CollisionService::BuilderLoop() {
       environment_updates_.fetch_add(1);
       LogNow("environment update %u (%s, %zu scan points) built in %.3f s: %zu environment points", building_.update_id,
           building_.mode == protocol::ChunkMode::kReplace ? "replace" : "merge", building_.points.size() / 3, SecondsSince(t0), points);
+      }
     } catch (const std::exception& e) {
       LogNow("environment update %u rejected: %s", building_.update_id, e.what());
     }
     int expected = kBuilding;
     builder_state_.compare_exchange_strong(expected, kIdle);
   }
+}
+
+Scan CollisionService::BuiltScan(bool free_beams) const {
+  Scan scan;
+  std::vector<float> xyz;
+  xyz.reserve(building_.points.size());
+  for (std::size_t i = 0; i < building_.line.size(); ++i) {
+    const int32_t line = building_.line[i];
+    const Eigen::Vector3f p(building_.points[3 * i], building_.points[3 * i + 1], building_.points[3 * i + 2]);
+    if (building_.line_kind[static_cast<std::size_t>(line)] == static_cast<uint8_t>(protocol::ChunkKind::kReturns)) {
+      xyz.insert(xyz.end(), {p.x(), p.y(), p.z()});
+      scan.line.push_back(line);
+      continue;
+    }
+    if (!free_beams) continue;  // the ends of beams that met nothing are no obstacle
+    const Eigen::Vector3d d = p.cast<double>() - building_.origins_W[static_cast<std::size_t>(line)];
+    const double range = d.norm();
+    if (!(range > 0)) continue;
+    scan.no_return_dir_W.push_back((d / range).cast<float>());
+    scan.no_return_line.push_back(line);
+    scan.no_return_range_m.push_back(static_cast<float>(range));
+  }
+  scan.points.points = Eigen::Map<const Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+  scan.origins_W = building_.origins_W;
+  scan.encoder_angle.assign(scan.origins_W.size(), 0.0);
+  scan.rays = scan.points.size() + scan.no_return_dir_W.size();
+  return scan;
+}
+
+void CollisionService::MergeIntoLiveMap(KinematicsData* kinematics) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (ComputeForwardKinematics(*model_, building_.q, kinematics) != KinematicsStatus::kOk)
+    throw LoadError("environment update", "the crane's joints at the update could not be posed, so its own returns cannot be filtered");
+  live_map_->PoseCrane(kinematics->X_WL);
+  // The site's start check: the crane stood in clear space when the first scan arrived (its
+  // links' insides are never observed, nor the space they shade right around them).
+  if (live_scans_ == 0) live_map_->DeclareFreeAroundCrane(watched_links_, config_.scenario.perception.start_free);
+  const Scan filtered = live_map_->SelfFilter(BuiltScan(true));
+  const double captured = std::isfinite(building_.captured_at) ? building_.captured_at : building_.completed_at;
+  const ObservedSpaceUpdate u = live_map_->Merge(filtered, captured - start_time_);
+  const EnvironmentModel& e = live_map_->environment();
+  if (e.cloud.size() > config_.max_environment_points)
+    throw LoadError("environment update", "the live map would give " + std::to_string(e.cloud.size()) +
+                                              " environment points, more than server.max_environment_points (" +
+                                              std::to_string(config_.max_environment_points) + "): coarsen perception.resolution or raise the limit");
+  ++live_scans_;
+  std::unique_ptr<WorldSet> set;
+  auto environment = std::make_shared<const EnvironmentModel>(e);
+  if (spare_) {
+    set = std::move(spare_);
+    const ObjectGeometry geometry = EnvironmentGeometry(*environment);
+    set->world->ReplaceEnvironment(geometry);
+    set->world->SetMappedVolume(environment->mapped_volume_W);
+    if (set->monitor) {
+      set->monitor->ReplaceEnvironment(geometry);
+      set->monitor->SetMappedVolume(environment->mapped_volume_W);
+    }
+    set->environment = std::move(environment);
+  } else {
+    set = BuildWorldSet(std::move(environment));
+  }
+  set->version = next_version_++;
+  set->data_time = captured;
+  set->scans = live_scans_;
+  set->observed = live_map_->space().Observations();
+  if (people_template_) {
+    set->people = std::make_unique<PeopleSeparation>(*people_template_);
+    set->people->SetArrived(live_map_->space().ArrivedCentres());
+  }
+  const std::size_t arrived = set->people ? set->people->arrived() : 0;
+  delete built_.exchange(set.release(), std::memory_order_acq_rel);  // an unadopted older one is dropped
+  environment_updates_.fetch_add(1);
+  LogNow("environment update %u (live map, %zu beams, %zu cells changed) merged in %.3f s: %zu occupied and %zu unobserved-frontier points, %zu arrived cells",
+         building_.update_id, u.beams, u.changed, SecondsSince(t0), live_map_->occupied_points(), e.cloud.size() - live_map_->occupied_points(), arrived);
 }
 
 }  // namespace craneguard

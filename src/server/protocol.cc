@@ -27,7 +27,7 @@ void PutF32(uint8_t* p, float v) { PutUint<uint32_t>(p, std::bit_cast<uint32_t>(
 float GetF32(const uint8_t* p) { return std::bit_cast<float>(GetUint<uint32_t>(p)); }
 
 constexpr std::size_t kJointFixed = 24;
-constexpr std::size_t kChunkFixed = 40;
+constexpr std::size_t kChunkFixed = 48;
 constexpr std::size_t kAckSize = 16;
 constexpr std::size_t kStatusFixed = 80;
 
@@ -68,7 +68,7 @@ void FlagsToString(uint32_t flags, char* out, std::size_t size) {
                 {kDeadlineMissed, "deadline_missed"}, {kDisagreement, "disagreement"},
                 {kBackendError, "backend_error"}, {kInvalidJoints, "invalid_joints"},
                 {kNoJoints, "no_joints"},         {kBudgetExhausted, "budget_exhausted"},
-                {kClearanceLow, "clearance_low"},
+                {kClearanceLow, "clearance_low"}, {kProtectiveStop, "protective_stop"},
                 {kLostServer, "lost_server"}};
   std::size_t used = 0;
   out[0] = '\0';
@@ -185,6 +185,8 @@ Reject DecodeDistanceReport(const uint8_t* p, std::size_t size, DistanceReport* 
   out->environment_age = GetF64(p + 32);
   out->query_time = GetF64(p + 40);
   out->joint_sequence = GetUint<uint64_t>(p + 48);
+  out->nearest_arrival = GetF64(p + 64);
+  out->separation = GetF64(p + 72);
   out->num_pairs = n;
   for (uint16_t i = 0; i < n; ++i) {
     const uint8_t* r = p + kReportFixedSize + kPairRecordSize * i;
@@ -194,6 +196,7 @@ Reject DecodeDistanceReport(const uint8_t* p, std::size_t size, DistanceReport* 
     pr.clearance_terms = GetUint<uint32_t>(r + 4);
     pr.distance = GetF64(r + 8);
     pr.clearance_lower_bound = GetF64(r + 88);
+    pr.data_age = GetF64(r + 96);
     for (int k = 0; k < 3; ++k) {
       pr.p_WCa[k] = GetF64(r + 16 + 8 * k);
       pr.p_WCb[k] = GetF64(r + 40 + 8 * k);
@@ -217,6 +220,8 @@ std::size_t EncodeDistanceReport(const Header& h, const DistanceReport& m, uint8
   PutF64(p + 40, m.query_time);
   PutUint<uint64_t>(p + 48, m.joint_sequence);
   PutUint<uint16_t>(p + 56, m.num_pairs);
+  PutF64(p + 64, m.nearest_arrival);
+  PutF64(p + 72, m.separation);
   for (uint16_t i = 0; i < m.num_pairs; ++i) {
     uint8_t* r = p + kReportFixedSize + kPairRecordSize * i;
     const PairRecord& pr = m.pairs[i];
@@ -225,6 +230,7 @@ std::size_t EncodeDistanceReport(const Header& h, const DistanceReport& m, uint8
     PutUint<uint32_t>(r + 4, pr.clearance_terms);
     PutF64(r + 8, pr.distance);
     PutF64(r + 88, pr.clearance_lower_bound);
+    PutF64(r + 96, pr.data_age);
     for (int k = 0; k < 3; ++k) {
       PutF64(r + 16 + 8 * k, pr.p_WCa[k]);
       PutF64(r + 40 + 8 * k, pr.p_WCb[k]);
@@ -243,11 +249,14 @@ Reject DecodeEnvironmentChunk(const uint8_t* p, std::size_t size, EnvironmentChu
   const uint32_t n = GetUint<uint32_t>(p + 12);
   if (n > kMaxChunkPoints || size != kChunkFixed + 12u * n) return Reject::kBadPayload;
   const uint16_t index = GetUint<uint16_t>(p + 4), count = GetUint<uint16_t>(p + 6);
-  if (count == 0 || index >= count || p[8] > 1) return Reject::kBadPayload;
+  if (count == 0 || index >= count || p[8] > 1 || p[9] > 1) return Reject::kBadPayload;
   out->update_id = GetUint<uint32_t>(p);
   out->chunk_index = index;
   out->chunk_count = count;
   out->mode = static_cast<ChunkMode>(p[8]);
+  out->kind = static_cast<ChunkKind>(p[9]);
+  out->sample_age = GetF64(p + 40);
+  if (!(out->sample_age >= 0) || !std::isfinite(out->sample_age)) return Reject::kBadPayload;
   out->num_points = n;
   for (int k = 0; k < 3; ++k) {
     out->origin_W[k] = GetF64(p + 16 + 8 * k);
@@ -267,8 +276,10 @@ std::size_t EncodeEnvironmentChunk(const Header& h, const EnvironmentChunk& m, c
   PutUint<uint16_t>(p + 4, m.chunk_index);
   PutUint<uint16_t>(p + 6, m.chunk_count);
   p[8] = static_cast<uint8_t>(m.mode);
+  p[9] = static_cast<uint8_t>(m.kind);
   PutUint<uint32_t>(p + 12, m.num_points);
   for (int k = 0; k < 3; ++k) PutF64(p + 16 + 8 * k, m.origin_W[k]);
+  PutF64(p + 40, m.sample_age);
   for (uint32_t i = 0; i < 3 * m.num_points; ++i) PutF32(p + kChunkFixed + 4u * i, points_xyz[i]);
   return Finish(h, MessageType::kEnvironmentChunk, payload, out);
 }

@@ -142,7 +142,7 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   const double no_return = params.no_return_as_free ? params.map_max_range : 0.0;
   const Scan start_sweep = SimulateScan(*caster_, scene.scanner);
-  if (keep_raw_) raw_pending_.Append(start_sweep);
+  if (keep_raw_) raw_batches_.push_back(start_sweep);
   map_->space().Insert(map_->SelfFilter(start_sweep), params.map_max_range, no_return);
   for (std::size_t i = 0; i < lidars_.size(); ++i) {
     const double rev = 1.0 / lidars_[i].config().rotation_rate_hz;
@@ -150,7 +150,7 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
     Scan s;
     SpinningLidar first(lidars_[i].config());
     first.Fire(0.0, rev, [&X_WS](double) { return X_WS; }, *caster_, &s);
-    if (keep_raw_) raw_pending_.Append(s);
+    if (keep_raw_) raw_batches_.push_back(s);
     map_->space().Insert(map_->SelfFilter(s), params.map_max_range, no_return);
   }
   if (params.fixed_scanner_repeats) {
@@ -160,10 +160,6 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
-  if (keep_raw_) {
-    raw_batch_ = std::move(raw_pending_);
-    raw_pending_ = Scan{};
-  }
   map_->space().RecordKindChanges();
   RecordHistory(0.0);
 }
@@ -253,7 +249,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   pending_ = Scan{};
   Rebuild();
   if (keep_raw_) {
-    raw_batch_ = std::move(raw_pending_);
+    raw_batches_.assign(1, std::move(raw_pending_));
     raw_pending_ = Scan{};
     raw_batch_time_ = t1;
   }

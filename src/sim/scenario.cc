@@ -222,6 +222,30 @@ EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene&
                                       : LoadEnvironment(scenario.environment, options);
 }
 
+namespace {
+
+// One merge's scans, as the scanners gave them, to a collision server that keeps the live map.
+void StreamBatch(ServerClient& scanner, const LivePerception& perception, double sample_age, const PerceptionParams& params) {
+  for (const Scan& batch : perception.raw_batches()) {
+    if (batch.points.empty() && batch.no_return_dir_W.empty()) continue;
+    const protocol::AckState state = scanner.SendScan(batch, sample_age, params.no_return_as_free ? params.map_max_range : 0.0);
+    if (state != protocol::AckState::kQueued)
+      throw LoadError(scanner.options().address + ":" + std::to_string(scanner.options().port),
+                      std::string("the collision server did not take the scan batch (") +
+                          (state == protocol::AckState::kRejected ? "rejected" : state == protocol::AckState::kBusy ? "busy" : "no answer") + ")");
+  }
+}
+
+}  // namespace
+
+SeparationTerms ScenarioSeparation(const Scenario& scenario) {
+  double slowest_revolution = 0;
+  for (const MountedLidar& m : scenario.perception.scanners) slowest_revolution = std::max(slowest_revolution, 1.0 / m.lidar.rotation_rate_hz);
+  return ResolveSeparation(scenario.people, scenario.perception.merge_period, slowest_revolution, scenario.control_period,
+                           scenario.controller.stop_ramp_time, scenario.actuators.command_delay, scenario.actuators.time_constant,
+                           scenario.controller.p_dot_max);
+}
+
 Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const RobotModel& model) {
   // The TCP at its start point with the grabber hanging still.
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model.num_positions());
@@ -267,6 +291,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::unique_ptr<RemoteWorld> remote;
   std::unique_ptr<LivePerception> perception;
   std::unique_ptr<PeopleSeparation> people;
+  std::unique_ptr<ServerClient> scanner;     // through a server with a live map: streams the scans
+  std::vector<LinkCloud> server_clouds;      // then the perception's self-filter model
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   if (options.server.empty()) {
     const bool live = scenario.perception.enabled;
@@ -297,11 +323,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0);
       run.environment = perception->Environment();
       if (scenario.people.enabled) {
-        double slowest_revolution = 0;
-        for (const MountedLidar& m : scenario.perception.scanners) slowest_revolution = std::max(slowest_revolution, 1.0 / m.lidar.rotation_rate_hz);
-        run.separation = ResolveSeparation(scenario.people, scenario.perception.merge_period, slowest_revolution, scenario.control_period,
-                                           scenario.controller.stop_ramp_time, scenario.actuators.command_delay,
-                                           scenario.actuators.time_constant, scenario.controller.p_dot_max);
+        run.separation = ScenarioSeparation(scenario);
         run.separation_kept = true;
         people = std::make_unique<PeopleSeparation>(model, watched, scene.people_zones);
         people->SetArrived(perception->map().ArrivedCentres());
@@ -311,10 +333,6 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     world->SetMappedVolume(run.environment.mapped_volume_W);
     run.backend = world->backend().name();
   } else {
-    // The server's environment is what its config loads and what clients send it; it does not
-    // run this scenario's scanners, so a live map cannot be kept through it.
-    if (scenario.perception.enabled)
-      throw LoadError(scenario.file + ": perception", "the live map runs in process only; run without --server, or drop the perception section");
     ClientOptions client_options = ParseServerAddress(options.server);
     client_options.timeout = options.server_timeout;
     if (options.server_key.empty()) throw LoadError(options.server, "a collision server needs this client's key file (--server-key)");
@@ -322,6 +340,35 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     client = std::make_unique<ServerClient>(client_options);
     remote = std::make_unique<RemoteWorld>(model, client.get(), &scenario.collision);
     run.backend = remote->backend_name();
+    if (scenario.perception.enabled) {
+      // The scanners stream to the server, which keeps its own live map of them (the same
+      // LiveMap, the same self-filter) and reports the separation; this side only fires them.
+      if (!options.server_scan_key.empty()) {
+        ClientOptions scanner_options = client_options;
+        scanner_options.key = LoadKeyFile(options.server_scan_key);
+        scanner = std::make_unique<ServerClient>(scanner_options);
+      }
+      if (!scanner)
+        throw LoadError(scenario.file + ": perception",
+                        "a live map through a collision server needs a scanner client's key (--server-scan-key) to stream the scans");
+      SamplerOptions sampling;
+      sampling.num_points = scenario.collision.points_per_link;
+      sampling.seed = scenario.collision.seed;
+      server_clouds = SampleRobot(model, sampling);
+      std::vector<const LinkCloud*> clouds;
+      for (const LinkCloud& c : server_clouds) clouds.push_back(&c);
+      std::vector<int> watched;
+      for (const WatchedPair& p : remote->pairs())
+        if (p.link_b < 0) watched.push_back(p.link_a);
+      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0, /*keep_raw_batches=*/true);
+      if (scenario.people.enabled) {
+        run.separation = ScenarioSeparation(scenario);
+        run.separation_kept = true;
+      }
+      // The crane stands at q0 when the first scans reach the server (its start_free is declared around it there).
+      remote->Update(q0);
+      StreamBatch(*scanner, *perception, 0.0, scenario.perception);
+    }
   }
   const std::vector<WatchedPair>& pairs = world ? world->pairs() : remote->pairs();
   const std::vector<PairResult>& results = world ? world->results() : remote->results();
@@ -399,7 +446,23 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       const Eigen::VectorXd& q = sim.q();
       if (options.realtime) std::this_thread::sleep_until(wall_start + std::chrono::duration<double>(run.cycles * scenario.control_period));
       const auto t0 = std::chrono::steady_clock::now();
-      const uint32_t flags = world ? WorldFlags(world->Update(q)) : remote->Update(q);
+      uint32_t flags = world ? WorldFlags(world->Update(q)) : remote->Update(q);
+      if (remote && (flags & protocol::kProtectiveStop)) {
+        // The server keeps the separation: its flag is this side's protective stop.
+        flags &= ~static_cast<uint32_t>(protocol::kProtectiveStop);
+        if (!protective_stop) {
+          RunResult::ProtectiveStop stop;
+          stop.t = sim.time();
+          stop.distance = remote->report().nearest_arrival;
+          stop.link = "(server)";
+          stop.cell_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+          run.protective_stops.push_back(stop);
+        }
+        protective_stop = true;
+      } else if (remote && protective_stop) {
+        protective_stop = false;
+        run.protective_stops.back().duration = sim.time() - run.protective_stops.back().t;
+      }
       if (people) {
         // Speed and separation: stop while a link is within S of anything that arrived where a
         // scan saw nothing; move again once clear of it for resume_after.
@@ -511,7 +574,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       const double t_a = sim.time();
       const Eigen::VectorXd q_a = sim.q();
       sim.Advance(u, scenario.control_period, &judge);
-      if (perception && perception->Advance(t_a, sim.time(), q_a, sim.q())) {
+      if (perception && scanner) {
+        if (perception->Advance(t_a, sim.time(), q_a, sim.q())) StreamBatch(*scanner, *perception, sim.time() - perception->raw_batch_time(), scenario.perception);
+      } else if (perception && perception->Advance(t_a, sim.time(), q_a, sim.q())) {
         const double started = SteadySeconds();
         run.environment = perception->Environment();
         world->ReplaceEnvironment(EnvironmentGeometry(run.environment));

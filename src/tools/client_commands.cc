@@ -57,7 +57,9 @@ nlohmann::json StatusJson(const protocol::StatusReply& s) {
   j["pairs"] = nlohmann::json::array();
   for (std::size_t i = 2; i < names.size(); ++i) j["pairs"].push_back(names[i]);
   static const char* kCounters[] = {"datagrams", "replies", "joint_states", "report_requests", "environment_chunks", "environment_updates",
-                                    "rejected", "invalid_joints", "deadline_misses", "monitor_checks", "disagreements", "send_errors"};
+                                    "rejected", "invalid_joints", "deadline_misses", "monitor_checks", "disagreements", "send_errors",
+                                    "protective_stops"};
+  static_assert(sizeof kCounters / sizeof kCounters[0] == static_cast<std::size_t>(Counter::kCount), "a name for every counter");
   for (int i = 0; i < static_cast<int>(Counter::kCount); ++i) j["counters"][kCounters[i]] = s.counters[static_cast<std::size_t>(i)];
   for (int i = 1; i < protocol::kNumRejectReasons; ++i)
     j["rejected"][protocol::ToString(static_cast<protocol::Reject>(i))] = s.rejected[static_cast<std::size_t>(i)];

@@ -47,6 +47,7 @@ struct SimulateArgs {
   std::string records;
   std::string server;
   std::string server_key;
+  std::string server_scan_key;
   bool realtime = false;
   bool no_viewer = false;
 };
@@ -78,6 +79,7 @@ void Run(const SimulateArgs& args) {
   options.backend = args.backend;
   options.server = args.server;
   options.server_key = args.server_key;
+  options.server_scan_key = args.server_scan_key;
   options.realtime = args.realtime;
   const RunResult run = RunScenario(scenario, options);
   nlohmann::json summary = Summary(scenario, run);
@@ -204,6 +206,9 @@ void AddSimulateCommand(CLI::App* app) {
   cmd->add_option("--csv", args->csv, "With --sweep: one row per run");
   cmd->add_option("--server", args->server, "host:port of a collision server serving this scenario (craneguard serve)");
   cmd->add_option("--server-key", args->server_key, "This client's key file for --server (e.g. configs/demo_keys/crane.key)");
+  cmd->add_option("--server-scan-key", args->server_scan_key,
+                  "With --server and a scenario with a live map (perception:): a scanner client's key file, under which the "
+                  "crane's scans stream to the server (e.g. configs/demo_keys/scanner.key)");
   cmd->add_flag("--realtime", args->realtime, "Pace the loop to the control period on the wall clock");
   cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)")->check(Within(0, 100'000));
   cmd->add_option("--shard", args->shard,

@@ -419,7 +419,7 @@ TEST(CollisionService, BadDatagramsAreCountedLoggedAndDoNotDisturbTheAnswers) {
   EXPECT_EQ(service.rejected(Reject::kStaleSession), 2u);
   EXPECT_TRUE(log.Contains(service, "from 10.0.0.2:666: replayed: client 'other': sequence 2 after 2"));
   EXPECT_TRUE(log.Contains(service, "bad_checksum"));
-  EXPECT_TRUE(log.Contains(service, "bytes of protocol version 2, this server speaks version 3"));
+  EXPECT_TRUE(log.Contains(service, "bytes of protocol version 2, this server speaks version 4"));
 
   // A flood: logged only for the first 3 and every 100th of a reason.
   const std::size_t lines_before = log.Count(service);

@@ -15,6 +15,9 @@
 
 #include <Eigen/Core>
 
+#include <vector>
+
+#include "craneguard/environment/scanner_simulation.h"
 #include "craneguard/geometry/point_cloud.h"
 #include "craneguard/server/message_auth.h"
 #include "craneguard/server/protocol.h"
@@ -55,6 +58,13 @@ class ServerClient {
   protocol::AckState SendEnvironment(const PointCloud& points_W, const Eigen::Vector3d& origin_W, protocol::ChunkMode mode,
                                      int points_per_chunk = 1000, double timeout = 5.0);
 
+  /// Sends a scan batch as a scanner gave it (a collision server with a live map merges it):
+  /// each scan line's returns from that line's origin, and its no-return beams as free beams up
+  /// to their known free range, or `free_range` (m; 0: not sent). `sample_age`: s since the
+  /// batch was taken; each chunk carries that plus the time spent sending. Waits until the
+  /// server has queued it; returns the last state as SendEnvironment. Not real-time.
+  protocol::AckState SendScan(const Scan& scan, double sample_age, double free_range, double timeout = 5.0);
+
   /// Sends raw bytes to the server (tests and tools that probe its input handling).
   bool SendRaw(const uint8_t* data, std::size_t size) noexcept;
   /// Seals an encoded datagram of `size` bytes under the client's key and sends it.
@@ -62,7 +72,8 @@ class ServerClient {
   /// The next request header: this client's session, key id, next sequence, the server's session.
   protocol::Header NextHeader(protocol::MessageType type) noexcept;
 
-  double last_round_trip() const { return last_round_trip_; }  ///< s, of the last answered request
+  double last_round_trip() const { return last_round_trip_; }
+  ///< s, of the last answered request
   uint64_t timeouts() const { return timeouts_; }
   uint64_t discarded() const { return discarded_; }  ///< late, foreign, forged or malformed datagrams dropped
   uint64_t challenges() const { return challenges_; }  ///< session challenges answered
@@ -71,6 +82,13 @@ class ServerClient {
   const ClientOptions& options() const { return options_; }
 
  private:
+  struct ChunkSpec {  // one chunk of an update: its origin, kind and points (not owned)
+    Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
+    protocol::ChunkKind kind = protocol::ChunkKind::kReturns;
+    const float* xyz = nullptr;
+    uint32_t num_points = 0;
+  };
+  protocol::AckState SendChunks(const std::vector<ChunkSpec>& chunks, protocol::ChunkMode mode, double sample_age, double timeout);
   enum class Awaited { kAnswer, kChallenged, kTimeout };
   /// Waits until `deadline` for an authentic reply of `type` answering the request `sequence`
   /// (for acks, which do not echo it: any ack), payload decoded by the caller; or for the

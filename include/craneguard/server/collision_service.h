@@ -2,7 +2,9 @@
 /// @file
 /// The collision server without its socket: it holds the collision world (and the monitor's),
 /// answers each datagram with its reply, and merges environment updates on a builder thread
-/// while queries continue. The UDP server (udp_server.h) feeds it; tests and the fuzzer can feed
+/// while queries continue. A scenario with a `perception:` section makes it keep a live map
+/// (environment/live_map.h) of the scans streamed to it, the crane moving only through space
+/// they observed free, and keep the people separation from what arrived in it. The UDP server (udp_server.h) feeds it; tests and the fuzzer can feed
 /// it bytes directly.
 
 #include <array>
@@ -16,8 +18,11 @@
 #include <vector>
 
 #include "craneguard/environment/environment.h"
+#include "craneguard/environment/live_map.h"
+#include "craneguard/geometry/box.h"
 #include "craneguard/server/protocol.h"
 #include "craneguard/server/server_config.h"
+#include "craneguard/sim/people_separation.h"
 #include "craneguard/world/collision_world.h"
 
 namespace craneguard {
@@ -69,6 +74,10 @@ class CollisionService {
   uint32_t environment_version() const;
   /// True while an environment update is being built.
   bool building() const { return builder_state_.load() != kIdle; }
+  /// The server keeps a live map of the scans sent to it (the scenario has `perception:`).
+  bool live_map() const { return live_; }
+  /// The separation kept from people, when one is (a live map with `people:` enabled).
+  const SeparationTerms* separation() const { return separation_kept_ ? &separation_ : nullptr; }
 
  private:
   struct WorldSet;  // one environment version: the world, the monitor's world, the model
@@ -106,12 +115,29 @@ class CollisionService {
   void Emit(const char* line) noexcept;
   void BuilderLoop();
   std::unique_ptr<WorldSet> BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const;
+  /// The update being built as a scan: its returns, and (with `free_beams`) the ends of its
+  /// free-beam chunks as no-return beams known free up to them.
+  Scan BuiltScan(bool free_beams) const;
+  /// Builder thread: merges the update into the live map and publishes the new world.
+  void MergeIntoLiveMap(KinematicsData* kinematics);
 
   ServerConfig config_;
   std::shared_ptr<const RobotModel> model_;
   EnvironmentOptions environment_options_;
   std::unique_ptr<LiveEnvironment> live_environment_;  // builder thread only, after construction
   std::vector<LinkCloud> crane_clouds_;                // for the self-filter of new scans
+  // The live map (with perception): merged by the builder thread only, after construction.
+  bool live_ = false;
+  std::unique_ptr<LiveMap> live_map_;
+  uint64_t live_scans_ = 0;              // builder: updates merged into it
+  std::vector<int> watched_links_;       // links with an environment pair (start_free, separation)
+  std::vector<Aabb> link_box_L_;         // per model link: its cloud's box grown by its covering radius
+  SeparationTerms separation_;
+  bool separation_kept_ = false;
+  std::unique_ptr<WorldSet> spare_;       // builder: a retired world set to reuse for the next version
+  std::unique_ptr<PeopleSeparation> people_template_;  // boxes and zones; each world set gets a copy with its arrivals
+  bool protective_stop_ = false;         // service thread: the flag's state (with resume_after)
+  double clear_since_ = 0;
   uint32_t next_version_ = 1;
   std::atomic<uint64_t> environment_updates_{0};
   std::unique_ptr<WorldSet> current_;
@@ -151,6 +177,8 @@ class CollisionService {
     std::vector<float> points;      // xyz
     std::vector<int32_t> line;      // per point: the chunk (scan line) it came in
     std::vector<Eigen::Vector3d> origins_W;  // per line
+    std::vector<uint8_t> line_kind;          // per line: protocol::ChunkKind
+    double captured_at = 0;         // steady s: the oldest chunk's points were taken then
     Eigen::VectorXd q;              // the crane's pose when the update completed (self-filter)
     double completed_at = 0;
   };

@@ -17,7 +17,7 @@ namespace craneguard::protocol {
 inline constexpr uint32_t kMagic = 0x44524743;  // the bytes "CGRD"
 /// 2: the authentication trailer; 3: pair records also carry the certified clearance lower
 /// bound and its terms (96 bytes, was 88). Any other version is refused (kBadVersion, counted).
-inline constexpr uint16_t kVersion = 3;
+inline constexpr uint16_t kVersion = 4;
 inline constexpr std::size_t kHeaderSize = 32;
 /// After the payload: u32 key_id, u32 peer_session, then the 32-byte MAC (message_auth.h).
 inline constexpr std::size_t kTrailerSize = 40;
@@ -27,8 +27,8 @@ inline constexpr std::size_t kMaxDatagram = 65000;
 inline constexpr int kMaxPositions = 32;
 inline constexpr int kMaxPairs = 256;
 inline constexpr int kMaxChunkPoints = 4096;
-inline constexpr std::size_t kPairRecordSize = 96;
-inline constexpr std::size_t kReportFixedSize = 64;
+inline constexpr std::size_t kPairRecordSize = 104;
+inline constexpr std::size_t kReportFixedSize = 80;
 
 enum class MessageType : uint16_t {
   kJointState = 1,     ///< client → server: joint positions; answered by a distance report
@@ -54,6 +54,9 @@ enum SafetyFlag : uint32_t {
   kNoJoints = 1u << 6,          ///< no joint state has been received yet
   kBudgetExhausted = 1u << 7,   ///< a pair's query ran out of its work budget: its distance is a lower bound
   kClearanceLow = 1u << 8,      ///< a pair's certified clearance lower bound is below limits.min_clearance
+  /// speed and separation: a watched link is (or was less than `people.resume_after` ago)
+  /// within the separation of space where something arrived that a scan had seen empty
+  kProtectiveStop = 1u << 9,
   kLostServer = 1u << 16,       ///< client side only: no reply within the timeout
 };
 /// "stale_joints,deadline_missed", or "ok" for 0. Writes at most `size` bytes including the NUL.
@@ -114,6 +117,10 @@ struct PairRecord {
   double distance = 0;
   std::array<double, 3> p_WCa{}, p_WCb{}, nhat_BA_W{};
   double clearance_lower_bound = 0;  ///< m, certified lower bound on the true clearance; NaN: none
+  /// s: the age of the newest scan data in the region link A is near (its box grown by the
+  /// pair's margin); +inf: nothing there was ever observed; NaN: not an environment pair, or a
+  /// server without a live map (environment_age says how old its one environment is)
+  double data_age = 0;
 };
 
 struct DistanceReport {
@@ -125,18 +132,27 @@ struct DistanceReport {
   double environment_age = 0;  ///< s
   double query_time = 0;       ///< s spent in the distance queries for this report
   uint64_t joint_sequence = 0; ///< sequence number of the joint state the report is for
+  /// m: from the nearest watched link to the nearest space where something arrived; +inf: none
+  /// (or no live map); the protective stop flag is set within `separation`
+  double nearest_arrival = 0;
+  double separation = 0;       ///< m, the separation the server keeps; NaN: none kept
   uint16_t num_pairs = 0;
   std::array<PairRecord, kMaxPairs> pairs{};
 };
 
 enum class ChunkMode : uint8_t { kMerge = 0, kReplace = 1 };
+/// What a chunk's points are: returns, or the ends of beams that met nothing before them (no
+/// echo within range, or a return the sender knows to be its own crane): free space up to them.
+enum class ChunkKind : uint8_t { kReturns = 0, kFreeBeams = 1 };
 
 struct EnvironmentChunk {
   uint32_t update_id = 0;
   uint16_t chunk_index = 0;
   uint16_t chunk_count = 0;
   ChunkMode mode = ChunkMode::kMerge;
+  ChunkKind kind = ChunkKind::kReturns;
   std::array<double, 3> origin_W{};  ///< the scanner's optical centre for these points
+  double sample_age = 0;             ///< s between taking these points and sending them, ≥ 0
   uint32_t num_points = 0;
   const uint8_t* points = nullptr;  ///< num_points × 3 float32 LE, pointing into the datagram
   /// Reads point i (no alignment assumed).
@@ -167,6 +183,7 @@ enum class Counter : uint8_t {
   kMonitorChecks,
   kDisagreements,
   kSendErrors,
+  kProtectiveStops,  ///< protective stops begun (the flag set after being clear)
   kCount,
 };
 inline constexpr int kNumRejectReasons = static_cast<int>(Reject::kCount);

@@ -106,10 +106,11 @@ class LivePerception {
   /// (EnvironmentModel::unknown.shadow_cells counts those), with the grid's cell bound.
   const EnvironmentModel& Environment() const { return map_->environment(); }
   const ObservedSpace& map() const { return map_->space(); }
-  /// With keep_raw_batches: what the scanners gave since the previous merge, as they gave it
-  /// (the crane's own returns in it), and the time of the merge that took it (the start's
-  /// sweep and revolutions at time 0, until the first merge).
-  const Scan& raw_batch() const { return raw_batch_; }
+  /// With keep_raw_batches: the batches the last merge took, as the scanners gave them (the
+  /// crane's own returns in them), one per map insertion: after the start, the fixed scanner's
+  /// sweep and one revolution of each lidar; after each merge, what was fired since the previous
+  /// one. raw_batch_time(): the time of that merge (0 for the start).
+  const std::vector<Scan>& raw_batches() const { return raw_batches_; }
   double raw_batch_time() const { return raw_batch_time_; }
   const PerceptionStats& stats() const { return stats_; }
   /// Every cell's kinds over time since the start (see MapInterval).
@@ -138,7 +139,8 @@ class LivePerception {
   KinematicsData kin_, kin_t_;
   Scan pending_;
   bool keep_raw_ = false;
-  Scan raw_pending_, raw_batch_;
+  Scan raw_pending_;
+  std::vector<Scan> raw_batches_;
   double raw_batch_time_ = 0;
   double next_merge_t_ = 0;
   PerceptionStats stats_;

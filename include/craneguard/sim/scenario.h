@@ -72,6 +72,10 @@ EnvironmentModel BuildScenarioEnvironment(const Scenario& scenario, const Scene&
 /// grabber hanging plumb. @throws LoadError when the start is out of reach.
 Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const RobotModel& model);
 
+/// The separation a live-map scenario keeps from people (ResolveSeparation with the scenario's
+/// merge period, its slowest lidar, control period, stop ramp and actuators).
+SeparationTerms ScenarioSeparation(const Scenario& scenario);
+
 struct RunOptions {
   bool avoidance = true;
   bool guidance = true;      ///< false: no guidance above the APF whatever the scenario says
@@ -86,6 +90,8 @@ struct RunOptions {
   std::string server;
   double server_timeout = 0.02;  ///< s per request before the cycle counts as lost_server
   std::string server_key;        ///< this client's key file (required with `server`; the server's config names it)
+  /// a scanner client's key file: with a live-map scenario through `server`, the scans are streamed under it
+  std::string server_scan_key;
   bool realtime = false;  ///< pace the loop to the control period on the wall clock
 };
 

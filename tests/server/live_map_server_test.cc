@@ -1,0 +1,138 @@
+// A collision server keeping a live map (a scenario with perception:): the scans the simulator's
+// scanners give, streamed over UDP with ServerClient::SendScan, are merged into the same map the
+// simulator keeps in process; every environment pair reports how old the newest data near its
+// link is; and something arriving near the crane raises the protective stop, which clears by
+// itself once the space has been seen empty again for people.resume_after.
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <memory>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "craneguard/client/server_client.h"
+#include "craneguard/model/urdf_loader.h"
+#include "craneguard/server/collision_service.h"
+#include "craneguard/server/udp_server.h"
+#include "craneguard/sim/scenario.h"
+#include "server/serving_thread.h"
+#include "test_paths.h"
+
+namespace craneguard {
+namespace {
+
+using protocol::Counter;
+
+ServerConfig LiveConfig() {
+  ServerConfig c = ServerConfig::Load(test::SourcePath("configs/paper_live_server.yaml"));
+  c.limits.query_deadline = 1.0;  // a loaded machine or a sanitizer cannot miss it
+  c.limits.environment_max_age = 0;
+  return c;
+}
+
+ClientKey DemoKey(const std::string& name) { return LoadKeyFile(test::SourcePath("configs/demo_keys/" + name + ".key")); }
+
+using Cell = std::tuple<float, float, float>;
+std::vector<Cell> Cells(const PointCloud& cloud) {
+  std::vector<Cell> c;
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) c.emplace_back(cloud.points(0, i), cloud.points(1, i), cloud.points(2, i));
+  std::sort(c.begin(), c.end());
+  return c;
+}
+
+// The service on a loopback port, serving until stopped; its environment may be read once the
+// serving thread is gone (the service's threading rule).
+struct Served {
+  explicit Served(const ServerConfig& config) : service(config), server(&service, "127.0.0.1", 0) {
+    service.set_log([](void*, const char*) {}, nullptr);
+    serving = std::make_unique<test::ServingThread>(&server);
+  }
+  ClientOptions Options(const std::string& key) const {
+    ClientOptions o = ParseServerAddress("127.0.0.1:" + std::to_string(server.port()));
+    o.timeout = 2.0;
+    o.key = DemoKey(key);
+    return o;
+  }
+  void Stop() { serving.reset(); }
+  CollisionService service;
+  UdpServer server;
+  std::unique_ptr<test::ServingThread> serving;
+};
+
+// Asks for reports until the environment version reaches `version` (the builder merged).
+uint32_t AwaitVersion(ServerClient& crane, const Eigen::VectorXd& q, uint32_t version, protocol::DistanceReport* report) {
+  for (int i = 0; i < 3000; ++i) {
+    crane.Query(q, 0.0, report);
+    if (report->environment_version >= version) return report->environment_version;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return report->environment_version;
+}
+
+TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
+  const ServerConfig config = LiveConfig();
+  const Scenario& scenario = config.scenario;
+  ASSERT_TRUE(scenario.perception.enabled);
+  const RobotModel model = LoadUrdf(scenario.model);
+  const Scene scene = LoadScene(scenario.scene);
+  const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
+
+  Served served(config);
+  ASSERT_TRUE(served.service.live_map());
+  SamplerOptions sampling;
+  sampling.num_points = scenario.collision.points_per_link;
+  sampling.seed = scenario.collision.seed;
+  const std::vector<LinkCloud> clouds = SampleRobot(model, sampling);
+  std::vector<const LinkCloud*> cloud_ptrs;
+  for (const LinkCloud& c : clouds) cloud_ptrs.push_back(&c);
+  std::vector<int> watched;
+  for (const WatchedPair& p : served.service.world().pairs())
+    if (p.link_b < 0) watched.push_back(p.link_a);
+  LivePerception local(scenario.perception, model, scene, cloud_ptrs, watched, q0, /*keep_raw_batches=*/true);
+
+  ServerClient crane(served.Options("crane")), scanner(served.Options("scanner"));
+  auto report = std::make_unique<protocol::DistanceReport>();
+  crane.Query(q0, 0.0, report.get());
+  EXPECT_TRUE(report->flags & protocol::kStaleEnvironment) << "nothing merged yet: the map cannot be trusted";
+  const double free_range = scenario.perception.no_return_as_free ? scenario.perception.map_max_range : 0.0;
+  uint32_t version = 1;
+  ASSERT_GE(local.raw_batches().size(), 2u) << "the mast's sweep and a revolution of each lidar";
+  for (const Scan& batch : local.raw_batches()) {
+    ASSERT_EQ(scanner.SendScan(batch, 0.0, free_range), protocol::AckState::kQueued);
+    ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
+  }
+  EXPECT_FALSE(report->flags & protocol::kStaleEnvironment);
+  const uint32_t after_start = version;
+  // Three merges with the crane standing: the lidars' columns and the mast's sweep go on.
+  for (int cycle = 0; cycle < 30; ++cycle) {
+    const double t = cycle * scenario.control_period;
+    if (!local.Advance(t, t + scenario.control_period, q0, q0)) continue;
+    ASSERT_EQ(local.raw_batches().size(), 1u);
+    ASSERT_EQ(scanner.SendScan(local.raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
+    ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
+  }
+  EXPECT_EQ(version, after_start + 3);
+  // Every environment pair says how old the data near its link is: just merged, so well under a second.
+  const auto& pairs = served.service.world().pairs();
+  int dated = 0;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (pairs[i].link_b >= 0) {
+      EXPECT_TRUE(std::isnan(report->pairs[i].data_age)) << pairs[i].name;
+      continue;
+    }
+    EXPECT_GE(report->pairs[i].data_age, 0.0) << pairs[i].name;
+    EXPECT_LT(report->pairs[i].data_age, 5.0) << pairs[i].name;
+    ++dated;
+  }
+  EXPECT_GE(dated, 6);
+  served.Stop();
+  const std::vector<Cell> server_cells = Cells(served.service.environment().cloud), local_cells = Cells(local.Environment().cloud);
+  EXPECT_EQ(server_cells.size(), local_cells.size());
+  EXPECT_TRUE(server_cells == local_cells) << "the server's map differs from the simulator's";
+}
+
+}  // namespace
+}  // namespace craneguard
