@@ -134,5 +134,81 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
   EXPECT_TRUE(server_cells == local_cells) << "the server's map differs from the simulator's";
 }
 
+// The worker of paper_person walks in beside the first goal, stands, and leaves again. With the
+// crane standing at its start, a separation widened to reach them (intrusion 2 m: S = 3.95 m)
+// must be raised by the server exactly when the simulator's own separation check, on its own
+// copy of the map, finds a link within S; and it must clear by itself once they are gone.
+TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGone) {
+  ServerConfig config = LiveConfig();
+  config.scenario.people.intrusion = 2.0;
+  config.scenario.people.resume_after = 0.3;
+  const Scenario& scenario = config.scenario;
+  const RobotModel model = LoadUrdf(scenario.model);
+  const Scene scene = LoadScene(scenario.scene);
+  const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
+  ASSERT_FALSE(scene.moving.empty());
+
+  Served served(config);
+  ASSERT_NE(served.service.separation(), nullptr);
+  const double S = served.service.separation()->separation;
+  EXPECT_NEAR(S, ScenarioSeparation(scenario).separation, 1e-12);
+  SamplerOptions sampling;
+  sampling.num_points = scenario.collision.points_per_link;
+  sampling.seed = scenario.collision.seed;
+  const std::vector<LinkCloud> clouds = SampleRobot(model, sampling);
+  std::vector<const LinkCloud*> cloud_ptrs;
+  for (const LinkCloud& c : clouds) cloud_ptrs.push_back(&c);
+  std::vector<int> watched;
+  for (const WatchedPair& p : served.service.world().pairs())
+    if (p.link_b < 0) watched.push_back(p.link_a);
+  LivePerception local(scenario.perception, model, scene, cloud_ptrs, watched, q0, /*keep_raw_batches=*/true);
+  PeopleSeparation reference(model, watched, scene.people_zones);
+  KinematicsData kin(model);
+  ComputeForwardKinematics(model, q0, &kin);
+
+  ServerClient crane(served.Options("crane")), scanner(served.Options("scanner"));
+  auto report = std::make_unique<protocol::DistanceReport>();
+  crane.Query(q0, 0.0, report.get());
+  const double free_range = scenario.perception.no_return_as_free ? scenario.perception.map_max_range : 0.0;
+  uint32_t version = 1;
+  for (const Scan& batch : local.raw_batches()) {
+    ASSERT_EQ(scanner.SendScan(batch, 0.0, free_range), protocol::AckState::kQueued);
+    ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
+  }
+  int stopped = 0, agreed = 0;
+  bool was_within = false;
+  for (int cycle = 0; cycle * scenario.control_period < 13.5; ++cycle) {  // out of the area at 12 s, forgotten soon after
+    const double t = cycle * scenario.control_period;
+    if (!local.Advance(t, t + scenario.control_period, q0, q0)) continue;
+    ASSERT_EQ(scanner.SendScan(local.raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
+    ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
+    reference.SetArrived(local.map().ArrivedCentres());
+    int link = -1;
+    Eigen::Vector3f cell;
+    const double d = reference.Nearest(kin, &link, &cell);
+    // The same map, the same links: the same distance to the nearest arrival.
+    if (std::isinf(d)) EXPECT_TRUE(std::isinf(report->nearest_arrival)) << "t " << t;
+    else EXPECT_NEAR(report->nearest_arrival, d, 1e-6) << "t " << t;
+    ++agreed;
+    const bool within = d < S;
+    if (within) {
+      EXPECT_TRUE(report->flags & protocol::kProtectiveStop) << "t " << t << ": a link " << d << " m from an arrival";
+      ++stopped;
+    }
+    was_within = within;
+  }
+  EXPECT_GT(agreed, 120);
+  EXPECT_GT(stopped, 5) << "the worker came within " << S << " m of the crane";
+  EXPECT_FALSE(was_within) << "the worker has left and the map has forgotten them";
+  // Clear for resume_after (wall time at the server): the flag goes by itself.
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  crane.Query(q0, 0.0, report.get());
+  EXPECT_FALSE(report->flags & protocol::kProtectiveStop) << "the flag must clear once every link is clear";
+  protocol::StatusReply status;
+  ASSERT_TRUE(crane.GetStatus(&status));
+  EXPECT_GE(status.counters[static_cast<std::size_t>(Counter::kProtectiveStops)], 1u);
+  EXPECT_NEAR(report->separation, S, 1e-12);
+}
+
 }  // namespace
 }  // namespace craneguard
