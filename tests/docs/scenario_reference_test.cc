@@ -3,22 +3,32 @@
 // meets one it does not know ("unknown key (expected one of: …)"), so every section is given an
 // unknown key here and its answer compared with the table.
 
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
+#include "craneguard/control/actuator_model.h"
+#include "craneguard/control/apf_controller.h"
+#include "craneguard/control/guidance.h"
 #include "craneguard/distance/backend_config.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/environment/scene.h"
+#include "craneguard/environment/spinning_lidar.h"
+#include "craneguard/sim/live_perception.h"
+#include "craneguard/sim/people_separation.h"
 #include "craneguard/sim/scenario.h"
+#include "craneguard/world/collision_world.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -94,7 +104,7 @@ class ScenarioReference : public ::testing::Test {
 
 // A scenario with the crane and the paper's scene, `scenario_extra` inside its `scenario:` map and
 // `sections` after it.
-std::string Scenario(const std::string& scenario_extra = "", const std::string& sections = "",
+std::string ScenarioText(const std::string& scenario_extra = "", const std::string& sections = "",
                      const std::string& start = "{tcp: [3, 0, 2]}", const std::string& goals = "[{tcp: [3, 1, 2]}]") {
   return "scenario:\n  model: " + test::CraneUrdf() + "\n  scene: " + test::SourcePath("models/scenes/paper.yaml") +
          "\n  start: " + start + "\n  goals: " + goals + "\n" + scenario_extra + sections;
@@ -106,18 +116,18 @@ TEST_F(ScenarioReference, EveryTableListsExactlyTheKeysItsLoaderTakes) {
   const std::vector<DocSection> doc = ReadDoc(test::SourcePath("docs/scenario.md"));
   // What the loaders answer, per section of the document.
   std::map<std::pair<std::string, std::string>, std::function<Keys()>> loader = {
-      {{"Scenario file", "(top level)"}, [&] { return ScenarioKeys(Scenario("", "zz: 1\n")); }},
-      {{"Scenario file", "`scenario`"}, [&] { return ScenarioKeys(Scenario("  zz: 1\n")); }},
-      {{"Scenario file", "`scenario.environment`"}, [&] { return ScenarioKeys(Scenario("  environment: {zz: 1}\n")); }},
-      {{"Scenario file", "`scenario.start`"}, [&] { return ScenarioKeys(Scenario("", "", "{tcp: [3, 0, 2], zz: 1}")); }},
-      {{"Scenario file", "`scenario.goals[]`"}, [&] { return ScenarioKeys(Scenario("", "", "{tcp: [3, 0, 2]}", "[{tcp: [3, 1, 2], zz: 1}]")); }},
-      {{"Scenario file", "`collision`"}, [&] { return ScenarioKeys(Scenario("", "collision: {zz: 1}\n")); }},
-      {{"Scenario file", "`controller`"}, [&] { return ScenarioKeys(Scenario("", "controller: {zz: 1}\n")); }},
-      {{"Scenario file", "`actuators`"}, [&] { return ScenarioKeys(Scenario("", "actuators: {zz: 1}\n")); }},
-      {{"Scenario file", "`guidance`"}, [&] { return ScenarioKeys(Scenario("", "guidance: {zz: 1}\n")); }},
-      {{"Scenario file", "`perception`"}, [&] { return ScenarioKeys(Scenario("", "perception: {zz: 1}\n")); }},
-      {{"Scenario file", "`perception.scanners[]`"}, [&] { return ScenarioKeys(Scenario("", "perception: {scanners: [{link: boom, zz: 1}]}\n")); }},
-      {{"Scenario file", "`people`"}, [&] { return ScenarioKeys(Scenario("", "people: {zz: 1}\n")); }},
+      {{"Scenario file", "(top level)"}, [&] { return ScenarioKeys(ScenarioText("", "zz: 1\n")); }},
+      {{"Scenario file", "`scenario`"}, [&] { return ScenarioKeys(ScenarioText("  zz: 1\n")); }},
+      {{"Scenario file", "`scenario.environment`"}, [&] { return ScenarioKeys(ScenarioText("  environment: {zz: 1}\n")); }},
+      {{"Scenario file", "`scenario.start`"}, [&] { return ScenarioKeys(ScenarioText("", "", "{tcp: [3, 0, 2], zz: 1}")); }},
+      {{"Scenario file", "`scenario.goals[]`"}, [&] { return ScenarioKeys(ScenarioText("", "", "{tcp: [3, 0, 2]}", "[{tcp: [3, 1, 2], zz: 1}]")); }},
+      {{"Scenario file", "`collision`"}, [&] { return ScenarioKeys(ScenarioText("", "collision: {zz: 1}\n")); }},
+      {{"Scenario file", "`controller`"}, [&] { return ScenarioKeys(ScenarioText("", "controller: {zz: 1}\n")); }},
+      {{"Scenario file", "`actuators`"}, [&] { return ScenarioKeys(ScenarioText("", "actuators: {zz: 1}\n")); }},
+      {{"Scenario file", "`guidance`"}, [&] { return ScenarioKeys(ScenarioText("", "guidance: {zz: 1}\n")); }},
+      {{"Scenario file", "`perception`"}, [&] { return ScenarioKeys(ScenarioText("", "perception: {zz: 1}\n")); }},
+      {{"Scenario file", "`perception.scanners[]`"}, [&] { return ScenarioKeys(ScenarioText("", "perception: {scanners: [{link: boom, zz: 1}]}\n")); }},
+      {{"Scenario file", "`people`"}, [&] { return ScenarioKeys(ScenarioText("", "people: {zz: 1}\n")); }},
       {{"Scene file", "(top level)"}, [&] { return SceneKeys(kBox + "zz: 1\n"); }},
       {{"Scene file", "`objects[]` (type `box`)"}, [&] { return SceneKeys("objects:\n  - {type: box, size: [1, 1, 1], zz: 1}\n"); }},
       {{"Scene file", "`objects[]` (type `cylinder`)"}, [&] { return SceneKeys("objects:\n  - {type: cylinder, radius: 1, length: 1, zz: 1}\n"); }},
@@ -179,6 +189,113 @@ TEST_F(ScenarioReference, TheDistanceTablesListEachBackendsKeys) {
   // Every backend that ships is documented.
   BackendRegistry::Global().LoadDefaultPlugins();
   for (const std::string& name : BackendRegistry::Global().names()) EXPECT_TRUE(documented.count(name)) << name;
+}
+
+// The numeric defaults the tables give are the ones the loaders start from (the parameter
+// structs' initial values; angles in the tables' degrees).
+TEST_F(ScenarioReference, TheNumericDefaultsAreTheLoadersDefaults) {
+  std::map<std::pair<std::string, std::string>, std::string> cell;  // (heading, key) → default
+  for (const DocSection& s : ReadDoc(test::SourcePath("docs/scenario.md")))
+    for (const std::string& row : s.rows) {
+      std::vector<std::string> cells;
+      std::stringstream ss(row);
+      for (std::string c; std::getline(ss, c, '|');) cells.push_back(c);
+      const std::string key = cells[1].substr(cells[1].find('`') + 1, cells[1].rfind('`') - cells[1].find('`') - 1);
+      cell[{s.heading, key}] = cells[3];
+    }
+  const double deg = 180 / M_PI;
+  const ApfParams apf;
+  const ActuatorParams act;
+  const GuidanceParams gui;
+  const PerceptionParams per;
+  const PeopleParams peo;
+  const CollisionRules col;
+  const Scenario sce;
+  const ScenarioGoal goal;
+  const ScannerConfig scan;
+  const EnvironmentProcessing pro;
+  const SpinningLidarConfig lid;
+  const std::vector<std::tuple<std::string, std::string, double>> defaults = {
+      {"`scenario`", "control_period", sce.control_period},
+      {"`scenario.goals[]`", "time_limit", goal.time_limit},
+      {"`collision`", "environment_margin", col.environment_margin},
+      {"`collision`", "self_margin", col.self_margin},
+      {"`collision`", "points_per_link", col.points_per_link},
+      {"`collision`", "seed", static_cast<double>(col.seed)},
+      {"`controller`", "k_v", apf.k_v},
+      {"`controller`", "mu", apf.mu},
+      {"`controller`", "rho_o", apf.rho_o},
+      {"`controller`", "p_dot_max", apf.p_dot_max},
+      {"`controller`", "damping", apf.damping},
+      {"`controller`", "goal_tolerance", apf.goal_tolerance},
+      {"`controller`", "d_safe", apf.d_safe},
+      {"`controller`", "control_period", apf.control_period},
+      {"`controller`", "p_ddot_max", apf.p_ddot_max},
+      {"`controller`", "max_recovery_speed", apf.max_recovery_speed},
+      {"`controller`", "stop_ramp_time", apf.stop_ramp_time},
+      {"`controller`", "goal_fade", apf.goal_fade},
+      {"`controller`", "joint_limit_gain", apf.joint_limit_gain},
+      {"`controller`", "joint_limit_band", apf.joint_limit_band},
+      {"`actuators`", "time_constant", act.time_constant},
+      {"`actuators`", "deadband", act.deadband},
+      {"`actuators`", "max_acceleration_factor", act.max_acceleration_factor},
+      {"`actuators`", "command_delay", act.command_delay},
+      {"`actuators`", "step", act.step},
+      {"`actuators`", "pendulum_length", act.pendulum_length},
+      {"`actuators`", "pendulum_damping", act.pendulum_damping},
+      {"`guidance`", "stall_window", gui.stall_window},
+      {"`guidance`", "stall_progress", gui.stall_progress},
+      {"`guidance`", "cell", gui.cell},
+      {"`guidance`", "clearance", gui.clearance},
+      {"`guidance`", "lookahead", gui.lookahead},
+      {"`guidance`", "max_evaluations", gui.max_evaluations},
+      {"`guidance`", "max_plans", gui.max_plans},
+      {"`guidance`", "self_clearance", gui.self_clearance},
+      {"`perception`", "resolution", per.resolution},
+      {"`perception`", "self_filter_padding", per.self_filter_padding},
+      {"`perception`", "start_free", per.start_free},
+      {"`perception`", "merge_period", per.merge_period},
+      {"`perception`", "map_max_range", per.map_max_range},
+      {"`perception.scanners[]`", "beams", lid.beams},
+      {"`perception.scanners[]`", "rotation_rate_hz", lid.rotation_rate_hz},
+      {"`perception.scanners[]`", "azimuth_step_deg", lid.azimuth_step * deg},
+      {"`perception.scanners[]`", "min_range", lid.min_range},
+      {"`perception.scanners[]`", "max_range", lid.max_range},
+      {"`perception.scanners[]`", "range_noise_sigma", lid.range_noise_sigma},
+      {"`perception.scanners[]`", "range_resolution", lid.range_resolution},
+      {"`perception.scanners[]`", "dropout", lid.dropout_probability},
+      {"`perception.scanners[]`", "seed", static_cast<double>(lid.seed)},
+      {"`people`", "approach_speed", peo.approach_speed},
+      {"`people`", "intrusion", peo.intrusion},
+      {"`people`", "resume_after", peo.resume_after},
+      {"`scanner`", "angular_resolution_deg", scan.angular_resolution * deg},
+      {"`scanner`", "field_of_view_deg", scan.field_of_view * deg},
+      {"`scanner`", "scan_rate_hz", scan.scan_rate_hz},
+      {"`scanner`", "tilt_rate_deg_s", scan.tilt_rate * deg},
+      {"`scanner`", "tilt_start_deg", scan.tilt_start * deg},
+      {"`scanner`", "tilt_end_deg", scan.tilt_end * deg},
+      {"`scanner`", "min_range", scan.min_range},
+      {"`scanner`", "max_range", scan.max_range},
+      {"`scanner`", "range_noise_sigma", scan.range_noise_sigma},
+      {"`scanner`", "range_resolution", scan.range_resolution},
+      {"`scanner`", "dropout", scan.dropout_probability},
+      {"`scanner`", "outliers", scan.outlier_probability},
+      {"`scanner`", "seed", static_cast<double>(scan.seed)},
+      {"`processing`", "min_spacing", pro.min_spacing},
+      {"`processing`", "octomap_resolution", pro.octomap_resolution},
+      {"`processing`", "octomap_max_range", pro.octomap_max_range},
+      {"`processing`", "self_filter_radius", pro.self_filter_radius},
+      {"`processing`", "outlier_radius", pro.outlier_radius},
+      {"`processing`", "outlier_min_neighbours", pro.outlier_min_neighbours},
+  };
+  for (const auto& [heading, key, value] : defaults) {
+    const auto it = cell.find({heading, key});
+    ASSERT_NE(it, cell.end()) << "docs/scenario.md: no row " << key << " in " << heading;
+    char* end = nullptr;
+    const double documented = std::strtod(it->second.c_str(), &end);
+    ASSERT_NE(end, it->second.c_str()) << heading << " " << key << ": the default '" << it->second << "' is not a number";
+    EXPECT_NEAR(documented, value, 1e-9 * std::max(1.0, std::abs(value))) << "docs/scenario.md, " << heading << ", " << key;
+  }
 }
 
 }  // namespace
