@@ -299,7 +299,9 @@ SceneFamily SceneFamily::Load(const std::string& path) {
     const auto h = r.Child("hydraulics");
     h.CheckKeys({"time_constant", "deadband", "pendulum_damping", "max_acceleration_factor", "command_delay"});
     const ActuatorParams& a = f.base.actuators;
-    f.time_constant = ReadRange(h, "time_constant", {a.time_constant, a.time_constant}, 0.0, 1.0);
+    // From the plant's 1 ms step: every value a member may draw must be one the actuator model
+    // takes (its time constant is (0, 5] s; a lag shorter than the step is not resolved).
+    f.time_constant = ReadRange(h, "time_constant", {a.time_constant, a.time_constant}, 0.001, 1.0);
     f.deadband = ReadRange(h, "deadband", {a.deadband, a.deadband}, 0.0, 0.3);
     f.pendulum_damping = ReadRange(h, "pendulum_damping", {a.pendulum_damping, a.pendulum_damping}, 0.0, 2.0);
     f.max_acceleration_factor = ReadRange(h, "max_acceleration_factor", {a.max_acceleration_factor, a.max_acceleration_factor}, 0.5, 20);

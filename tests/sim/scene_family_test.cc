@@ -126,6 +126,9 @@ TEST(SceneFamily, BadValuesAreErrorsNamingTheKey) {
       {obstacles + "  goals: {placement: above}\n", "goals.placement"},
       {obstacles + "  scanner: {dropout: 0.9}\n", "scanner.dropout"},
       {obstacles + "  hydraulics: {time_constant: [0.1, 5]}\n", "hydraulics.time_constant"},
+      // Every value a member may draw must be one the plant takes: a lag of 0 is not (its range is (0, 5] s).
+      {obstacles + "  hydraulics: {time_constant: [0, 0]}\n", "hydraulics.time_constant"},
+      {obstacles + "  hydraulics: {time_constant: [0, 0.2]}\n", "hydraulics.time_constant"},
       {obstacles + "  region: {radius: [3, 2]}\n", "region.radius"},
       {obstacles + "  colour: red\n", "colour"},
       {obstacles + "  processing: {outlier_radius: 2}\n", "processing.outlier_radius"},
