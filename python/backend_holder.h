@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <pybind11/pybind11.h>
 
 #include "craneguard/common/error.h"
@@ -19,6 +20,9 @@ struct Backend {
   int num_objects = 0;
   int num_pairs = 0;
   std::vector<ClearanceBound> bounds;                 // per object (ObjectGeometry::bound)
+  /// Per object: where its points sit in the frame a query's pose places (a georeferenced
+  /// cloud's X_W_local; identity otherwise), so a pose places the file's frame as in `craneguard query`.
+  std::vector<Eigen::Isometry3d> X_frame_points;
   std::vector<std::pair<ObjectId, ObjectId>> pair_objects;  // per pair
 
   /// The pair's certified-bound terms as `craneguard query` forms them: A's own bound plus B's,
@@ -29,6 +33,11 @@ struct Backend {
     ClearanceBound B = bounds[static_cast<std::size_t>(b)];
     if (B.terms & kTermCoveringA) B.terms = (B.terms & ~kTermCoveringA) | kTermCoveringB;
     return {A.radius_m + B.radius_m, A.terms | B.terms};
+  }
+
+  /// The pose of object `id`'s points for a pose X_WO of its frame.
+  Eigen::Isometry3d PointsPose(ObjectId id, const Eigen::Isometry3d& X_WO) const {
+    return X_WO * X_frame_points[static_cast<std::size_t>(id)];
   }
 
   /// @throws ArgumentError once a CollisionWorld has taken the backend.

@@ -127,15 +127,17 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              const ObjectId id = b.get().AddObject(g);
              ++b.num_objects;
              b.bounds.push_back(g.bound);
+             b.X_frame_points.push_back(g.points.X_W_local);
              return id;
            }, py::arg("geometry"), py::arg("mesh") = std::nullopt, py::arg("octree") = nullptr, py::arg("name") = "",
-           "Adds an object (in its own frame): an ObjectGeometry, an Environment, a PointCloud or an (N, 3) array, optionally with a TriangleMesh and/or OcTree for mesh backends. Returns its id.")
+           "Adds an object (in its own frame): an ObjectGeometry, an Environment, a PointCloud or an (N, 3) array, optionally with a TriangleMesh and/or OcTree for mesh backends. Returns its id. A georeferenced cloud's points stay relative to its local origin: a query's pose places the file's own frame (identity: the cloud where its coordinates say), as `craneguard query` does.")
       .def("update_object", [](Backend& b, ObjectId id, const py::handle& points, std::optional<TriangleMesh> mesh,
                                std::shared_ptr<octomap::OcTree> octree, const std::string& name) {
              CG_THROW_UNLESS(id >= 0 && id < b.num_objects, "object id ", id, " of ", b.num_objects);
              const ObjectGeometry g = GeometryFromPython(points, std::move(mesh), std::move(octree), name);
              b.get().UpdateObject(id, g);
              b.bounds[static_cast<std::size_t>(id)] = g.bound;
+             b.X_frame_points[static_cast<std::size_t>(id)] = g.points.X_W_local;
            }, py::arg("id"), py::arg("geometry"), py::arg("mesh") = std::nullopt, py::arg("octree") = nullptr, py::arg("name") = "",
            "Rebuilds object `id` from new geometry (a new scan).")
       .def("add_pair", [](Backend& b, ObjectId a, ObjectId o) {
@@ -148,11 +150,12 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
              PairResult r;
              const double mg = margin.value_or(b.config.margin);
-             b.get().ComputeDistance(pair, PoseFromPython(pose_a, "pose_a"), PoseFromPython(pose_b, "pose_b"), mg, &r);
+             const auto [a, o] = b.pair_objects[static_cast<std::size_t>(pair)];
+             b.get().ComputeDistance(pair, b.PointsPose(a, PoseFromPython(pose_a, "pose_a")), b.PointsPose(o, PoseFromPython(pose_b, "pose_b")), mg, &r);
              ApplyClearanceBound(b.PairBound(pair), mg, &r);
              return r;
            }, py::arg("pair"), py::arg("pose_a"), py::arg("pose_b"), py::arg("margin") = std::nullopt,
-           "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers): a PairResult, with its clearance lower bound from both objects' bounds (ObjectGeometry.bound; as `craneguard query`). margin defaults to the config's.")
+           "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers; each places its object's own frame, a georeferenced cloud's file frame, so UTM-sized poses keep their millimetres): a PairResult, with its clearance lower bound from both objects' bounds (ObjectGeometry.bound; as `craneguard query`). margin defaults to the config's.")
       .def("query_many", [](Backend& b, PairId pair, const py::handle& poses_a, const py::handle& poses_b, std::optional<double> margin) {
              CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
              const auto A = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(poses_a);
@@ -166,9 +169,10 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              py::array_t<uint8_t> status(k);
              const double mg = margin.value_or(b.config.margin);
              const ClearanceBound pair_bound = b.PairBound(pair);
+             const auto [object_a, object_b] = b.pair_objects[static_cast<std::size_t>(pair)];
              for (py::ssize_t i = 0; i < k; ++i) {
-               const Eigen::Isometry3d X_WA = PoseFromRowMajor(A.data(i), "poses_a[i]");
-               const Eigen::Isometry3d X_WB = PoseFromRowMajor(one_b ? B.data() : B.data(i), one_b ? "poses_b" : "poses_b[i]");
+               const Eigen::Isometry3d X_WA = b.PointsPose(object_a, PoseFromRowMajor(A.data(i), "poses_a[i]"));
+               const Eigen::Isometry3d X_WB = b.PointsPose(object_b, PoseFromRowMajor(one_b ? B.data() : B.data(i), one_b ? "poses_b" : "poses_b[i]"));
                PairResult r;
                b.get().ComputeDistance(pair, X_WA, X_WB, mg, &r);
                ApplyClearanceBound(pair_bound, mg, &r);

@@ -1,5 +1,7 @@
 // Scenes, simulated scans and the environment the backends see.
 
+#include <limits>
+
 #include "bindings.h"
 #include "conversions.h"
 #include "environment_holder.h"
@@ -15,6 +17,20 @@ EnvironmentCloudSource CloudSourceFromName(const std::string& s) {
   if (s == "filtered_scan") return EnvironmentCloudSource::kFilteredScan;
   if (s == "occupied_voxels") return EnvironmentCloudSource::kOccupiedVoxels;
   throw ArgumentError("cloud_source '" + s + "': expected 'filtered_scan' or 'occupied_voxels'");
+}
+
+// The processing a Python caller gets unless it says otherwise: the library's values, but a
+// working area that crops nothing, as `craneguard scan --input FILE` without --area or a scene.
+EnvironmentProcessing UncroppedProcessing() {
+  EnvironmentProcessing p;
+  p.working_area = UnboundedArea();
+  return p;
+}
+
+EnvironmentOptions UncroppedOptions() {
+  EnvironmentOptions o;
+  o.processing = UncroppedProcessing();
+  return o;
 }
 
 const char* CloudSourceName(EnvironmentCloudSource s) {
@@ -49,13 +65,15 @@ void BindEnvironment(py::module_& m) {
       .def_readwrite("seed", &ScannerConfig::seed);
 
   py::class_<EnvironmentProcessing>(m, "EnvironmentProcessing", "How a scan becomes the environment cloud and map (m).")
-      .def(py::init<>(), "The defaults (the header's values); set fields by attribute.")
+      .def(py::init(&UncroppedProcessing),
+           "The library's defaults, with a working area that crops nothing (as `craneguard scan --input` without --area; "
+           "a scene's own processing defaults to (-10, -10, -1)..(10, 10, 10) m). Set fields by attribute.")
       .def_property("working_area", [](const EnvironmentProcessing& p) {
         return py::make_tuple(Vector3ToNumpy(p.working_area.min), Vector3ToNumpy(p.working_area.max));
       }, [](EnvironmentProcessing& p, const py::sequence& box) {
         if (py::len(box) != 2) throw ArgumentError("working_area: expected (min, max)");
         p.working_area = Aabb{Vector3FromPython(box[0], "working_area min"), Vector3FromPython(box[1], "working_area max")};
-      }, "(min, max) corners in W; points outside are cropped.")
+      }, "(min, max) corners in W; points outside are cropped, and its faces are a wall for the links (unbounded: neither).")
       .def_readwrite("min_spacing", &EnvironmentProcessing::min_spacing)
       .def_readwrite("octomap_resolution", &EnvironmentProcessing::octomap_resolution)
       .def_readwrite("octomap_max_range", &EnvironmentProcessing::octomap_max_range)
@@ -107,24 +125,47 @@ void BindEnvironment(py::module_& m) {
         "An OcTree from a scan: free space carved along each beam from its line's origin, returns occupied (m; max_range ≤ 0: no limit).");
 
   py::class_<EnvironmentOptions>(m, "EnvironmentOptions", "Processing, which cloud the backends get, and whether to build the OctoMap.")
-      .def(py::init([](std::optional<EnvironmentProcessing> processing, const std::string& cloud_source, bool build_octomap) {
-             EnvironmentOptions o;
+      .def(py::init([](std::optional<EnvironmentProcessing> processing, const std::string& cloud_source, bool build_octomap,
+                       double unit_m, double range_noise) {
+             EnvironmentOptions o = UncroppedOptions();
              if (processing) o.processing = *processing;
              o.cloud_source = CloudSourceFromName(cloud_source);
              o.build_octomap = build_octomap;
+             o.read.unit_m = unit_m;
+             o.range_noise.sigma_m = range_noise;
              return o;
            }), py::arg("processing") = std::nullopt, py::arg("cloud_source") = "filtered_scan", py::arg("build_octomap") = true,
-           "cloud_source: 'filtered_scan' (the paper's) or 'occupied_voxels'.")
+           py::arg("unit_m") = 0.0, py::arg("range_noise") = std::numeric_limits<double>::quiet_NaN(),
+           "processing: EnvironmentProcessing() (nothing cropped) unless given. cloud_source: 'filtered_scan' (the paper's) or "
+           "'occupied_voxels' (`scan --voxels`). unit_m: meters per file unit of a file scan (0: the format's own; `scan --units`). "
+           "range_noise: the 1-sigma range noise of a file scan, m (NaN: not stated; `validate --range-noise`).")
       .def_readwrite("processing", &EnvironmentOptions::processing)
       .def_property("cloud_source", [](const EnvironmentOptions& o) { return std::string(CloudSourceName(o.cloud_source)); },
                     [](EnvironmentOptions& o, const std::string& s) { o.cloud_source = CloudSourceFromName(s); })
-      .def_readwrite("build_octomap", &EnvironmentOptions::build_octomap);
+      .def_readwrite("build_octomap", &EnvironmentOptions::build_octomap)
+      .def_property("unit_m", [](const EnvironmentOptions& o) { return o.read.unit_m; },
+                    [](EnvironmentOptions& o, double u) { o.read.unit_m = u; }, "Meters per file unit of a file scan (0: the format's own).")
+      .def_property("range_noise", [](const EnvironmentOptions& o) { return o.range_noise.sigma_m; },
+                    [](EnvironmentOptions& o, double s) { o.range_noise.sigma_m = s; },
+                    "1-sigma range noise of a file scan, m (NaN: not stated, left out of the clearance bound).");
 
-  py::class_<EnvironmentReport>(m, "EnvironmentReport", "Point counts through the environment pipeline and its time.")
+  py::class_<EnvironmentReport>(m, "EnvironmentReport",
+                                "Point counts through the environment pipeline and its time: every point that does not reach the "
+                                "cloud is counted under the one reason it was removed for (`scan --json`'s `removed`).")
+      .def_readonly("points_in_file", &EnvironmentReport::points_in_file, "File scans: what the file declared.")
+      .def_readonly("dropped_non_finite", &EnvironmentReport::dropped_non_finite, "File scans: points with a NaN, infinite or beyond-±1e8 coordinate.")
       .def_readonly("raw_points", &EnvironmentReport::raw_points)
+      .def_readonly("outside_working_area", &EnvironmentReport::outside_working_area, "Cropped: outside the working area.")
       .def_readonly("in_working_area", &EnvironmentReport::in_working_area)
+      .def_readonly("self_filtered", &EnvironmentReport::self_filtered, "Within the self-filter radius of the crane's points.")
       .def_readonly("after_self_filter", &EnvironmentReport::after_self_filter)
+      .def_readonly("outliers", &EnvironmentReport::outliers, "Removed by the isolated-return filter (processing.outlier_radius).")
+      .def_readonly("thinned", &EnvironmentReport::thinned, "Removed by the minimum-spacing thinning.")
+      .def_readonly("voxelized", &EnvironmentReport::voxelized, "True when the cloud is occupied voxel centres.")
       .def_readonly("points", &EnvironmentReport::points)
+      .def_readonly("map_resolution", &EnvironmentReport::map_resolution, "The OctoMap's leaf size, m (0 without a map).")
+      .def_readonly("shadow_points", &EnvironmentReport::shadow_points, "Unknown cells behind observed surfaces, in the cloud as occupied.")
+      .def_readonly("never_observed_cells", &EnvironmentReport::never_observed_cells, "Unknown frontier cells left free, counted.")
       .def_readonly("seconds", &EnvironmentReport::seconds);
 
   py::class_<Environment>(m, "Environment", "One version of the environment: the cloud the point backends use and the OctoMap (W).")
@@ -153,7 +194,7 @@ void BindEnvironment(py::module_& m) {
 
   m.def("build_environment", [](const Scan& scan, std::optional<EnvironmentOptions> options, const py::handle& crane_points_W) {
           Environment e;
-          const EnvironmentOptions o = options ? *options : EnvironmentOptions{};
+          const EnvironmentOptions o = options ? *options : UncroppedOptions();
           if (crane_points_W.is_none()) {
             e.model = BuildEnvironment(scan, o, nullptr, &e.report);
           } else {
@@ -162,7 +203,7 @@ void BindEnvironment(py::module_& m) {
           }
           return e;
         }, py::arg("scan"), py::arg("options") = std::nullopt, py::arg("crane_points_W") = py::none(),
-        "Crops, self-filters (against the crane's points in W, if given), thins and maps a scan: an Environment.");
+        "Crops (only to options.processing.working_area: by default nothing), self-filters (against the crane's points in W, if given), thins and maps a scan: an Environment.");
   m.def("environment_from_scene", [](const Scene& scene, std::optional<EnvironmentOptions> options, const py::handle& crane_points_W) {
           EnvironmentOptions o;
           o.processing = scene.processing;
@@ -178,12 +219,23 @@ void BindEnvironment(py::module_& m) {
           return e;
         }, py::arg("scene"), py::arg("options") = std::nullopt, py::arg("crane_points_W") = py::none(),
         "Scans the scene with its scanner and builds the Environment (the scene's processing unless options are given): what `craneguard scan` does.");
-  m.def("load_environment", [](const std::string& path, std::optional<EnvironmentOptions> options) {
+  m.def("load_environment", [](const std::string& path, std::optional<EnvironmentOptions> options, const py::handle& crane_points_W) {
           Environment e;
-          e.model = LoadEnvironment(path, options ? *options : EnvironmentOptions{}, &e.report);
+          const EnvironmentOptions o = options ? *options : UncroppedOptions();
+          if (crane_points_W.is_none()) {
+            e.model = LoadEnvironment(path, o, &e.report);
+          } else {
+            const PointCloud crane = CloudFromPython(crane_points_W, "crane_points_W");
+            e.model = LoadEnvironment(path, o, &e.report, &crane);
+          }
           return e;
-        }, py::arg("path"), py::arg("options") = std::nullopt,
-        "A real scan from a file: PLY/PCD/XYZ (cropped and thinned; the OctoMap marks the points occupied) or .bt/.ot (the map and its occupied voxel centres). Raises LoadError naming the file.");
+        }, py::arg("path"), py::arg("options") = std::nullopt, py::arg("crane_points_W") = py::none(),
+        R"doc(A real scan from a file, as `craneguard scan --input FILE` loads it: PLY/PCD/XYZ and the other cloud
+formats read_cloud reads (every valid point kept unless options.processing.working_area crops, thinned
+to processing.min_spacing, self-filtered against crane_points_W if given; the OctoMap marks the points
+occupied) or .bt/.ot (the map and its occupied voxel centres). A georeferenced cloud keeps its local
+origin (cloud.X_W_local); bounds are in the file's world coordinates. Raises LoadError naming the file,
+with the command's message.)doc");
 }
 
 }  // namespace craneguard::python

@@ -12,6 +12,14 @@
 
 namespace craneguard::tools {
 
+/// The largest coordinate (m) a position option takes: the bound the cloud readers put on a
+/// measured coordinate (io/local_origin.h), so every pose that can place a georeferenced cloud
+/// (UTM eastings ~10^5-10^6 m, northings up to 10^7 m) is accepted, and nothing sillier.
+inline constexpr double kMaxWorldCoordinate_m = 1e8;
+
+/// The largest angle (rad) a pose option takes: many turns, still exact to far below a microradian.
+inline constexpr double kMaxPoseAngle_rad = 1e6;
+
 /// Accepts a finite number in [lo, hi] (each value of a multi-value option is checked).
 inline CLI::Validator Within(double lo, double hi) {
   std::ostringstream range;

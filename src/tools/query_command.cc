@@ -36,6 +36,9 @@ Eigen::Isometry3d ParsePose(const std::vector<double>& v, const char* flag) {
   if (v.size() != 6) throw ArgumentError(std::string(flag) + ": expected 6 numbers: x y z roll pitch yaw (m, rad)");
   for (double x : v)
     if (!std::isfinite(x)) throw ArgumentError(std::string(flag) + ": every number must be finite");
+  for (std::size_t i = 3; i < 6; ++i)
+    if (std::abs(v[i]) > kMaxPoseAngle_rad)
+      throw ArgumentError(std::string(flag) + ": roll, pitch and yaw must be within ±1e6 rad");
   return internal::PoseFromXyzRpy({v[0], v[1], v[2]}, {v[3], v[4], v[5]});
 }
 
@@ -141,8 +144,13 @@ void AddQueryCommand(CLI::App* app) {
   cmd->add_option("b", args->b, "Object B")->required();
   cmd->add_option("--backend", args->backend, "Backend name (eobb, brute, fcl, ...)");
   cmd->add_option("--config", args->config, "YAML file with a distance: section");
-  cmd->add_option("--pose-a", args->pose_a, "Pose of A: x y z roll pitch yaw (m, rad)")->expected(6)->check(Within(-1e6, 1e6));
-  cmd->add_option("--pose-b", args->pose_b, "Pose of B: x y z roll pitch yaw (m, rad)")->expected(6)->check(Within(-1e6, 1e6));
+  // A pose places the object's own frame: for a georeferenced cloud its file's (UTM) frame, so
+  // positions reach as far as a cloud's coordinates may; the angles are checked in ParsePose.
+  const std::string pose_help = "x y z roll pitch yaw (m, rad): x y z within ±1e8 m (UTM-sized too), angles within ±1e6 rad";
+  cmd->add_option("--pose-a", args->pose_a, "Pose of A's own frame (a cloud's file frame): " + pose_help)
+      ->expected(6)->check(Within(-kMaxWorldCoordinate_m, kMaxWorldCoordinate_m));
+  cmd->add_option("--pose-b", args->pose_b, "Pose of B's own frame: " + pose_help)
+      ->expected(6)->check(Within(-kMaxWorldCoordinate_m, kMaxWorldCoordinate_m));
   cmd->add_option("--margin", args->margin, "Margin, m (default: the config's, else 0.3)")->check(Within(1e-6, kMaxMargin));
   cmd->add_option("--samples", args->samples, "Points sampled on a mesh object")->capture_default_str()->check(Within(1, kMaxSamplePoints));
   cmd->add_option("--repeat", args->repeat, "Repeat the query to time it")->capture_default_str()->check(Within(1, 10'000'000));
