@@ -412,6 +412,43 @@ std::vector<Eigen::Vector3f> ObservedSpace::ArrivedCentres() const {
   return c;
 }
 
+std::vector<Eigen::Vector3f> ObservedSpace::HiddenPersonFrontier(double width, double band_lo, double band_hi) const {
+  std::vector<Eigen::Vector3f> out;
+  if (!(width > 0) || !(band_hi > band_lo) || frontier_.empty()) return out;
+  const int w = std::max(1, static_cast<int>(std::ceil(width / resolution_ - 1e-9)));
+  const int k_lo = std::max(0, static_cast<int>(std::floor(band_lo / resolution_ + 0.5)));
+  const int k_hi = std::min(dims_.z(), static_cast<int>(std::ceil(band_hi / resolution_ - 1e-9)));  // exclusive
+  const int nx = dims_.x(), ny = dims_.y();
+  if (k_hi - k_lo < 1 || w > nx || w > ny || k_hi > dims_.z()) return out;
+  // A column can hold a hiding person's body when every cell of it in the band is unobserved;
+  // a body is a w × w square of such columns (S: their prefix sums). A column is in the opening
+  // when a full square covers it (A: prefix sums of the squares' corners).
+  const auto at = [nx](std::vector<int32_t>& v, int i, int j) -> int32_t& {
+    return v[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx + 1) + static_cast<std::size_t>(i)];
+  };
+  std::vector<int32_t> S(static_cast<std::size_t>(nx + 1) * static_cast<std::size_t>(ny + 1), 0), A(S.size(), 0);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      bool hidden = true;
+      for (int k = k_lo; k < k_hi && hidden; ++k) hidden = State(ToIndex(i, j, k)) == ObservedState::kUnobserved;
+      at(S, i + 1, j + 1) = (hidden ? 1 : 0) + at(S, i, j + 1) + at(S, i + 1, j) - at(S, i, j);
+    }
+  const auto window = [&](std::vector<int32_t>& P, int i0, int j0, int i1, int j1) {  // sum over [i0, i1) × [j0, j1)
+    return at(P, i1, j1) - at(P, i0, j1) - at(P, i1, j0) + at(P, i0, j0);
+  };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const bool body = i + w <= nx && j + w <= ny && window(S, i, j, i + w, j + w) == w * w;
+      at(A, i + 1, j + 1) = (body ? 1 : 0) + at(A, i, j + 1) + at(A, i + 1, j) - at(A, i, j);
+    }
+  for (Index idx : frontier_) {
+    const Eigen::Vector3i c = Coords(idx);
+    if (c.z() < k_lo || c.z() >= k_hi) continue;
+    if (window(A, std::max(0, c.x() - w + 1), std::max(0, c.y() - w + 1), c.x() + 1, c.y() + 1) > 0) out.push_back(Centre(idx));
+  }
+  return out;
+}
+
 std::vector<float> ObservedSpace::EnvironmentSeenTimes() const {
   std::vector<float> t;
   t.reserve(occupied_.size() + frontier_.size());

@@ -491,12 +491,14 @@ void CollisionService::Query(double now, uint64_t request_sequence, uint64_t req
   if (set.people) {
     int link = -1;
     Eigen::Vector3f cell = Eigen::Vector3f::Zero();
-    nearest_arrival = set.people->Nearest(set.world->kinematics(), &link, &cell);
+    bool hidden = false;
+    nearest_arrival = set.people->Nearest(set.world->kinematics(), &link, &cell, &hidden);
     if (nearest_arrival < separation_.separation) {
       if (!protective_stop_) {
         ++counters_[static_cast<std::size_t>(Counter::kProtectiveStops)];
-        Log("protective stop: link '%.40s' %.3f m from something that arrived at (%.2f, %.2f, %.2f), within the separation %.3f m",
-            model_->link(link).name.c_str(), nearest_arrival, cell.x(), cell.y(), cell.z(), separation_.separation);
+        Log("protective stop: link '%.40s' %.3f m from %s at (%.2f, %.2f, %.2f), within the separation %.3f m",
+            model_->link(link).name.c_str(), nearest_arrival, hidden ? "unobserved space that could hide a person" : "something that arrived",
+            cell.x(), cell.y(), cell.z(), separation_.separation);
       }
       protective_stop_ = true;
       clear_since_ = now;
@@ -819,7 +821,7 @@ void CollisionService::MergeIntoLiveMap(KinematicsData* kinematics) {
   set->observed = live_map_->space().Observations();
   if (people_template_) {
     set->people = std::make_unique<PeopleSeparation>(*people_template_);
-    set->people->SetArrived(live_map_->space().ArrivedCentres());
+    set->people->SetFromMap(live_map_->space(), config_.scenario.people);
   }
   const std::size_t arrived = set->people ? set->people->arrived() : 0;
   delete built_.exchange(set.release(), std::memory_order_acq_rel);  // an unadopted older one is dropped

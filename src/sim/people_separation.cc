@@ -8,6 +8,9 @@
 #include "craneguard/common/error.h"
 
 namespace craneguard {
+namespace {
+constexpr double kFloorLayer = 0.1;  // m above the working area's bottom: the ground's surface and its range noise
+}  // namespace
 
 void PeopleParams::Validate(const std::string& where) const {
   auto check = [&where](const char* key, double v, double lo, double hi) {
@@ -19,6 +22,8 @@ void PeopleParams::Validate(const std::string& where) const {
   if (stopping_time >= 0) check("stopping_time", stopping_time, 0, 10);
   check("intrusion", intrusion, 0, 3);
   check("resume_after", resume_after, 0, 30);
+  check("hidden_width", hidden_width, 0, 2);
+  check("person_height", person_height, 0.5, 2.5);
 }
 
 PeopleParams LoadPeopleParams(const std::string& yaml_file) {
@@ -26,13 +31,15 @@ PeopleParams LoadPeopleParams(const std::string& yaml_file) {
   PeopleParams p;
   if (!root.Has("people")) return p;
   const auto r = root.Child("people");
-  r.CheckKeys({"enabled", "approach_speed", "reaction_time", "stopping_time", "intrusion", "resume_after"});
+  r.CheckKeys({"enabled", "approach_speed", "reaction_time", "stopping_time", "intrusion", "resume_after", "hidden_width", "person_height"});
   p.enabled = r.Bool("enabled", p.enabled);
   p.approach_speed = r.Double("approach_speed", p.approach_speed, 0.1, 5, "m/s");
   if (r.Has("reaction_time")) p.reaction_time = r.Double("reaction_time", 0, 0, 5, "s");
   if (r.Has("stopping_time")) p.stopping_time = r.Double("stopping_time", 0, 0, 10, "s");
   p.intrusion = r.Double("intrusion", p.intrusion, 0, 3, "m");
   p.resume_after = r.Double("resume_after", p.resume_after, 0, 30, "s");
+  p.hidden_width = r.Double("hidden_width", p.hidden_width, 0, 2, "m");
+  p.person_height = r.Double("person_height", p.person_height, 0.5, 2.5, "m");
   return p;
 }
 
@@ -59,6 +66,12 @@ PeopleSeparation::PeopleSeparation(const RobotModel& model, const std::vector<in
 
 void PeopleSeparation::SetArrived(const std::vector<Eigen::Vector3f>& centres_W) {
   cells_W_.clear();
+  arrived_ = 0;
+  AddCells(centres_W);
+  arrived_ = cells_W_.size();
+}
+
+void PeopleSeparation::AddCells(const std::vector<Eigen::Vector3f>& centres_W) {
   for (const Eigen::Vector3f& c : centres_W) {
     const Eigen::Vector3d p = c.cast<double>();
     if (zones_W_.empty() || std::any_of(zones_W_.begin(), zones_W_.end(), [&p](const Aabb& z) { return z.Contains(p); }))
@@ -66,7 +79,16 @@ void PeopleSeparation::SetArrived(const std::vector<Eigen::Vector3f>& centres_W)
   }
 }
 
-double PeopleSeparation::Nearest(const KinematicsData& kin, int* link, Eigen::Vector3f* cell) const noexcept {
+void PeopleSeparation::SetFromMap(const ObservedSpace& map, const PeopleParams& params) {
+  SetArrived(map.ArrivedCentres());
+  if (params.hidden_width > 0) {
+    // A crouching person's body above the floor layer (the working area's bottom is the ground,
+    // whose surface cells are occupied): one that fits in unobserved space could be there unseen.
+    AddCells(map.HiddenPersonFrontier(params.hidden_width, kFloorLayer, kFloorLayer + params.person_height));
+  }
+}
+
+double PeopleSeparation::Nearest(const KinematicsData& kin, int* link, Eigen::Vector3f* cell, bool* hidden) const noexcept {
   double best_sq = std::numeric_limits<double>::infinity();
   for (const LinkBox& b : boxes_) {
     const Eigen::Isometry3d X_LW = kin.X_WL[static_cast<std::size_t>(b.link)].inverse();
@@ -77,6 +99,7 @@ double PeopleSeparation::Nearest(const KinematicsData& kin, int* link, Eigen::Ve
         best_sq = d_sq;
         if (link) *link = b.link;
         if (cell) *cell = c;
+        if (hidden) *hidden = static_cast<std::size_t>(&c - cells_W_.data()) >= arrived_;
       }
     }
   }

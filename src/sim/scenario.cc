@@ -326,7 +326,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         run.separation = ScenarioSeparation(scenario);
         run.separation_kept = true;
         people = std::make_unique<PeopleSeparation>(model, watched, scene.people_zones);
-        people->SetArrived(perception->map().ArrivedCentres());
+        people->SetFromMap(perception->map(), scenario.people);
       }
       world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
     }
@@ -468,12 +468,14 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         // scan saw nothing; move again once clear of it for resume_after.
         int link = -1;
         Eigen::Vector3f cell = Eigen::Vector3f::Zero();
-        const double d = people->Nearest(kinematics, &link, &cell);
+        bool hidden = false;
+        const double d = people->Nearest(kinematics, &link, &cell, &hidden);
         if (d < run.separation.separation) {
           if (!protective_stop) {
             RunResult::ProtectiveStop stop;
             stop.t = sim.time();
             stop.distance = d;
+            stop.hidden = hidden;
             stop.link = model.link(link).name;
             stop.cell_W = cell.cast<double>();
             run.protective_stops.push_back(stop);
@@ -581,7 +583,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         run.environment = perception->Environment();
         world->ReplaceEnvironment(EnvironmentGeometry(run.environment));
         perception->RecordBackendUpdate(SteadySeconds() - started);
-        if (people) people->SetArrived(perception->map().ArrivedCentres());
+        if (people) people->SetFromMap(perception->map(), scenario.people);
       }
     }
     if (!outcome.reached && deferred && world) {

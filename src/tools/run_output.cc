@@ -78,7 +78,9 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   if (run.separation_kept) {
     nlohmann::json stops = nlohmann::json::array();
     for (const auto& st : run.protective_stops)
-      stops.push_back({{"t_s", st.t}, {"distance_m", st.distance}, {"link", st.link}, {"cell", Vec3(st.cell_W)}, {"duration_s", st.duration}});
+      stops.push_back({{"t_s", st.t}, {"distance_m", st.distance}, {"link", st.link}, {"cell", Vec3(st.cell_W)},
+                       {"why", st.hidden ? "unobserved space that could hide a person" : "arrived where a scan had seen it empty"},
+                       {"duration_s", st.duration}});
     const SeparationTerms& t = run.separation;
     j["people_separation"] = {{"separation_m", t.separation},
                               {"approach_speed_m_s", t.approach_speed},

@@ -142,7 +142,7 @@ void Run(const SimulateArgs& args) {
               << t.reaction_time << " + " << t.stopping_time << " s) + " << t.intrusion << " m: " << run.protective_stops.size()
               << " protective stops (" << run.protective_stop_cycles << " cycles)";
     for (const auto& st : run.protective_stops)
-      std::cout << "\n    at " << st.t << " s for " << st.duration << " s: " << st.link << " " << st.distance << " m from what arrived at ("
+      std::cout << "\n    at " << st.t << " s for " << st.duration << " s: " << st.link << " " << st.distance << (st.hidden ? " m from unobserved space that could hide a person at (" : " m from what arrived at (")
                 << st.cell_W.x() << ", " << st.cell_W.y() << ", " << st.cell_W.z() << ")";
   }
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "

@@ -4,6 +4,7 @@
 
 #include "craneguard/environment/observed_space.h"
 
+#include <algorithm>
 #include <array>
 #include <random>
 #include <set>
@@ -183,6 +184,51 @@ TEST(ObservedSpace, BadGridsAreRefused) {
   Aabb nan{Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones()};
   nan.max.x() = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(ObservedSpace(nan, 0.1), ArgumentError);
+}
+
+// Where a person could be unseen: unobserved space a body 0.3 m square and 1.0 m tall fits in,
+// above the ground's 0.1 m surface layer. Everything is free but three unobserved blocks: a
+// 0.5 m square pillar 1.5 m tall (a person fits), a 0.1 m wide slab as tall (the slivers between
+// beam rows: no one fits), and a 0.5 m square block 0.6 m tall (a shadow lower than a crouching
+// person). Only the pillar's frontier is listed, and all of its frontier within the band.
+TEST(ObservedSpace, OnlyUnobservedSpaceABodyFitsInCouldHideAPerson) {
+  ObservedSpace m(Aabb{Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(3, 2, 1.6)}, 0.05);
+  const Aabb pillar{Eigen::Vector3d(0.5, 0.5, 0), Eigen::Vector3d(1.0, 1.0, 1.5)};
+  const Aabb slab{Eigen::Vector3d(1.5, 0.5, 0), Eigen::Vector3d(1.6, 1.5, 1.5)};
+  const Aabb low{Eigen::Vector3d(2.2, 0.5, 0), Eigen::Vector3d(2.7, 1.0, 0.6)};
+  std::vector<Eigen::Vector3d> free;
+  const Eigen::Vector3i n = m.dims();
+  for (int k = 0; k < n.z(); ++k)
+    for (int j = 0; j < n.y(); ++j)
+      for (int i = 0; i < n.x(); ++i) {
+        const Eigen::Vector3d c((i + 0.5) * 0.05, (j + 0.5) * 0.05, (k + 0.5) * 0.05);
+        if (!pillar.Contains(c) && !slab.Contains(c) && !low.Contains(c)) free.push_back(c);
+      }
+  Eigen::Matrix3Xd points(3, static_cast<Eigen::Index>(free.size()));
+  for (std::size_t i = 0; i < free.size(); ++i) points.col(static_cast<Eigen::Index>(i)) = free[i];
+  m.DeclareFreeNear(points, 0.001);
+  const std::vector<Eigen::Vector3f> hidden = m.HiddenPersonFrontier(0.3, 0.1, 1.1);
+  ASSERT_FALSE(hidden.empty());
+  std::size_t expected = 0;  // the pillar's frontier cells in the band
+  for (const Eigen::Vector3f& c : hidden) {
+    EXPECT_TRUE(pillar.Contains(c.cast<double>())) << c.transpose();
+    EXPECT_GE(c.z(), 0.1);
+    EXPECT_LT(c.z(), 1.1);
+  }
+  for (int k = 0; k < n.z(); ++k)
+    for (int j = 0; j < n.y(); ++j)
+      for (int i = 0; i < n.x(); ++i) {
+        const Eigen::Vector3d c((i + 0.5) * 0.05, (j + 0.5) * 0.05, (k + 0.5) * 0.05);
+        if (pillar.Contains(c) && m.IsFrontierAt(c) && c.z() >= 0.1 && c.z() < 1.1) ++expected;
+      }
+  EXPECT_EQ(hidden.size(), expected);
+  // Wider than the pillar, nobody fits; off, nothing is listed.
+  EXPECT_TRUE(m.HiddenPersonFrontier(0.55, 0.1, 1.1).empty());
+  EXPECT_TRUE(m.HiddenPersonFrontier(0.0, 0.1, 1.1).empty());
+  // A band the low block reaches through: its frontier is listed too.
+  const std::vector<Eigen::Vector3f> low_band = m.HiddenPersonFrontier(0.3, 0.1, 0.55);
+  EXPECT_TRUE(std::any_of(low_band.begin(), low_band.end(), [&](const Eigen::Vector3f& c) { return low.Contains(c.cast<double>()); }));
+  EXPECT_FALSE(std::any_of(low_band.begin(), low_band.end(), [&](const Eigen::Vector3f& c) { return slab.Contains(c.cast<double>()); }));
 }
 
 }  // namespace

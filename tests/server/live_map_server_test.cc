@@ -182,7 +182,7 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
     if (!local.Advance(t, t + scenario.control_period, q0, q0)) continue;
     ASSERT_EQ(scanner.SendScan(local.raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
     ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
-    reference.SetArrived(local.map().ArrivedCentres());
+    reference.SetFromMap(local.map(), scenario.people);
     int link = -1;
     Eigen::Vector3f cell;
     const double d = reference.Nearest(kin, &link, &cell);

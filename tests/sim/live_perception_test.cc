@@ -223,8 +223,33 @@ TEST(LivePerception, TheCraneStopsForAPersonWithinTheSeparationAndGoesOnWhenThey
   ASSERT_EQ(run.goals.size(), 2u) << run.failure;
   EXPECT_TRUE(run.goals[0].reached) << run.failure;
   EXPECT_TRUE(run.goals[1].reached) << run.failure;
+  for (const auto& stop : run.protective_stops) EXPECT_FALSE(stop.hidden) << "hidden space is off by default";
 }
 #endif
+
+// With people.hidden_width on, the unobserved space behind the box, wide and tall enough to hide
+// a crouching person and within the separation of the crane at its start, holds the crane: it
+// stops at once, says why, and does not move for the goal's time.
+TEST(LivePerception, UnobservedSpaceThatCouldHideAPersonWithinTheSeparationHoldsTheCrane) {
+  Scenario s = LoadAt("scenarios/paper_lidar.yaml");
+  s.people.hidden_width = 0.3;
+  s.goals.resize(1);
+  s.goals[0].time_limit = 1.0;
+  RunOptions options;
+  options.record = false;
+  const RunResult run = RunScenario(s, options);
+  ASSERT_EQ(run.protective_stops.size(), 1u) << run.failure;
+  const auto& stop = run.protective_stops[0];
+  EXPECT_TRUE(stop.hidden);
+  EXPECT_EQ(stop.t, 0.0);
+  EXPECT_LT(stop.distance, run.separation.separation);
+  EXPECT_LE(stop.cell_W.z(), 0.1 + s.people.person_height + 0.05) << "within the band a hiding person spans";
+  EXPECT_EQ(run.protective_stop_cycles, run.cycles);
+  ASSERT_EQ(run.goals.size(), 1u);
+  EXPECT_FALSE(run.goals[0].reached);
+  EXPECT_EQ(run.reason, FailureReason::kProtectiveStop);
+  EXPECT_FALSE(run.collided);
+}
 
 }  // namespace
 }  // namespace craneguard

@@ -151,6 +151,13 @@ class ObservedSpace {
   /// outside it); an arrived cell beside structure (26-neighbours) or beside unobserved space on
   /// its own level (4 neighbours) is the range noise of a surface and is not listed either.
   std::vector<Eigen::Vector3f> ArrivedCentres() const;
+  /// Centres of the frontier cells (unobserved, bordering free space) where a person could be
+  /// unseen: a body `width` × `width` m across and spanning [band_lo, band_hi) m above the grid's
+  /// floor fits there with every cell of it unobserved (the opening of the columns unobserved
+  /// over the whole band by a width × width square), and the cell lies in the band. The slivers
+  /// between a lidar's beam rows, a surface's unobserved skin and the shadow of anything lower
+  /// than the band are not listed; the shadow behind something taller, wide enough, is.
+  std::vector<Eigen::Vector3f> HiddenPersonFrontier(double width, double band_lo, double band_hi) const;
   /// The time the cell holding p was last hit (s); NaN when never, or outside the grid.
   double LastHitAt(const Eigen::Vector3d& p_W) const;
 

@@ -17,6 +17,7 @@
 
 #include <Eigen/Geometry>
 
+#include "craneguard/environment/observed_space.h"
 #include "craneguard/geometry/box.h"
 #include "craneguard/kinematics/kinematics.h"
 
@@ -30,6 +31,17 @@ struct PeopleParams {
   double stopping_time = -1;    ///< s, T_s, [0, 10]; negative: derived
   double intrusion = 0.85;      ///< m, C: ISO 13855's allowance for a detection coarser than 40 mm, [0, 3]
   double resume_after = 0.5;    ///< s clear of the separation before the crane moves again, [0, 30]
+  /// m: unobserved space at least this wide on its level, up to person_height above the ground,
+  /// could hide a person, who could step out of it: the separation is kept from its frontier too
+  /// (ObservedSpace::HiddenPersonFrontier); [0, 2], 0 (the default): only what arrived counts.
+  /// 0.3 m is the depth of the 0.5 × 0.3 m body the simulator's people have. Off by default: on
+  /// the bundled scenes the shadow of the box, which no scanner sees from where the crane
+  /// starts, would hold the crane at its start for good (docs/perception.md); a site that turns
+  /// it on observes its people zones from scanners that see behind what stands in them.
+  double hidden_width = 0.0;
+  /// m: the height of a person hiding (crouched) that unobserved space must hold, above the
+  /// ground's surface layer, [0.5, 2.5]
+  double person_height = 1.0;
 
   /// @throws LoadError naming `where` and the key.
   void Validate(const std::string& where) const;
@@ -61,11 +73,16 @@ class PeopleSeparation {
 
   /// The arrived cells as the map stands (ObservedSpace::ArrivedCentres), kept if in a zone.
   void SetArrived(const std::vector<Eigen::Vector3f>& centres_W);
-  std::size_t arrived() const { return cells_W_.size(); }
+  /// Everything in the map a person could be (in a zone): what arrived, and, with
+  /// params.hidden_width > 0, the frontier of unobserved space wide enough to hide one.
+  void SetFromMap(const ObservedSpace& map, const PeopleParams& params);
+  std::size_t arrived() const { return arrived_; }
+  std::size_t hidden() const { return cells_W_.size() - arrived_; }
 
-  /// The smallest distance from a watched link's box (posed by `kin`) to an arrived cell's
-  /// centre, m (+inf: none); the link and the cell when finite. No allocation.
-  double Nearest(const KinematicsData& kin, int* link, Eigen::Vector3f* cell) const noexcept;
+  /// The smallest distance from a watched link's box (posed by `kin`) to one of those cells'
+  /// centres, m (+inf: none); the link, the cell, and whether it is hidden space (not an
+  /// arrival) when finite. No allocation.
+  double Nearest(const KinematicsData& kin, int* link, Eigen::Vector3f* cell, bool* hidden = nullptr) const noexcept;
 
  private:
   struct LinkBox {
@@ -74,7 +91,9 @@ class PeopleSeparation {
   };
   std::vector<LinkBox> boxes_;
   std::vector<Aabb> zones_W_;
-  std::vector<Eigen::Vector3f> cells_W_;
+  void AddCells(const std::vector<Eigen::Vector3f>& centres_W);
+  std::vector<Eigen::Vector3f> cells_W_;  // the arrived cells first, then the hidden-space ones
+  std::size_t arrived_ = 0;
 };
 
 }  // namespace craneguard

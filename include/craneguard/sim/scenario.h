@@ -161,8 +161,11 @@ struct RunResult {
   SeparationTerms separation;
   struct ProtectiveStop {
     double t = 0;                      ///< s, when it began
-    double distance = 0;               ///< m, from the link's box to the arrived cell
+    double distance = 0;               ///< m, from the link's box to the cell
     std::string link;
+    /// why the cell could hold a person: unobserved space wide enough to hide one (true), or
+    /// something arrived where a scan had seen it empty (false)
+    bool hidden = false;
     Eigen::Vector3d cell_W = Eigen::Vector3d::Zero();
     double duration = 0;               ///< s, until the crane moved again (to the end of the goal if it did not)
   };
