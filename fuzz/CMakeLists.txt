@@ -39,7 +39,8 @@ set(testdata ${CRANEGUARD_TESTDATA_DIR})
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_cloud_fuzzer ${testdata}/scans/pcl/cube.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ascii.ply
        ${testdata}/scans/pcl/bun0.pcd ${testdata}/scans/pcl/milk.pcd ${CMAKE_CURRENT_SOURCE_DIR}/seeds/organized.pcd)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/crane.urdf
-       ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf)
+       ${testdata}/robots/ur5/example-robot-data/robots/ur_description/urdf ${CMAKE_CURRENT_SOURCE_DIR}/seeds/utf8_lead_two_roots.urdf
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/utf8_lead_at_end.urdf)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.ot)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
@@ -49,7 +50,8 @@ if(CRANEGUARD_SANITIZE)
   # Each fuzz target's harness built by gcc with ASan + UBSan over the instrumented library (the
   # clang fuzzers instrument only the parsing sources) and run once on every input CTest gives it
   # (replay_main.cc): its seeds, which hold the inputs of fixed findings (seeds/free_root_leaf.ot;
-  # seeds/deep.bt and seeds/deep.ot nest one level deeper than OctoMap's tree), and the corpus
+  # seeds/deep.bt and seeds/deep.ot nest one level deeper than OctoMap's tree;
+  # seeds/utf8_lead_*.urdf made urdfdom's TinyXML read past the text), and the corpus
   # the unsanitized build's fuzzing grew, when that build has run its tests
   # (CRANEGUARD_FUZZ_REPLAY_CORPORA: CI's release stage runs before this one).
   set(CRANEGUARD_FUZZ_REPLAY_CORPORA "${PROJECT_SOURCE_DIR}/build/release/fuzz" CACHE PATH
@@ -82,7 +84,7 @@ function(craneguard_parser_fuzzer name target_source defines)
             ${define_flags} -DEIGEN_MAX_ALIGN_BYTES=16 -DEIGEN_MALLOC_ALREADY_ALIGNED=0 -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}/src -I/usr/include/eigen3
             ${CMAKE_CURRENT_SOURCE_DIR}/${target_source} ${sources}
             $<TARGET_FILE:craneguard> -Wl,-rpath,$<TARGET_FILE_DIR:craneguard>
-            -llzf -lurdfdom_model -ltinyxml2 -lconsole_bridge -lyaml-cpp -loctomap -loctomath -o ${out}
+            -llzf -lurdfdom_model -ltinyxml2 -lexpat -lconsole_bridge -lyaml-cpp -loctomap -loctomath -o ${out}
     DEPENDS ${target_source} ${sources} craneguard
     COMMENT "Building the ${name} with clang" VERBATIM)
   add_custom_target(build_${name} ALL DEPENDS ${out})
@@ -97,7 +99,7 @@ endfunction()
 
 # PLY and PCD share one binary, the scenario and server loaders another: half the clang builds.
 craneguard_parser_fuzzer(cloud_fuzzer cloud_fuzzer.cc "" io/cloud_io.cc)
-craneguard_parser_fuzzer(urdf_fuzzer urdf_fuzzer.cc "" model/urdf_loader.cc model/robot_model.cc)
+craneguard_parser_fuzzer(urdf_fuzzer urdf_fuzzer.cc "" model/urdf_loader.cc model/urdf_xml_check.cc model/robot_model.cc)
 craneguard_parser_fuzzer(octomap_fuzzer octomap_fuzzer.cc "" environment/occupancy_map.cc environment/octomap_stream.cc environment/octree_keys.cc
     environment/unknown_space.cc)
 craneguard_parser_fuzzer(yaml_fuzzer yaml_fuzzer.cc "" common/yaml_reader.cc sim/scenario.cc distance/backend_config.cc

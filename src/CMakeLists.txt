@@ -9,6 +9,7 @@ add_library(craneguard SHARED
   model/robot_model.cc
   model/package_resolver.cc
   model/urdf_loader.cc
+  model/urdf_xml_check.cc
   model/surface_sampler.cc
   model/farthest_points.cc
   model/covering_radius.cc
@@ -79,7 +80,7 @@ target_compile_options(craneguard PRIVATE -Wall -Wextra)
 target_compile_definitions(craneguard PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=0)
 target_link_libraries(craneguard
   PUBLIC Eigen3::Eigen ${OCTOMAP_LIBRARIES}
-  PRIVATE ZLIB::ZLIB Threads::Threads urdfdom::urdfdom_model tinyxml2::tinyxml2 assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
+  PRIVATE ZLIB::ZLIB Threads::Threads urdfdom::urdfdom_model tinyxml2::tinyxml2 EXPAT::EXPAT assimp::assimp nanoflann::nanoflann liblzf::liblzf yaml-cpp embree ${CMAKE_DL_LIBS})
 # The build tree's layout is the install tree's: the plugins in craneguard/plugins beside the
 # library (CRANEGUARD_PLUGIN_BUILD_DIR), where the library looks for them.
 set_target_properties(craneguard PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -25,6 +25,21 @@ craneguard_test(mesh_io_test io/mesh_io_test.cc)
 craneguard_test(hostile_mesh_test io/hostile_mesh_test.cc)
 craneguard_test(urdf_loader_test model/urdf_loader_test.cc)
 craneguard_test(surface_sampler_test model/surface_sampler_test.cc)
+craneguard_test(urdf_xml_check_test model/urdf_xml_check_test.cc)
+target_include_directories(urdf_xml_check_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# valgrind sees what ASan cannot: urdfdom's TinyXML is not instrumented. The files that made it read
+# past the text (fuzz/seeds/utf8_lead_*.urdf) are refused before urdfdom parses them, with no
+# invalid read on the way.
+find_program(CRANEGUARD_VALGRIND valgrind)
+if(CRANEGUARD_VALGRIND AND NOT CRANEGUARD_SANITIZE AND NOT CRANEGUARD_SANITIZE_THREAD)
+  foreach(seed utf8_lead_two_roots utf8_lead_at_end)
+    add_test(NAME urdf_xml_check.valgrind.${seed}
+      COMMAND ${CRANEGUARD_VALGRIND} -q --error-exitcode=99 $<TARGET_FILE:craneguard_cli> model-info
+              ${PROJECT_SOURCE_DIR}/fuzz/seeds/${seed}.urdf)
+    set_tests_properties(urdf_xml_check.valgrind.${seed} PROPERTIES TIMEOUT 300
+      PASS_REGULAR_EXPRESSION "${seed}.urdf:[0-9]+: not well-formed XML" FAIL_REGULAR_EXPRESSION "Invalid read|Invalid write|uninitialised")
+  endforeach()
+endif()
 craneguard_test(farthest_points_test model/farthest_points_test.cc)
 target_include_directories(farthest_points_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 craneguard_test(kinematics_test kinematics/kinematics_test.cc)

@@ -17,6 +17,7 @@
 #include "common/input_file.h"
 #include "common/number_text.h"
 #include "model/urdf_parse.h"
+#include "model/urdf_xml_check.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/model/package_resolver.h"
@@ -244,7 +245,9 @@ RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
 
 RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, const UrdfLoadOptions& options) {
 
-  // tinyxml2 first: it gives the line of a syntax error, which urdfdom does not.
+  // expat first: urdfdom's XML parser must see only well-formed UTF-8 (urdf_xml_check.h).
+  internal::CheckUrdfXml(xml, path);
+  // tinyxml2 reads the <craneguard> extension and the lines of elements, which urdfdom does not.
   tinyxml2::XMLDocument doc;
   if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
     throw LoadError(path + ":" + std::to_string(doc.ErrorLineNum()),
