@@ -61,6 +61,9 @@ if(CRANEGUARD_SANITIZE)
     add_executable(${name}_fuzzer_replay ${name}_fuzzer.cc replay_main.cc)
     target_link_libraries(${name}_fuzzer_replay PRIVATE craneguard)
     target_include_directories(${name}_fuzzer_replay PRIVATE ${PROJECT_SOURCE_DIR}/src)
+    if(name STREQUAL "urdf")
+      target_link_libraries(${name}_fuzzer_replay PRIVATE tinyxml)  # urdf_fuzzer.cc parses with urdfdom's TinyXML itself
+    endif()
     string(REPLACE "|" ";" inputs "${CRANEGUARD_FUZZ_SEEDS_${name}_fuzzer}")
     if(name STREQUAL "protocol")
       list(APPEND inputs ${CRANEGUARD_FUZZ_REPLAY_CORPORA}/corpus)  # the protocol fuzzer's corpus, as above
@@ -84,7 +87,7 @@ function(craneguard_parser_fuzzer name target_source defines)
             ${define_flags} -DEIGEN_MAX_ALIGN_BYTES=16 -DEIGEN_MALLOC_ALREADY_ALIGNED=0 -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}/src -I/usr/include/eigen3
             ${CMAKE_CURRENT_SOURCE_DIR}/${target_source} ${sources}
             $<TARGET_FILE:craneguard> -Wl,-rpath,$<TARGET_FILE_DIR:craneguard>
-            -llzf -lurdfdom_model -ltinyxml2 -lexpat -lconsole_bridge -lyaml-cpp -loctomap -loctomath -o ${out}
+            -llzf -lurdfdom_model -ltinyxml -ltinyxml2 -lexpat -lconsole_bridge -lyaml-cpp -loctomap -loctomath -o ${out}
     DEPENDS ${target_source} ${sources} craneguard
     COMMENT "Building the ${name} with clang" VERBATIM)
   add_custom_target(build_${name} ALL DEPENDS ${out})
