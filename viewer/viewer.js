@@ -26,9 +26,29 @@
   const goals = f32(data.goals);
   const pairs = data.pairs;
 
+  // --- no WebGL: say so, instead of a blank page ---------------------------------------------
+  function noWebgl(why) {
+    document.getElementById('no-webgl').hidden = false;
+    ['view', 'info', 'layers', 'bar'].forEach((id) => { document.getElementById(id).style.display = 'none'; });
+    document.getElementById('no-webgl-run').textContent =
+      'Run: ' + data.scenario + ' · ' + data.backend + ', ' + data.cycles + ' cycles.' + (why ? ' (' + why + ')' : '');
+    window.craneguardViewer = { ready: true, webgl: false, message: document.getElementById('no-webgl').innerText };
+  }
+  let renderer = null;
+  try {
+    const probe = document.createElement('canvas');
+    if (!window.WebGLRenderingContext || !(probe.getContext('webgl') || probe.getContext('experimental-webgl'))) {
+      noWebgl('no WebGL context');
+      return;
+    }
+    renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  } catch (e) {
+    noWebgl(String(e && e.message ? e.message : e));
+    return;
+  }
+
   // --- scene -------------------------------------------------------------------------------
   const view = document.getElementById('view');
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
   renderer.setPixelRatio(window.devicePixelRatio || 1);
   renderer.setClearColor(0x1d2127);
   view.appendChild(renderer.domElement);
@@ -74,7 +94,8 @@
   }
   let zLo = Infinity, zHi = -Infinity;
   for (let i = 2; i < cloud.length; i += 3) { zLo = Math.min(zLo, cloud[i]); zHi = Math.max(zHi, cloud[i]); }
-  const envCloud = cloudPoints(cloud, 0.04, (z, c) => c.setHSL(0.6 - 0.6 * (z - zLo) / Math.max(zHi - zLo, 1e-3), 0.7, 0.55));
+  const heightHue = (z) => 0.6 - 0.6 * (z - zLo) / Math.max(zHi - zLo, 1e-3);
+  const envCloud = cloudPoints(cloud, 0.04, (z, c) => c.setHSL(heightHue(z), 0.7, 0.55));
   scene.add(envCloud);
   if (cloud.length) envCloud.geometry.computeBoundingBox(), bounds.union(envCloud.geometry.boundingBox);
 
@@ -215,16 +236,48 @@
   pathGeometry.computeBoundingBox();
   if (frames) bounds.union(pathGeometry.boundingBox);
 
-  // Closest-point segments of the pairs within their margins, coloured by distance / margin.
+  // Closest-point segments of the pairs within their margins, coloured by distance / margin: a
+  // tube between the two closest points with a ball at each end (WebGL lines are one pixel wide).
   const maxSegments = Math.max(pairs.length, 1);
-  const segGeometry = new THREE.BufferGeometry();
-  segGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(6 * maxSegments), 3));
-  segGeometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(6 * maxSegments), 3));
   const segGroup = new THREE.Group();
-  segGroup.add(new THREE.LineSegments(segGeometry, new THREE.LineBasicMaterial({ vertexColors: THREE.VertexColors })));
-  segGroup.add(new THREE.Points(segGeometry, new THREE.PointsMaterial({ size: 0.07, vertexColors: THREE.VertexColors })));
   scene.add(segGroup);
+  const tubeGeometry = new THREE.CylinderBufferGeometry(0.012, 0.012, 1, 10, 1);  // along y, unit length
+  const ballGeometry = new THREE.SphereBufferGeometry(0.03, 12, 8);
+  const segObjects = [];
+  for (let i = 0; i < maxSegments; ++i) {
+    const material = new THREE.MeshBasicMaterial({ color: 0xffffff });
+    const tube = new THREE.Mesh(tubeGeometry, material), a = new THREE.Mesh(ballGeometry, material), b = new THREE.Mesh(ballGeometry, material);
+    [tube, a, b].forEach((o) => { o.visible = false; segGroup.add(o); });
+    segObjects.push({ tube: tube, a: a, b: b, material: material });
+  }
   const distanceColor = (d, margin, c) => c.setHSL(0.33 * Math.min(Math.max(d / margin, 0), 1), 0.9, 0.5);
+  const yAxis = new THREE.Vector3(0, 1, 0), pa = new THREE.Vector3(), pb = new THREE.Vector3(), dir = new THREE.Vector3();
+  let segmentsDrawn = 0;
+
+  // Speed and separation: around each watched link, its box inflated by S (the distance the
+  // crane keeps from where a person may be), drawn on the link; brighter during a protective stop.
+  const separation = data.separation || null;
+  const envelopeMaterial = new THREE.MeshBasicMaterial({ color: 0xf06292, transparent: true, opacity: 0.05, depthWrite: false, side: THREE.DoubleSide });
+  const envelopeEdges = new THREE.LineBasicMaterial({ color: 0xf06292, transparent: true, opacity: 0.4 });
+  const envelopes = [];
+  if (separation) separation.meshes.forEach((index) => {
+    const link = linkMeshes[index];
+    if (!link) return;
+    link.geometry.computeBoundingBox();
+    const box = link.geometry.boundingBox, size = box.getSize(new THREE.Vector3()), centre = box.getCenter(new THREE.Vector3());
+    const S = separation.m;
+    const geometry = new THREE.BoxBufferGeometry(size.x + 2 * S, size.y + 2 * S, size.z + 2 * S);
+    const g = new THREE.Group();
+    g.name = 'separation ' + link.name;
+    g.position.copy(centre);
+    g.add(new THREE.Mesh(geometry, envelopeMaterial));
+    g.add(new THREE.LineSegments(new THREE.EdgesGeometry(geometry), envelopeEdges));
+    g.userData.size = [size.x + 2 * S, size.y + 2 * S, size.z + 2 * S];
+    link.add(g);
+    envelopes.push(g);
+  });
+  const stops = separation ? separation.stops : [];
+  const stopAt = (t) => stops.findIndex((st) => st.t <= t && t < st.t + Math.max(st.duration, 1e-9));
 
   const controls = new THREE.OrbitControls(camera, renderer.domElement);
   // Camera: everything the run touches (cloud, TCP path, the links over the run) in view, seen
@@ -258,6 +311,16 @@
   const info = document.getElementById('info');
   slider.max = String(Math.max(frames - 1, 0));
 
+  // The judge measures exactly up to judge_exact_m (the margin); beyond, its value is only a lower
+  // bound, so the page says so instead of printing a number that looks measured.
+  const judgeExact = data.judge_exact_m || 0;
+  const meters = (v) => String(+v.toFixed(3));
+  function judgeText(v) {
+    if (isNaN(v)) return '  –  ';
+    if (judgeExact > 0 && v >= judgeExact - 1e-6) return 'beyond the margin (> ' + meters(judgeExact) + ' m)';
+    return v.toFixed(3) + ' m';
+  }
+
   function setFrame(i) {
     current = Math.min(Math.max(Math.round(i), 0), Math.max(frames - 1, 0));
     if (!frames) return;
@@ -271,27 +334,40 @@
     showMapAt(time[current]);
     placeMovers(time[current]);
     traveled.geometry.setDrawRange(0, current + 1);
-    const pos = segGeometry.attributes.position.array, col = segGeometry.attributes.color.array;
-    const c = new THREE.Color();
     let n = 0, nearest = -1;
     for (let r = segOffsets[current]; r < segOffsets[current + 1] && n < maxSegments; ++r, ++n) {
       const s = segments.subarray(8 * r, 8 * r + 8);
       const pair = pairs[s[0]];
-      pos.set(s.subarray(2, 8), 6 * n);
-      distanceColor(s[1], pair ? pair.margin : 1, c);
-      for (let k = 0; k < 2; ++k) col.set([c.r, c.g, c.b], 6 * n + 3 * k);
+      const o = segObjects[n];
+      distanceColor(s[1], pair ? pair.margin : 1, o.material.color);
+      pa.set(s[2], s[3], s[4]);
+      pb.set(s[5], s[6], s[7]);
+      o.a.position.copy(pa);
+      o.b.position.copy(pb);
+      const length = dir.subVectors(pb, pa).length();
+      o.tube.visible = length > 1e-4;
+      if (o.tube.visible) {
+        o.tube.position.addVectors(pa, pb).multiplyScalar(0.5);
+        o.tube.quaternion.setFromUnitVectors(yAxis, dir.divideScalar(length));
+        o.tube.scale.set(1, length, 1);
+      }
+      o.a.visible = o.b.visible = true;
       if (nearest < 0 || s[1] < segments[8 * nearest + 1]) nearest = r;
     }
-    segGeometry.setDrawRange(0, 2 * n);
-    segGeometry.attributes.position.needsUpdate = true;
-    segGeometry.attributes.color.needsUpdate = true;
+    for (let k = n; k < segObjects.length; ++k) segObjects[k].tube.visible = segObjects[k].a.visible = segObjects[k].b.visible = false;
+    segmentsDrawn = n;
+    const stop = stopAt(time[current]);
+    envelopeMaterial.opacity = stop >= 0 ? 0.09 : 0.04;
+    envelopeEdges.opacity = stop >= 0 ? 0.95 : 0.4;
     slider.value = String(current);
     document.getElementById('time').textContent = 't = ' + time[current].toFixed(2) + ' s';
     const fmt = (v) => (isNaN(v) ? '  –  ' : v.toFixed(3) + ' m');
     info.textContent =
       data.scenario + ' · ' + data.backend + '\n' +
       'frame ' + (current + 1) + '/' + frames + ' (of ' + data.cycles + ' cycles)   goal ' + goalIndex[current] + '\n' +
-      'judge clearance ' + fmt(judgeMin[current]) + '\n' +
+      'judge clearance ' + judgeText(judgeMin[current]) + '\n' +
+      (separation ? 'separation S    ' + separation.m.toFixed(2) + ' m' +
+                    (stop >= 0 ? ': PROTECTIVE STOP (' + (stops[stop].link || 'a link') + ' ' + stops[stop].distance.toFixed(2) + ' m from where a person may be)' : '') + '\n' : '') +
       'nearest pair    ' + (nearest >= 0 ? pairs[segments[8 * nearest]].name + ' ' + fmt(segments[8 * nearest + 1]) : 'none within margin') + '\n' +
       'pairs in margin ' + n + '/' + pairs.length +
       (mapCells ? '\nlive map        ' + mapShown[2] + ' occupied, ' + mapShown[3] + ' unobserved frontier, ' +
@@ -309,7 +385,7 @@
   const dSafe = data.d_safe || 0;
   let yMax = Math.max(0.05, 1.5 * dSafe);
   for (let i = 0; i < frames; ++i) {
-    if (!isNaN(judgeMin[i])) yMax = Math.max(yMax, Math.min(judgeMin[i], 2));
+    if (isFinite(judgeMin[i])) yMax = Math.max(yMax, Math.min(judgeMin[i], 2));
     if (!isNaN(backendMin[i])) yMax = Math.max(yMax, backendMin[i]);
   }
   const xOf = (t) => chartPad.l + (chart.width - chartPad.l - chartPad.r) * (tEnd > 0 ? t / tEnd : 0);
@@ -338,6 +414,14 @@
       }
       g.stroke(); g.setLineDash([]); g.lineWidth = 1;
     };
+    // Protective stops: a band over the time the crane stood for a person, a mark where each began.
+    stops.forEach((st) => {
+      const x0 = xOf(st.t), x1 = Math.max(xOf(Math.min(st.t + st.duration, tEnd)), x0 + 2);
+      g.fillStyle = 'rgba(240, 98, 146, 0.28)';
+      g.fillRect(x0, chartPad.t, x1 - x0, chart.height - chartPad.t - chartPad.b);
+      g.fillStyle = '#f06292';
+      g.fillRect(x0, chartPad.t, 2, chart.height - chartPad.t - chartPad.b);
+    });
     series(backendMin, '#e0a82c', [4, 3]);
     series(judgeMin, '#6fd6ff', []);
     if (dSafe > 0) {
@@ -350,6 +434,7 @@
     }
     g.fillStyle = '#6fd6ff'; g.fillText('judge clearance (true meshes)', chartPad.l + 6, chartPad.t + 10);
     g.fillStyle = '#e0a82c'; g.fillText('backend minimum (pairs within margin)', chartPad.l + 200, chartPad.t + 10);
+    if (stops.length) { g.fillStyle = '#f06292'; g.fillText('protective stops (' + stops.length + ')', chartPad.l + 430, chartPad.t + 10); }
     g.fillStyle = '#9aa4b2';
     for (let k = 0; k <= 5; ++k) g.fillText((tEnd * k / 5).toFixed(1) + ' s', xOf(tEnd * k / 5) - (k ? 30 : 0), chart.height - 4);
     chartBackground = g.getImageData(0, 0, chart.width, chart.height);
@@ -399,11 +484,12 @@
   // A run with a live map shows the map; its final environment cloud is the same cells at the end.
   if (mapCells) document.getElementById('show-cloud').checked = false;
   const scannerObjects = [];
-  linkMeshes.forEach((m) => m.children.forEach((c) => scannerObjects.push(c)));
+  linkMeshes.forEach((m) => m.children.forEach((c) => { if (c.name.startsWith('scanner ')) scannerObjects.push(c); }));
   const scannersLayer = { set visible(v) { scannerObjects.forEach((o) => { o.visible = v; }); } };
   const toggles = { 'show-cloud': envCloud, 'show-occupied': occupied, 'show-unknown': unknown, 'show-segments': segGroup, 'show-path': pathGroup,
                     'show-map-occupied': mapLayers[2], 'show-map-frontier': mapLayers[3], 'show-map-free': mapLayers[0],
-                    'show-map-declared': mapLayers[1], 'show-scanners': scannersLayer, 'show-moving': movingGroup };
+                    'show-map-declared': mapLayers[1], 'show-scanners': scannersLayer, 'show-moving': movingGroup,
+                    'show-separation': { set visible(v) { envelopes.forEach((e) => { e.visible = v; }); } } };
   for (const id in toggles) {
     const box = document.getElementById(id);
     toggles[id].visible = box.checked;
@@ -413,7 +499,46 @@
   if (!mapCells) ['show-map-occupied', 'show-map-frontier', 'show-map-free', 'show-map-declared'].forEach((id) => { document.getElementById(id).disabled = true; });
   if (!scannerObjects.length) document.getElementById('show-scanners').disabled = true;
   if (!movers.length) document.getElementById('show-moving').disabled = true;
+  if (!envelopes.length) document.getElementById('show-separation').disabled = true;
   controls.addEventListener('change', () => { dirty = true; });
+
+  // --- legend: each layer's colours beside its switch ---------------------------------------
+  const css = (hex) => '#' + new THREE.Color(hex).getHexString();
+  const hueCss = (h) => 'hsl(' + Math.round(360 * h) + ', 70%, 55%)';
+  const cloudStops = [0, 0.25, 0.5, 0.75, 1].map((f) => hueCss(0.6 - 0.6 * f)).join(', ');
+  const marginStops = [0, 0.25, 0.5, 0.75, 1].map((f) => 'hsl(' + Math.round(360 * 0.33 * f) + ', 90%, 50%)').join(', ');
+  const legend = {
+    'show-cloud': { colour: 'linear-gradient(to right, ' + cloudStops + ')',
+                    note: cloud.length ? 'coloured by height: ' + zLo.toFixed(2) + ' m (blue) to ' + zHi.toFixed(2) + ' m (red)' : 'no cloud' },
+    'show-occupied': { colour: css(occupied.material.color) },
+    'show-unknown': { colour: css(unknown.material.color) },
+    'show-map-occupied': { colour: css(mapLayers[2].material.color) },
+    'show-map-frontier': { colour: css(mapLayers[3].material.color) },
+    'show-map-free': { colour: css(mapLayers[0].material.color) },
+    'show-map-declared': { colour: css(mapLayers[1].material.color) },
+    'show-scanners': { colour: css(fovMaterial.color) },
+    'show-moving': { colour: 'linear-gradient(to right, ' + css(movingColors.person) + ' 33%, ' + css(movingColors.vehicle) + ' 33% 66%, ' + css(movingColors.stack) + ' 66%)',
+                     note: 'person, vehicle, stack' },
+    'show-separation': { colour: css(envelopeMaterial.color),
+                         note: separation ? 'S = ' + separation.m.toFixed(2) + ' m around ' + envelopes.length + ' links; stops on the chart' : '' },
+    'show-segments': { colour: 'linear-gradient(to right, ' + marginStops + ')', note: 'red at contact, green at the margin' },
+    'show-path': { colour: 'linear-gradient(to right, #5c6675 50%, #3fd0e0 50%)', note: 'path (white: travelled), goals (cyan)' },
+  };
+  for (const id in legend) {
+    const box = document.getElementById(id), label = box.parentNode;
+    const sw = document.createElement('span');
+    sw.className = 'swatch';
+    sw.id = 'swatch-' + id;
+    sw.style.background = legend[id].colour;
+    label.insertBefore(sw, box.nextSibling);
+    if (box.disabled) label.style.display = 'none';  // a layer this run does not have: neither switch nor legend
+    if (legend[id].note && !box.disabled) {
+      const note = document.createElement('span');
+      note.className = 'legend-note';
+      note.textContent = legend[id].note;
+      label.appendChild(note);
+    }
+  }
 
   function resize() {
     const w = view.clientWidth, h = view.clientHeight;
@@ -438,7 +563,35 @@
     frame: () => current,
     setFrame: setFrame,
     linkPoses: () => linkMeshes.map((m) => m.position.toArray().concat(m.quaternion.toArray())),
-    segmentsShown: () => segGeometry.drawRange.count / 2,
+    webgl: true,
+    segmentsShown: () => segmentsDrawn,
+    // Each drawn closest-point segment: its two ends and the tube's radius (m), as the meshes have them.
+    segments: () => segObjects.slice(0, segmentsDrawn).map((o) => ({ a: o.a.position.toArray(), b: o.b.position.toArray(),
+                                                                     tube: o.tube.visible, radius: 0.012 })),
+    judgeText: (i) => judgeText(judgeMin[i]),
+    judgeExact: judgeExact,
+    separation: separation ? separation.m : 0,
+    // Each envelope drawn: its link, its box size (m), whether it is shown, and its centre in W now.
+    envelopes: () => envelopes.map((e) => ({ link: e.parent.name, size: e.userData.size, visible: e.visible,
+                                             centre: e.getWorldPosition(new THREE.Vector3()).toArray() })),
+    envelopeOpacity: () => envelopeMaterial.opacity,
+    // Each protective stop: its time span and the chart's pixel columns for it.
+    stops: () => stops.map((st) => ({ t: st.t, duration: st.duration, x0: xOf(st.t), x1: xOf(Math.min(st.t + st.duration, tEnd)) })),
+    judge: (i) => judgeMin[i],
+    // Where a point of W appears on the canvas (CSS pixels from its top left corner).
+    project: (p) => {
+      const v = new THREE.Vector3(p[0], p[1], p[2]).project(camera);
+      return [(v.x + 1) / 2 * view.clientWidth, (1 - v.y) / 2 * view.clientHeight, v.z];
+    },
+    // Moves the camera to look at p from `distance` m (front left, a little above), as a user would zoom in.
+    focus: (p, distance) => {
+      controls.target.set(p[0], p[1], p[2]);
+      camera.position.copy(controls.target).add(new THREE.Vector3(-0.35, -1.0, 0.55).normalize().multiplyScalar(distance));
+      controls.update();
+      dirty = true;
+    },
+    segmentColours: () => segObjects.slice(0, segmentsDrawn).map((o) => '#' + o.material.color.getHexString()),
+    legend: () => Object.keys(legend).map((id) => ({ id: id, colour: legend[id].colour, enabled: !document.getElementById(id).disabled })),
     mapCells: mapCells,
     time: (i) => time[i],
     mapShown: () => ({ free: mapShown[0], declared: mapShown[1], occupied: mapShown[2], frontier: mapShown[3] }),

@@ -223,6 +223,7 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
   };
   data["d_safe"] = number_or_zero("d_safe_m", 10.0);
   data["below_d_safe_s"] = number_or_zero("below_d_safe_s", 1e9);
+  data["judge_exact_m"] = number_or_zero("judge_exact_within_m", 100.0);  // 0: not stated (every value a number)
 
   // Links with geometry, their meshes in the link frames.
   std::vector<std::string> link_names;
@@ -309,7 +310,7 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
     frame_goal.push_back(goal_of_cycle[c]);
     double j = std::numeric_limits<double>::infinity(), b = j;
     for (std::size_t k = c; k < end; ++k) j = std::min(j, judge[k]), b = std::min(b, backend[k]);
-    frame_judge.push_back(std::isfinite(j) ? static_cast<float>(j) : kNaN);
+    frame_judge.push_back(std::isnan(j) ? kNaN : static_cast<float>(j));  // +inf: nothing within the judge's range
     frame_backend.push_back(std::isfinite(b) ? static_cast<float>(b) : kNaN);
   }
 
@@ -482,6 +483,40 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
                                 {"appear_s", time_or("appear_s", -1e300)},
                                 {"disappear_s", time_or("disappear_s", 1e300)}});
     }
+  }
+
+  // Speed and separation: S around each watched link (drawn as its box inflated by S), and the
+  // protective stops on the timeline. Absent when the run kept no separation.
+  data["separation"] = nullptr;
+  if (info.contains("people_separation") && !info["people_separation"].is_null()) {
+    const auto& ps = info["people_separation"];
+    const std::string where = info_path + ": people_separation";
+    if (!ps.is_object() || !ps.contains("separation_m") || !ps["separation_m"].is_number() || !ps.contains("links") ||
+        !ps["links"].is_array() || !ps.contains("protective_stops") || !ps["protective_stops"].is_array())
+      throw LoadError(where, "expected {separation_m, links: [names], protective_stops: [{t_s, duration_s, link, distance_m}]}");
+    const double S = ps["separation_m"].get<double>();
+    if (!(S > 0 && S <= 100)) throw LoadError(where + ".separation_m", "expected meters in (0, 100]");
+    nlohmann::json meshes = nlohmann::json::array(), stops = nlohmann::json::array();
+    for (std::size_t k = 0; k < ps["links"].size(); ++k) {
+      const auto& name = ps["links"][k];
+      const auto it = name.is_string() ? std::find(link_names.begin(), link_names.end(), name.get<std::string>()) : link_names.end();
+      if (it == link_names.end()) throw LoadError(where + ".links[" + std::to_string(k) + "]", "not a link of run.json's links");
+      const int l = static_cast<int>(it - link_names.begin());
+      const auto shown = std::find(mesh_links.begin(), mesh_links.end(), l);
+      if (shown != mesh_links.end()) meshes.push_back(shown - mesh_links.begin());  // a link without a mesh has no box
+    }
+    if (ps["protective_stops"].size() > 100000) throw LoadError(where + ".protective_stops", "at most 100000 stops");
+    for (std::size_t k = 0; k < ps["protective_stops"].size(); ++k) {
+      const auto& st = ps["protective_stops"][k];
+      const std::string wk = where + ".protective_stops[" + std::to_string(k) + "]";
+      if (!st.is_object() || !st.contains("t_s") || !st["t_s"].is_number() || !st.contains("duration_s") || !st["duration_s"].is_number())
+        throw LoadError(wk, "expected {t_s, duration_s, link, distance_m}");
+      const double t = st["t_s"].get<double>(), d = st["duration_s"].get<double>();
+      if (!(t >= 0 && t <= 1e6 && d >= 0 && d <= 1e6)) throw LoadError(wk, "t_s and duration_s must be seconds in [0, 1e6]");
+      const double dist = st.contains("distance_m") && st["distance_m"].is_number() ? st["distance_m"].get<double>() : -1.0;
+      stops.push_back({{"t", t}, {"duration", d}, {"link", st.value("link", "")}, {"distance", std::isfinite(dist) ? dist : -1.0}});
+    }
+    data["separation"] = {{"m", S}, {"meshes", meshes}, {"stops", stops}};
   }
 
   std::string page = kViewerHtml;

@@ -1,5 +1,6 @@
 #include "viewer_run_files.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -46,6 +47,9 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
   info["control_period_s"] = scenario.control_period;
   info["d_safe_m"] = scenario.controller.d_safe;                // the judge's measure of the filter's promise
   info["below_d_safe_s"] = run.judge.time_below_d_safe;
+  // The judge's clearance is exact up to this distance and a lower bound beyond it: the Judge
+  // RunScenario builds measures exactly within max(0.3 m, d_safe + 0.1 m) (sim/scenario.cc).
+  info["judge_exact_within_m"] = std::max(0.3, scenario.controller.d_safe + 0.1);
   info["cycles"] = run.log.size();
   info["links"] = nlohmann::json::array();
   for (int l = 0; l < model.num_links(); ++l) {
@@ -100,6 +104,19 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
                               {"path", path},
                               {"appear_s", time_or_null(b.appear_s)},
                               {"disappear_s", time_or_null(b.disappear_s)}});
+  }
+
+  // Speed and separation: the distance S kept from each watched link (the environment pairs'
+  // links, measured from the link's box), and the protective stops, for the envelope and the
+  // timeline.
+  if (run.separation_kept) {
+    nlohmann::json links = nlohmann::json::array(), stops = nlohmann::json::array();
+    for (const auto& pair : info["pairs"])
+      if (pair["link_b"] == "environment") links.push_back(pair["link_a"]);
+    for (const auto& st : run.protective_stops)
+      stops.push_back({{"t_s", st.t}, {"duration_s", st.duration}, {"link", st.link}, {"distance_m", st.distance},
+                       {"why", st.hidden ? "hidden" : "arrived"}});
+    info["people_separation"] = {{"separation_m", run.separation.separation}, {"links", links}, {"protective_stops", stops}};
   }
 
   // Poses from the logged joint vectors through the same forward kinematics the run used.

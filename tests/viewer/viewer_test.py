@@ -104,10 +104,10 @@ class WebDriver:
         except urllib.error.HTTPError as e:
             fail("WebDriver %s %s: %s" % (method, path, e.read().decode(errors="replace")[:2000]))
 
-    def start(self, user_data_dir):
+    def start(self, user_data_dir, extra_flags=()):
         caps = {"capabilities": {"alwaysMatch": {
             "browserName": "chrome",
-            "goog:chromeOptions": {"binary": CHROMIUM, "args": CHROMIUM_FLAGS + ["--user-data-dir=" + user_data_dir]},
+            "goog:chromeOptions": {"binary": CHROMIUM, "args": CHROMIUM_FLAGS + list(extra_flags) + ["--user-data-dir=" + user_data_dir]},
         }}}
         self.session = self.call("POST", "/session", caps)["sessionId"]
 
@@ -160,6 +160,185 @@ def nonblank_fraction(png, background):
     differ = sum(1 for row in rows[::4] for p in row[::4] if max(abs(p[k] - background[k]) for k in range(3)) > 12)
     colours = {p for row in rows[::4] for p in row[::4]}
     return differ / max(1, len(rows[::4]) * len(rows[0][::4])), len(colours), (w, h)
+
+
+def hex_rgb(text):
+    return tuple(int(text[1 + 2 * k:3 + 2 * k], 16) for k in range(3))
+
+
+def pixel(rows, x, y):
+    return rows[int(round(y))][int(round(x))]
+
+
+def near(a, b, tol):
+    return max(abs(a[k] - b[k]) for k in range(3)) <= tol
+
+
+def stl_bounds(path):
+    """(min, max) corners of a binary STL's vertices."""
+    with open(path, "rb") as f:
+        body = f.read()
+    n = struct.unpack("<I", body[80:84])[0]
+    lo, hi = [float("inf")] * 3, [float("-inf")] * 3
+    for t in range(n):
+        v = struct.unpack("<12f", body[84 + 50 * t:84 + 50 * t + 48])
+        for k in range(3, 12):
+            lo[k % 3] = min(lo[k % 3], v[k])
+            hi[k % 3] = max(hi[k % 3], v[k])
+    return lo, hi
+
+
+def rotate(q_xyzw, v):
+    x, y, z, w = q_xyzw
+    # v + 2 w (q × v) + 2 q × (q × v)
+    cx, cy, cz = y * v[2] - z * v[1], z * v[0] - x * v[2], x * v[1] - y * v[0]
+    cx2, cy2, cz2 = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
+    return [v[0] + 2 * (w * cx + cx2), v[1] + 2 * (w * cy + cy2), v[2] + 2 * (w * cz + cz2)]
+
+
+def check_judge_text(wd, info, required):
+    """The judge's clearance beyond its exact range (a lower bound there) is said to be so, not
+    printed as a number that looks measured."""
+    exact = wd.js("return window.craneguardViewer.judgeExact;")
+    check(abs(exact - info["judge_exact_within_m"]) < 1e-9 and exact > 0, "the judge is exact within %.3f m (run.json)" % exact)
+    far = wd.js("""const v = window.craneguardViewer;
+        for (let i = 0; i < v.frames; ++i) if (v.judge(i) >= arguments[0] - 1e-6) return i; return -1;""", exact)
+    if far < 0 and not required:
+        print("note: no frame with the judge's clearance beyond %.3f m" % exact)
+        return
+    check(far >= 0, "the run has frames with the judge's clearance beyond %.3f m" % exact)
+    wd.js("window.craneguardViewer.setFrame(arguments[0]);", far)
+    text = wd.js("return document.getElementById('info').textContent;")
+    want = "judge clearance beyond the margin (> %s m)" % ("%.3f" % exact).rstrip("0").rstrip(".")
+    check(want in text and "0.300 m" not in text.splitlines()[2], "frame %d: '%s' (%s)" % (far, want, text.splitlines()[2]))
+
+
+def check_legend(wd, work):
+    """Every layer's switch carries its colours, drawn where a person sees them: a solid swatch's
+    pixels are the colour the layer is drawn in; disabled layers are greyed."""
+    legend = wd.js("return window.craneguardViewer.legend();")
+    ids = [e["id"] for e in legend]
+    check(all(("show-" + k) in ids for k in ("cloud", "segments", "path", "scanners", "moving", "map-occupied", "separation")),
+          "the legend covers the cloud, closest points, path, lidars, moving bodies, live map and separation (%s)" % ids)
+    png = base64.b64decode(wd.call("GET", "/screenshot"))
+    _, _, rows = decode_png(png)
+    solid = 0
+    for e in legend:
+        rect = wd.call("GET", "/element/%s/rect" % wd.element("#swatch-" + e["id"]))
+        if not e["enabled"]:
+            check(rect["width"] == 0, "%s: a layer this run does not have is not listed" % e["id"])
+            continue
+        check(rect["width"] >= 16 and rect["height"] >= 8, "swatch of %s is %dx%d px" % (e["id"], rect["width"], rect["height"]))
+        if e["colour"].startswith("#"):
+            got = pixel(rows, rect["x"] + rect["width"] / 2, rect["y"] + rect["height"] / 2)
+            check(near(got, hex_rgb(e["colour"]), 6), "%s's swatch shows %s (drawn %s)" % (e["id"], e["colour"], got))
+            solid += 1
+    check(solid >= 2, "%d solid swatches checked against their layers' colours" % solid)
+    note = wd.js("return document.getElementById('layers').innerText;")
+    check("coloured by height" in note and "red at contact, green at the margin" in note,
+          "the legend explains the cloud's and the segments' colour scales")
+    return png
+
+
+def check_no_webgl(args, page):
+    """A browser without WebGL gets a message saying so, not a blank page."""
+    port = free_port()
+    log = open(os.path.join(args.work, "chromedriver_nowebgl.log"), "w")
+    proc = subprocess.Popen([CHROMEDRIVER, "--port=%d" % port], stdout=log, stderr=subprocess.STDOUT)
+    wd = WebDriver(port)
+    profile = tempfile.mkdtemp(prefix="cg-viewer-profile-", dir=args.work)
+    try:
+        end = time.time() + 30
+        while True:
+            try:
+                urllib.request.urlopen("http://127.0.0.1:%d/status" % port, timeout=2)
+                break
+            except (urllib.error.URLError, ConnectionError):
+                if time.time() > end:
+                    fail("chromedriver did not start")
+                time.sleep(0.2)
+        wd.start(profile, ["--disable-3d-apis", "--disable-webgl"])
+        wd.call("POST", "/url", {"url": "file://" + os.path.abspath(page)})
+        wd.wait_for("return !!(window.craneguardViewer && window.craneguardViewer.ready);", "the page without WebGL")
+        v = wd.js("return window.craneguardViewer;")
+        check(v["webgl"] is False and not wd.js("return window.__cgErrors || [];"), "without WebGL: no script error, webgl false")
+        text = wd.js("return document.body.innerText;")
+        check("This page needs WebGL" in text and "trajectory.csv" in text, "without WebGL the page says so and where the numbers are")
+        check(not wd.js("return !!document.querySelector('#view canvas');"), "without WebGL no empty canvas is left")
+        png = base64.b64decode(wd.call("GET", "/screenshot"))
+        shot = os.path.join(args.work, "no_webgl.png")
+        with open(shot, "wb") as f:
+            f.write(png)
+        frac, colours, _ = nonblank_fraction(png, (0x1d, 0x21, 0x27))
+        check(frac > 0.01 and colours > 10, "the message is drawn: %.1f%% of the pixels, %d colours (%s)" % (100 * frac, colours, shot))
+    finally:
+        wd.quit()
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def check_separation(run_dir, info, wd):
+    """A run that kept a people separation: S around every watched link (its box inflated by S,
+    moving with it), toggled like the other layers, and the protective stops on the timeline."""
+    ps = info.get("people_separation")
+    check(ps is not None and ps["separation_m"] > 0 and ps["links"], "run.json states the separation and its links")
+    S = ps["separation_m"]
+    check(abs(wd.js("return window.craneguardViewer.separation;") - S) < 1e-9, "the page's S = run.json's %.2f m" % S)
+    frame = wd.js("return Math.floor(window.craneguardViewer.frames / 3);")
+    wd.js("window.craneguardViewer.setFrame(arguments[0]);", frame)
+    envelopes = wd.js("return window.craneguardViewer.envelopes();")
+    mesh_of = {l["name"]: l["mesh"] for l in info["links"]}
+    watched = [n for n in ps["links"] if mesh_of.get(n)]
+    check(sorted(e["link"] for e in envelopes) == sorted(watched), "an envelope on each watched link with a mesh (%s)" % watched)
+    names = [l["name"] for l in info["links"] if l["mesh"]]
+    poses = wd.js("return window.craneguardViewer.linkPoses();")
+    for e in envelopes:
+        lo, hi = stl_bounds(os.path.join(run_dir, mesh_of[e["link"]]))
+        want = [hi[k] - lo[k] + 2 * S for k in range(3)]
+        check(all(abs(a - b) < 1e-4 for a, b in zip(e["size"], want)) and e["visible"],
+              "%s: its box inflated by S, %s m, shown" % (e["link"], [round(x, 3) for x in want]))
+        pose = poses[names.index(e["link"])]
+        c = rotate(pose[3:7], [(lo[k] + hi[k]) / 2 for k in range(3)])
+        centre = [pose[k] + c[k] for k in range(3)]
+        check(all(abs(a - b) < 1e-4 for a, b in zip(e["centre"], centre)), "%s's envelope moves with the link" % e["link"])
+    wd.call("POST", "/element/%s/click" % wd.element("#show-separation"), {})
+    check(not any(e["visible"] for e in wd.js("return window.craneguardViewer.envelopes();")), "its switch hides the envelopes")
+    wd.call("POST", "/element/%s/click" % wd.element("#show-separation"), {})
+    check(all(e["visible"] for e in wd.js("return window.craneguardViewer.envelopes();")), "and shows them again")
+
+    stops = wd.js("return window.craneguardViewer.stops();")
+    want = ps["protective_stops"]
+    check(len(want) >= 1 and len(stops) == len(want) and
+          all(abs(a["t"] - b["t_s"]) < 1e-9 and abs(a["duration"] - b["duration_s"]) < 1e-9 for a, b in zip(stops, want)),
+          "the timeline marks run.json's %d protective stops" % len(want))
+    chart = wd.element("#chart")
+    _, _, rows = decode_png(base64.b64decode(wd.call("GET", "/element/%s/screenshot" % chart)))
+    height = len(rows)
+    for st in stops:
+        x = min((st["x0"] + max(st["x1"], st["x0"] + 2)) / 2, len(rows[0]) - 1)
+        band = [pixel(rows, x, y) for y in range(int(0.35 * height), int(0.75 * height), 3)]
+        pink = sum(1 for p in band if p[0] > p[1] + 25 and p[0] > p[2] + 5)
+        check(pink > 0.6 * len(band), "the stop at %.2f s is a band on the chart (%d of %d pixels)" % (st["t"], pink, len(band)))
+    # During a stop the envelopes brighten and the panel says why the crane stands.
+    first = want[0]
+    i = wd.js("""const v = window.craneguardViewer; for (let i = 0; i < v.frames; ++i) if (v.time(i) >= arguments[0]) return i; return -1;""",
+              first["t_s"] + min(first["duration_s"], 1.0) / 2)
+    wd.js("window.craneguardViewer.setFrame(arguments[0]);", i)
+    text = wd.js("return document.getElementById('info').textContent;")
+    check("PROTECTIVE STOP" in text and ("%.2f m" % S) in text, "in a stop the panel says so (%s)" % text.splitlines()[3:5])
+    in_stop = wd.js("return window.craneguardViewer.envelopeOpacity();")
+    outside = wd.js("""const v = window.craneguardViewer, s = v.stops();
+        for (let i = 0; i < v.frames; ++i) if (!s.some((st) => st.t <= v.time(i) && v.time(i) < st.t + st.duration)) return i; return -1;""")
+    if outside >= 0:
+        wd.js("window.craneguardViewer.setFrame(arguments[0]);", outside)
+        check(wd.js("return window.craneguardViewer.envelopeOpacity();") < in_stop, "outside a stop the envelopes are fainter")
+        wd.js("window.craneguardViewer.setFrame(arguments[0]);", i)
+    else:
+        print("note: the stops cover the whole run")
 
 
 def check_live_map(args, wd):
@@ -216,6 +395,14 @@ def check_live_map(args, wd):
             present = (b["appear_s"] is None or t >= b["appear_s"]) and (b["disappear_s"] is None or t < b["disappear_s"])
             check(d["visible"] == present and all(abs(x - y) < 1e-3 for x, y in zip(d["centre"], want_centre)),
                   "frame %d: '%s' drawn at %s (%s), its path has it at %s (%s)" % (frame, d["name"], d["centre"], d["visible"], want_centre, present))
+    check_legend(wd, args.work)
+    check_judge_text(wd, info, required=True)
+    check_separation(run_dir, info, wd)
+    time.sleep(0.5)
+    shot = os.path.join(args.work, "separation.png")
+    with open(shot, "wb") as f:
+        f.write(base64.b64decode(wd.call("GET", "/screenshot")))
+    print("screenshot: " + shot)
     first, last = shown_at[0], shown_at[v["frames"] - 1]
     check(last["free"] > first["free"], "observed free space grows over the run (%d → %d shown)" % (first["free"], last["free"]))
     wd.js("document.getElementById('show-map-free').click(); window.craneguardViewer.setFrame(arguments[0]);", v["frames"] // 2)
@@ -337,6 +524,44 @@ def main():
             f.write(base64.b64decode(wd.call("GET", "/screenshot")))
         print("screenshot: " + shot)
         check(wd.js("return window.craneguardViewer.segmentsShown();") > 0, "closest-point segments drawn at the closest moment")
+        check_legend(wd, args.work)
+
+        check_judge_text(wd, info, required=False)
+        closest = wd.js("const v = window.craneguardViewer; v.setFrame(v.closestFrame()); return v.closestFrame();")
+        text = wd.js("return document.getElementById('info').textContent;")
+        judge = wd.js("return window.craneguardViewer.judge(arguments[0]);", closest)
+        exact = info["judge_exact_within_m"]
+        check(("judge clearance %.3f m" % judge) in text and judge < exact, "at the closest moment the clearance is a number: %.3f m" % judge)
+
+        # The closest-point segments are tubes a person sees: zoomed to the nearest one, its pixels
+        # on the canvas have its colour.
+        segs = wd.js("return window.craneguardViewer.segments();")
+        colours = wd.js("return window.craneguardViewer.segmentColours();")
+        lengths = [sum((a - b) ** 2 for a, b in zip(s["a"], s["b"])) ** 0.5 for s in segs]
+        k = max(range(len(segs)), key=lambda j: lengths[j])
+        mid = [(segs[k]["a"][c] + segs[k]["b"][c]) / 2 for c in range(3)]
+        check(all(s["tube"] == (l > 1e-4) for s, l in zip(segs, lengths)) and lengths[k] > 0.01,
+              "each segment longer than 0.1 mm is a tube (the longest %.3f m)" % lengths[k])
+        renders = wd.js("return window.craneguardViewer.renders();")
+        wd.js("window.craneguardViewer.focus(arguments[0], arguments[1]);", mid, max(0.6, 3 * lengths[k]))
+        wd.wait_for("return window.craneguardViewer.renders() > %d;" % renders, "a render of the zoomed view")
+        time.sleep(0.3)
+        png = base64.b64decode(wd.call("GET", "/element/%s/screenshot" % canvas))
+        _, _, rows = decode_png(png)
+        x, y, _ = wd.js("return window.craneguardViewer.project(arguments[0]);", mid)
+        want = hex_rgb(colours[k])
+        hits = sum(1 for dx in range(-4, 5) for dy in range(-4, 5)
+                   if 0 <= y + dy < len(rows) and 0 <= x + dx < len(rows[0]) and near(pixel(rows, x + dx, y + dy), want, 40))
+        check(hits >= 8, "the segment's middle is drawn in its colour %s (%d of 81 pixels around it)" % (colours[k], hits))
+        with open(os.path.join(args.work, "segment_zoom.png"), "wb") as f:
+            f.write(png)
+        wd.js("const v = window.craneguardViewer; v.setFrame(v.closestFrame());")
+        wd.call("POST", "/refresh", {})
+        wd.wait_for("return !!(window.craneguardViewer && window.craneguardViewer.ready);", "the page again")
+        wd.js("const v = window.craneguardViewer; v.setFrame(v.closestFrame());")
+        time.sleep(0.5)
+        with open(shot, "wb") as f:
+            f.write(base64.b64decode(wd.call("GET", "/screenshot")))
 
         # A decimated page of the same run: fewer frames, the same cycles.
         rc, out, err = run_cli(args.cli, "view", run_dir, "--max-frames", "50", "--no-open")
@@ -348,6 +573,7 @@ def main():
               "decimated page: %d frames (at most 50) of the same %d cycles" % (v2["frames"], v2["cycles"]))
         if args.live_scenario:
             check_live_map(args, wd)
+        check_no_webgl(args, page)
     finally:
         wd.quit()
         driver_proc.terminate()
