@@ -5,15 +5,20 @@
 #include <cmath>
 #include <vector>
 
+#include "common/number_text.h"
 #include "geometry/cloud_kd_tree.h"
 
 #include "craneguard/common/error.h"
+#include "craneguard/io/mesh_io.h"
 
 namespace craneguard {
 namespace {
 
-using internal::CloudAdaptor;
-using KdTree = internal::CloudKdTree;
+using internal::CloudAdaptorDouble;
+using internal::NumberText;
+using KdTree = internal::CloudKdTreeDouble;
+
+static_assert(kMaxCoveringCoordinate_m == kMaxMeshCoordinate, "a sampled mesh reaches as far as a mesh file");
 
 struct SubTriangle {
   Eigen::Vector3d v[3];
@@ -24,25 +29,52 @@ struct SubTriangle {
 // Candidates for U(T): the samples nearest the centroid. Any subset gives a valid upper bound; the
 // nearest few almost always contain the minimiser.
 constexpr unsigned kCandidates = 8;
-// Float rounding of the k-d tree's squared distances: lower bounds are trusted only to this.
-constexpr double kFloatSlack = 1e-6;
+// Rounding of the distances (double, within kMaxCoveringCoordinate_m): lower bounds are trusted
+// only to this.
+constexpr double kRoundingSlack = 1e-6;
 
 }  // namespace
 
+void CheckMeshWithinReach(const TriangleMesh& mesh) {
+  const Eigen::Index nv = mesh.vertices.cols();
+  for (Eigen::Index t = 0; t < mesh.triangles.cols(); ++t)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.triangles(k, t) < 0 || mesh.triangles(k, t) >= nv)
+        throw ArgumentError("the mesh's triangle " + std::to_string(t) + " names vertex " + std::to_string(mesh.triangles(k, t)) +
+                            "; the mesh has vertices 0 to " + std::to_string(nv - 1));
+  for (Eigen::Index v = 0; v < nv; ++v) {
+    const Eigen::Vector3d p = mesh.vertices.col(v);
+    if (!p.allFinite()) throw ArgumentError("the mesh's vertex " + std::to_string(v) + " has a coordinate that is not finite");
+    if (!(p.norm() <= kMaxCoveringCoordinate_m))
+      throw ArgumentError("the mesh's vertex " + std::to_string(v) + " lies " + NumberText(p.norm()) + " m from the origin, beyond the " +
+                          NumberText(kMaxCoveringCoordinate_m) + " m a sampled mesh may reach");
+  }
+}
+
 CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointCloud& samples, double tolerance_m,
                                         double known_lower_m, int max_depth) {
-  CG_THROW_UNLESS(!samples.empty(), "no samples");
-  CG_THROW_UNLESS(tolerance_m > 0, "the tolerance must be > 0 m, got ", tolerance_m);
-  CloudAdaptor adaptor{&samples.points};
+  if (samples.empty()) throw ArgumentError("the covering radius needs at least one sample");
+  if (!(tolerance_m > 0)) throw ArgumentError("the covering radius's tolerance must be > 0 m, got " + NumberText(tolerance_m));
+  if (!std::isfinite(known_lower_m)) throw ArgumentError("the covering radius's known lower bound must be finite, got " + NumberText(known_lower_m));
+  CheckMeshWithinReach(mesh);
+  // Samples drawn from a mesh within the reach, rounded to float, lie within this.
+  const double sample_reach = kMaxCoveringCoordinate_m * (1 + 1e-6);
+  for (Eigen::Index i = 0; i < samples.points.cols(); ++i) {
+    const Eigen::Vector3d p = samples.points.col(i).cast<double>();
+    if (!(p.allFinite() && p.norm() <= sample_reach))
+      throw ArgumentError("sample " + std::to_string(i) + " (" + NumberText(p.x()) + ", " + NumberText(p.y()) + ", " + NumberText(p.z()) +
+                          ") is not finite or lies beyond the " + NumberText(kMaxCoveringCoordinate_m) + " m from the origin a sampled mesh may reach");
+  }
+  CloudAdaptorDouble adaptor{&samples.points};
   KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   tree.buildIndex();
   const unsigned k = static_cast<unsigned>(std::min<std::size_t>(kCandidates, samples.size()));
   auto sample = [&](unsigned i) { return samples.points.col(static_cast<Eigen::Index>(i)).cast<double>(); };
-  auto nearest = [&](const Eigen::Vector3d& p) {  // exact in double for the sample the tree returns
-    const float q[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
-    unsigned index;
-    float d_sq;
-    tree.knnSearch(q, 1, &index, &d_sq);
+  // Every distance within the reach is finite, so the tree always finds k samples.
+  auto nearest = [&](const Eigen::Vector3d& p) {
+    unsigned index = 0;
+    double d_sq = 0;
+    if (tree.knnSearch(p.data(), 1, &index, &d_sq) != 1) throw ArgumentError("no sample is at a finite distance");
     return (p - sample(index)).norm();
   };
 
@@ -55,7 +87,7 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
   }
   double upper = 0.0;
   std::array<unsigned, kCandidates> index{};
-  std::array<float, kCandidates> d_sq{};
+  std::array<double, kCandidates> d_sq{};
   std::vector<SubTriangle> stack;
   for (Eigen::Index t = 0; t < mesh.triangles.cols(); ++t) {
     const auto corner = [&](int k) { return static_cast<std::size_t>(mesh.triangles(k, t)); };
@@ -68,8 +100,7 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
       stack.pop_back();
       ++out.sub_triangles;
       const Eigen::Vector3d c = (s.v[0] + s.v[1] + s.v[2]) / 3.0;
-      const float q[3] = {static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())};
-      const std::size_t found = tree.knnSearch(q, k, index.data(), d_sq.data());
+      const std::size_t found = tree.knnSearch(c.data(), k, index.data(), d_sq.data());
       double u = std::numeric_limits<double>::infinity();
       for (std::size_t i = 0; i < found; ++i) {
         const Eigen::Vector3d p = sample(index[i]);
@@ -77,7 +108,7 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
       }
       const double l = std::max({s.near[0], s.near[1], s.near[2], nearest(c)});
       lower = std::max(lower, l);
-      if (u <= lower - kFloatSlack) continue;  // nothing in T is farther than a point already found
+      if (u <= lower - kRoundingSlack) continue;  // nothing in T is farther than a point already found
       if (u - l <= tolerance_m || s.depth >= max_depth) {
         upper = std::max(upper, u);
         continue;
@@ -94,7 +125,7 @@ CoveringRadiusBound BoundCoveringRadius(const TriangleMesh& mesh, const PointClo
   // Every pruned triangle had U below a distance some surface point has, so the largest leaf U or
   // that distance bounds every surface point.
   out.upper_m = std::max(upper, lower);
-  out.lower_m = std::max(0.0, lower - kFloatSlack);
+  out.lower_m = std::max(0.0, lower - kRoundingSlack);
   return out;
 }
 

@@ -69,6 +69,7 @@ SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& opt
                   kMaxSamplePoints, "], got ", options.num_points);
   CG_THROW_UNLESS(options.candidates_per_point <= 1000, "sampler options too large");
   CG_THROW_UNLESS(!mesh.empty(), "the mesh has no triangles");
+  CheckMeshWithinReach(mesh);
   CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.covering_tolerance_m > 0, "sampler options must be positive");
   const SurfaceDrawer drawer(mesh);
   CG_THROW_UNLESS(drawer.area() > 0.0, "the mesh has zero surface area");

@@ -1,7 +1,10 @@
 #include "craneguard/model/covering_radius.h"
 
+#include <functional>
+#include <limits>
 #include <random>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
@@ -11,6 +14,9 @@
 
 namespace craneguard {
 namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
 
 TriangleMesh OneTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
   TriangleMesh m;
@@ -77,6 +83,73 @@ TEST(BoundCoveringRadius, RejectsNoSamplesAndBadTolerance) {
   const TriangleMesh t = OneTriangle({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
   EXPECT_THROW(BoundCoveringRadius(t, PointCloud{}), ArgumentError);
   EXPECT_THROW(BoundCoveringRadius(t, Cloud({{0, 0, 0}}), 0.0), ArgumentError);
+}
+
+std::string ArgumentErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ArgumentError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+// Coordinates of 3e38 (float's largest) and a scale of 1e30 overflowed the squared distances:
+// the nearest-sample search found nothing and its index was used uninitialised.
+TEST(BoundCoveringRadius, AMeshOrSamplesBeyondTheReachOrNotFiniteAreArgumentErrors) {
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  const TriangleMesh unit = OneTriangle({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
+  for (const double far : {3e38, 1e30, 1e300, 1.0000001e7}) {
+    const TriangleMesh mesh = OneTriangle({0, 0, 0}, {far, 0, 0}, {0, 1, 0});
+    EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(mesh, Cloud({{0, 0, 0}})); }),
+                AllOf(HasSubstr("vertex 1 lies"), HasSubstr("beyond the 1e+07 m a sampled mesh may reach")))
+        << far;
+    EXPECT_THAT(ArgumentErrorOf([&] { SampleSurface(mesh, {}); }), HasSubstr("vertex 1 lies")) << far;
+  }
+  TriangleMesh scaled = MakeBoxMesh({1, 1, 1});
+  scaled.vertices *= 1e30;
+  EXPECT_THAT(ArgumentErrorOf([&] { SampleSurface(scaled, {}); }), HasSubstr("beyond the 1e+07 m"));
+  for (const double bad : {inf, nan}) {
+    const TriangleMesh mesh = OneTriangle({0, 0, 0}, {1, 0, 0}, {0, bad, 0});
+    EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(mesh, Cloud({{0, 0, 0}})); }), HasSubstr("vertex 2 has a coordinate that is not finite"));
+    PointCloud samples = Cloud({{0, 0, 0}, {0, 0, 0}});
+    samples.points(1, 1) = static_cast<float>(bad);
+    EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(unit, samples); }), HasSubstr("sample 1 ("));
+    EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(unit, Cloud({{0, 0, 0}}), 1e-4, bad); }), HasSubstr("known lower bound must be finite"));
+  }
+  EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(unit, Cloud({{3e38, 0, 0}})); }), HasSubstr("sample 0 (3e+38, 0, 0)"));
+  TriangleMesh bad_index = unit;
+  bad_index.triangles(2, 0) = 3;
+  EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(bad_index, Cloud({{0, 0, 0}})); }),
+              HasSubstr("triangle 0 names vertex 3; the mesh has vertices 0 to 2"));
+  EXPECT_THAT(ArgumentErrorOf([&] { SampleSurface(bad_index, {}); }), HasSubstr("triangle 0 names vertex 3"));
+  bad_index.triangles(0, 0) = -1;
+  EXPECT_THAT(ArgumentErrorOf([&] { BoundCoveringRadius(bad_index, Cloud({{0, 0, 0}})); }), HasSubstr("names vertex -1"));
+}
+
+// Far from the origin the samples' float coordinates are a metre apart; the bound measures in
+// double from the samples as stored and stays exact there.
+TEST(BoundCoveringRadius, IsExactAtTheEdgeOfTheReach) {
+  const Eigen::Vector3d o(9.9e6, -3e5, 2e5);
+  const Eigen::Vector3d a = o + Eigen::Vector3d(0.3, 0.2, 0), b = o + Eigen::Vector3d(2.3, 0.2, 0), c = o + Eigen::Vector3d(0.3, 1.7, 0.4);
+  const PointCloud one = Cloud({a});
+  const Eigen::Vector3d s = one.points.col(0).cast<double>();
+  const double exact = std::max({(a - s).norm(), (b - s).norm(), (c - s).norm()});
+  const CoveringRadiusBound r = BoundCoveringRadius(OneTriangle(a, b, c), one, 1e-4);
+  EXPECT_GE(r.upper_m, exact - 1e-7);
+  EXPECT_LE(r.upper_m, exact + 1e-4 + 1e-6);
+  EXPECT_GE(r.lower_m, exact - 1e-4 - 1e-6);
+  EXPECT_LE(r.lower_m, exact + 1e-7);
+
+  TriangleMesh box = MakeBoxMesh({4, 3, 2});
+  box.vertices.colwise() += o;
+  const SampledSurface sampled = SampleSurface(box, {});
+  const double check = DenseCheck(box, sampled.cloud, 200000, 3);  // ~2 cm apart on the box
+  EXPECT_GE(sampled.covering_radius_m, check);
+  EXPECT_LE(sampled.covering_radius_m - sampled.covering_radius_lower_m, SamplerOptions{}.covering_tolerance_m + 1e-5);
+  // The lower bound is a distance some point has to its truly nearest sample (a float query
+  // rounded by half a metre here would find another).
+  EXPECT_LE(sampled.covering_radius_lower_m, check + 0.02);
 }
 
 // A held-out robot the sampler was not tuned on: a dense check sample finds points farther from
