@@ -10,6 +10,9 @@ namespace craneguard {
 namespace {
 constexpr double kGravity = 9.81;
 constexpr double kTolerance = 1e-4;  // m of predicted approach counted as met
+// rad or m short of a joint's limit where its predicted stop must end: the filter's prediction and
+// the plant integrate the same lag in 1 ms steps, this absorbs their rounding.
+constexpr double kEndStopMargin = 1e-3;
 }  // namespace
 
 SafetyFilter::SafetyFilter(const RobotModel& model, const ActuatorParams& actuators, const SafetyFilterParams& params)
@@ -210,6 +213,31 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
     slack_[static_cast<std::size_t>(m_)] = FilterClearance(r) - params_.d_safe - std::max(0.0, free_swing);
     swing_r_[static_cast<std::size_t>(m_)] = lever * n_h.norm();
     ++m_;
+  }
+  // The joints' end stops, in the same form: the predicted travel to standstill of a joint
+  // towards its limit must stay within what is left of its range (g = ∓e_a: the "approach" is
+  // the joint's own displacement), so each joint brakes to its limit within its deceleration
+  // instead of hitting it. Only joints whose stop could reach the limit: at top speed, the
+  // command delay, the backup ramp's length and four lag time constants.
+  const double reach_time = act_.command_delay + 4 * act_.time_constant + v_max_.maxCoeff() / params_.p_ddot_max + 2 * params_.control_period;
+  for (const Joint& joint : model.joints()) {
+    const int a = joint.actuated_index;
+    if (a < 0 || m_ >= kMaxConstraints) continue;
+    const double qa = q[joint.q_index];
+    const double reach = v_max_[a] * reach_time;
+    for (const int side : {+1, -1}) {
+      const double limit = side > 0 ? joint.upper : joint.lower;
+      if (!std::isfinite(limit) || m_ >= kMaxConstraints) continue;
+      const double left = side * (limit - qa) - kEndStopMargin;
+      if (left > reach) continue;
+      FilterVector g = FilterVector::Zero(n_);
+      g[a] = -side;
+      g_[static_cast<std::size_t>(m_)] = g;
+      slack_[static_cast<std::size_t>(m_)] = left;
+      swing_r_[static_cast<std::size_t>(m_)] = 0;
+      ++m_;
+      ++info->joint_limits;
+    }
   }
   info->constraints = m_;
   // Links watched against the environment but beyond their margin: whatever is out there is at

@@ -81,8 +81,16 @@ void CraneSim::Advance(const Eigen::Ref<const Eigen::VectorXd>& u, double durati
       if (a < 0) continue;
       double& qa = q_[joint.q_index];
       qa += v_[a] * dt;
-      if (qa >= hi_[a]) { qa = hi_[a]; v_[a] = std::min(v_[a], 0.0); }
-      if (qa <= lo_[a]) { qa = lo_[a]; v_[a] = std::max(v_[a], 0.0); }
+      if (qa >= hi_[a]) {
+        if (v_[a] > 0) NoteEndStop(static_cast<int>(&joint - model_->joints().data()), v_[a] / v_max_[a]);
+        qa = hi_[a];
+        v_[a] = std::min(v_[a], 0.0);
+      }
+      if (qa <= lo_[a]) {
+        if (v_[a] < 0) NoteEndStop(static_cast<int>(&joint - model_->joints().data()), -v_[a] / v_max_[a]);
+        qa = lo_[a];
+        v_[a] = std::max(v_[a], 0.0);
+      }
     }
     // The pendulum, driven by the TCP's acceleration in the boom's horizontal frame.
     ComputeForwardKinematics(*model_, q_, &kin_);
@@ -109,6 +117,16 @@ void CraneSim::Advance(const Eigen::Ref<const Eigen::VectorXd>& u, double durati
     UpdatePassiveJoints();
     t_ += dt;
     if (observer) observer->OnStep(*this);
+  }
+}
+
+void CraneSim::NoteEndStop(int joint, double fraction) noexcept {
+  if (!(fraction > kEndStopImpactFraction)) return;  // a crawl into the stop: what the cushioning is for
+  ++impacts_.count;
+  if (fraction > impacts_.worst_fraction) {
+    impacts_.worst_fraction = fraction;
+    impacts_.worst_joint = joint;
+    impacts_.worst_t = t_;
   }
 }
 

@@ -615,6 +615,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   run.smoothness = CombineSmoothness(goal_smoothness);
   run.path_length = run.smoothness.path_length;
   run.judge = judge.stats();
+  run.end_stops = sim.end_stop_impacts();
+  if (run.end_stops.worst_joint >= 0) run.end_stop_joint = model.joint(run.end_stops.worst_joint).name;
   run.judge.cycles_below_d_safe = cycles_below_d_safe;
   run.judge_min_clearance = run.judge.min_clearance;
   run.collided = run.judge.min_clearance <= 0;

@@ -75,6 +75,14 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                                   {"pairs", pairs}};
   }
   j["below_d_safe"] = run.judge.BelowDSafe();
+  {
+    const CraneSim::EndStopImpacts& e = run.end_stops;
+    nlohmann::json impacts = {{"count", e.count}, {"threshold_speed_fraction", CraneSim::kEndStopImpactFraction}};
+    if (e.count > 0)
+      impacts.update({{"worst_speed_fraction", e.worst_fraction}, {"joint", run.end_stop_joint},
+                      {"t_s", e.worst_t}});
+    j["end_stop_impacts"] = impacts;
+  }
   if (run.separation_kept) {
     nlohmann::json stops = nlohmann::json::array();
     for (const auto& st : run.protective_stops)

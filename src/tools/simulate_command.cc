@@ -145,6 +145,12 @@ void Run(const SimulateArgs& args) {
       std::cout << "\n    at " << st.t << " s for " << st.duration << " s: " << st.link << " " << st.distance << (st.hidden ? " m from unobserved space that could hide a person at (" : " m from what arrived at (")
                 << st.cell_W.x() << ", " << st.cell_W.y() << ", " << st.cell_W.z() << ")";
   }
+  if (run.end_stops.count > 0)
+    std::cout << "\n  END-STOP IMPACTS: " << run.end_stops.count << ", the worst '" << run.end_stop_joint << "' at "
+              << 100 * run.end_stops.worst_fraction << " % of its top speed at " << run.end_stops.worst_t << " s (the cushioning takes "
+              << 100 * CraneSim::kEndStopImpactFraction << " %)";
+  else
+    std::cout << "\n  no end-stop impact (every joint reached its limits below " << 100 * CraneSim::kEndStopImpactFraction << " % of its top speed)";
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
             << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
             << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "

@@ -43,6 +43,7 @@ SweepRecord RecordRun(int index, const std::string& variant, const std::string& 
   r.time_below_d_safe_s = run.judge.time_below_d_safe;
   r.people_breach = run.judge.WithinSeparation();
   r.protective_stops = static_cast<int>(run.protective_stops.size());
+  r.end_stop_impacts = run.end_stops.count;
   r.min_person_separation_m = run.judge.min_person_separation;
   r.stalled = run.stalled;
   r.judge_min_clearance_m = run.judge_min_clearance;

@@ -36,6 +36,7 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"time_below_d_safe_s", r.time_below_d_safe_s},
           {"people_breach", r.people_breach},
           {"protective_stops", r.protective_stops},
+          {"end_stop_impacts", r.end_stop_impacts},
           {"min_person_separation_m", std::isfinite(r.min_person_separation_m) ? nlohmann::json(r.min_person_separation_m) : nlohmann::json(nullptr)},
           {"stalled", r.stalled},
           {"judge_min_clearance_m", r.judge_min_clearance_m},
@@ -69,6 +70,7 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
     r.time_below_d_safe_s = j.value("time_below_d_safe_s", 0.0);
     r.people_breach = j.value("people_breach", false);
     r.protective_stops = j.value("protective_stops", 0);
+    r.end_stop_impacts = j.value("end_stop_impacts", 0);
     if (j.contains("min_person_separation_m") && j["min_person_separation_m"].is_number())
       r.min_person_separation_m = j["min_person_separation_m"].get<double>();
     r.stalled = j.at("stalled").get<bool>();
@@ -118,8 +120,8 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   j["redrawn_infeasible_goals"] = meta.redrawn_infeasible_goals;
   j["variants"] = nlohmann::json::array();
   for (const std::string& name : meta.variants) {
-    int runs = 0, success = 0, collisions = 0, below = 0, people_breaches = 0, protective_stops = 0, stalled = 0, slow = 0, snaking_runs = 0,
-        max_cycles = 0;
+    int runs = 0, success = 0, collisions = 0, below = 0, people_breaches = 0, protective_stops = 0, end_stop_runs = 0, stalled = 0, slow = 0,
+        snaking_runs = 0, max_cycles = 0;
     int goals = 0, reachable = 0, goals_reached = 0, refused = 0;
     std::map<std::string, int> reasons;
     double max_swing = 0;
@@ -127,7 +129,8 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
     for (const auto& r : records) {
       if (r.variant != name) continue;
       ++runs;
-      success += r.reached && !r.collided && !r.below_d_safe && !r.people_breach;
+      success += r.reached && !r.collided && !r.below_d_safe && !r.people_breach && r.end_stop_impacts == 0;
+      end_stop_runs += r.end_stop_impacts > 0;
       collisions += r.collided;
       below += r.below_d_safe;
       people_breaches += r.people_breach;
@@ -156,6 +159,7 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
                              {"runs_below_d_safe", below},
                              {"runs_moving_near_people", people_breaches},
                              {"protective_stops", protective_stops},
+                             {"runs_with_end_stop_impact", end_stop_runs},
                              {"goals", goals},
                              {"goals_refused_unreachable", refused},
                              {"goals_reachable_attempted", reachable},
@@ -174,13 +178,14 @@ nlohmann::json SweepTable(const SweepMeta& meta, const std::vector<SweepRecord>&
   // failures are studied from this list (simulate/campaign --only K writes their logs).
   j["failures"] = nlohmann::json::array();
   for (const auto& r : records) {
-    if (r.reached && !r.collided && !r.below_d_safe && !r.people_breach) continue;
+    if (r.reached && !r.collided && !r.below_d_safe && !r.people_breach && r.end_stop_impacts == 0) continue;
     j["failures"].push_back({{"run", r.run},
                              {"variant", r.variant},
                              {"collided", r.collided},
                              {"below_d_safe", r.below_d_safe},
                              {"time_below_d_safe_s", r.time_below_d_safe_s},
                              {"people_breach", r.people_breach},
+                             {"end_stop_impacts", r.end_stop_impacts},
                              {"reason", r.reason},
                              {"failure", r.failure},
                              {"judge_min_clearance_m", r.judge_min_clearance_m},
@@ -193,8 +198,8 @@ void PrintCampaignTable(const nlohmann::json& j) {
   std::cout << "Campaign: " << j["runs"].get<int>() << " members of each family (seed " << j["seed"].get<uint64_t>() << ", backend "
             << j["backends"].get<std::string>() << ")\n\n"
             << "| family | runs | goals reached / reachable | refused (unreachable) | stopped, by reason | collisions | runs below d_safe | "
-               "min clearance m | median path ratio | runs with approach-retreat | max swing rad |\n"
-            << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+               "end-stop impacts | min clearance m | median path ratio | runs with approach-retreat | max swing rad |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : j["variants"]) {
     std::ostringstream reasons;
     for (const auto& [name, count] : v["stopped_by_reason"].items()) reasons << (reasons.tellp() > 0 ? ", " : "") << name << " " << count.get<int>();
@@ -202,16 +207,18 @@ void PrintCampaignTable(const nlohmann::json& j) {
     std::cout << std::fixed << "| " << v["name"].get<std::string>() << " | " << v["runs"].get<int>() << " | " << reached << " / " << reachable
               << " (" << std::setprecision(1) << (reachable > 0 ? 100.0 * reached / reachable : 100.0) << " %) | "
               << v["goals_refused_unreachable"].get<int>() << " | " << (reasons.tellp() > 0 ? reasons.str() : "–") << " | "
-              << v["collisions"].get<int>() << " | " << v.value("runs_below_d_safe", 0) << " | " << std::setprecision(3)
+              << v["collisions"].get<int>() << " | " << v.value("runs_below_d_safe", 0) << " | " << v.value("runs_with_end_stop_impact", 0)
+              << " | " << std::setprecision(3)
               << v["clearance_m"]["min"].get<double>() << " | " << std::setprecision(2) << v["smoothness"]["median_path_ratio"].get<double>() << " | "
               << v["smoothness"]["runs_with_approach_retreat_cycles"].get<int>() << " | " << std::setprecision(3)
               << v["smoothness"]["max_peak_swing_rad"].get<double>() << " |\n";
   }
   if (!j["failures"].empty()) {
-    std::cout << "\nMissed, touched or below d_safe:\n";
+    std::cout << "\nMissed, touched, below d_safe or into an end stop:\n";
     for (const auto& f : j["failures"])
       std::cout << "  " << f["variant"].get<std::string>() << " #" << f["run"].get<int>() << (f["collided"].get<bool>() ? " COLLIDED" : "")
                 << (f.value("below_d_safe", false) ? " BELOW d_safe" : "")
+                << (f.value("end_stop_impacts", 0) > 0 ? " END-STOP IMPACT" : "")
                 << " clearance " << std::setprecision(3) << f["judge_min_clearance_m"].get<double>() << " m: " << f["failure"].get<std::string>()
                 << "\n    " << f["description"].get<std::string>() << "\n";
   }

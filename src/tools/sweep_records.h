@@ -41,6 +41,9 @@ struct SweepRecord {
   bool people_breach = false;
   int protective_stops = 0;
   double min_person_separation_m = std::numeric_limits<double>::infinity();
+  /// Arrivals at a joint's end stop faster than its cushioning is for (a failure); records
+  /// written before it existed read 0.
+  int end_stop_impacts = 0;
   double query_median_us = 0, query_p99_us = 0;  ///< timing: the only fields that differ between reruns
   std::string failure;
   // Smoothness (GoalSmoothness over the run; the judge's peaks). Records written before these

@@ -108,5 +108,55 @@ TEST(SafetyFilter, ClosedLoopStopsBeforeDSafeWithSlowDelayedHydraulics) {
   EXPECT_LT(closest, 0.3) << "the crane must have come near the wall";
 }
 
+// A goal the crane reaches for with its telescope at full retraction speed, the hydraulics slow
+// and delayed: the filter brakes the telescope (and every joint) to its end stop within the
+// hydraulics' deceleration, so no joint arrives at a limit faster than the cushioning takes. The
+// same command unfiltered drives the telescope into its stop (the measurement sees impacts).
+TEST(SafetyFilter, JointsBrakeToTheirEndStopsInsteadOfHittingThem) {
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  const Eigen::VectorXd q0 = Start(crane);
+  KinematicsData kin(crane);
+  ComputeForwardKinematics(crane, q0, &kin);
+  const Eigen::Vector3d p_WG = TcpPosition(crane, kin);
+  PointCloud far;  // nothing near the crane
+  far.points = Eigen::Vector3f(30, 30, 30);
+  CollisionRules rules;
+  rules.self_collision = false;
+  rules.points_per_link = 300;
+  CollisionWorld world(crane, rules, ObjectGeometry{"far", far, nullptr, nullptr},
+                       CreateBackend(ParseBackendConfig("distance: {backend: brute, margin: 0.3}", "t")));
+  ApfParams params;
+  params.d_safe = 0.08;
+  params.p_dot_max = 0.6;
+  params.k_v = 1.5;
+  const ActuatorParams a = Sluggish(true);
+  // In towards the column and down: the telescope retracts to its stop on the way.
+  const Eigen::Vector3d goal = p_WG + Eigen::Vector3d(-1.6, 0, -0.3);
+  ApfController controller(crane, params, a);
+  CraneSim sim(crane, q0, a);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(4);
+  int at_limit = 0, limits_watched = 0;
+  const int telescope = crane.joint(crane.FindJoint("telescope")).q_index;
+  for (int k = 0; k < 1500; ++k) {
+    ASSERT_EQ(world.Update(sim.q()), WorldStatus::kOk);
+    ApfStepInfo info;
+    controller.Step(world, sim.q(), goal, true, u, &info);
+    limits_watched += info.filter.joint_limits > 0;
+    sim.Advance(u, params.control_period);
+    at_limit += sim.q()[telescope] < 1e-3;
+  }
+  EXPECT_GT(limits_watched, 0) << "the telescope's stop must come within reach of its braking";
+  EXPECT_GT(at_limit, 0) << "the telescope must have been driven to its limit";
+  EXPECT_EQ(sim.end_stop_impacts().count, 0) << "the worst at " << 100 * sim.end_stop_impacts().worst_fraction << " % of top speed";
+
+  // The measurement itself: full retraction, unfiltered, hits the stop at full speed.
+  CraneSim raw(crane, q0, a);
+  Eigen::VectorXd in = Eigen::VectorXd::Zero(4);
+  in[3] = -crane.joint(crane.FindJoint("telescope")).max_velocity;
+  for (int k = 0; k < 300; ++k) raw.Advance(in, params.control_period);
+  EXPECT_GE(raw.end_stop_impacts().count, 1);
+  EXPECT_GT(raw.end_stop_impacts().worst_fraction, 0.5);
+}
+
 }  // namespace
 }  // namespace craneguard

@@ -15,7 +15,9 @@
 /// of the TCP task; only what the null space cannot do changes the TCP velocity. When the gentle
 /// backup cannot be kept it falls back to braking as hard as the hydraulics allow (the TCP
 /// acceleration limit is then broken: counted), and when even that fails it drops the task and
-/// only backs away (a safety stop).
+/// only backs away (a safety stop). Each actuated joint's end stops are constraints of the same
+/// form: the joint's predicted travel to standstill must end within its range, so it brakes to its
+/// limit within the hydraulics' deceleration instead of hitting it.
 
 #include <array>
 #include <cmath>
@@ -50,7 +52,8 @@ struct SafetyFilterParams {
 };
 
 struct SafetyFilterInfo {
-  int constraints = 0;      ///< avoidance points watched
+  int constraints = 0;      ///< avoidance points watched (joint end stops among them)
+  int joint_limits = 0;     ///< of them, joint end stops near enough for the stop to reach
   int active = 0;           ///< of them, points whose approach the filter had to slow
   bool changed = false;     ///< the command was changed
   bool task_altered = false;   ///< the correction changed the TCP velocity (the null space did not suffice)

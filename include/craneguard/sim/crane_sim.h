@@ -45,6 +45,17 @@ class CraneSim {
   /// World tilt of the grabber in the boom's vertical plane and across it (rad).
   double swing_pitch() const { return beta_p_; }
   double swing_roll() const { return beta_r_; }
+  /// Arrivals at an actuated joint's end stop faster than kEndStopImpactFraction of the joint's
+  /// top speed: the cylinder's end cushioning is built for a crawl, not for full flow. The
+  /// simulated joint stops at its limit in one step; this says how hard it hit.
+  struct EndStopImpacts {
+    int count = 0;
+    double worst_fraction = 0;  ///< the fastest arrival's speed over the joint's top speed
+    int worst_joint = -1;       ///< model joint index of it
+    double worst_t = 0;         ///< s
+  };
+  static constexpr double kEndStopImpactFraction = 0.05;
+  const EndStopImpacts& end_stop_impacts() const { return impacts_; }
   /// The TCP's acceleration in W over the last step, m/s².
   const Eigen::Vector3d& tcp_acceleration() const { return a_tcp_; }
   const RobotModel& model() const { return *model_; }
@@ -66,6 +77,8 @@ class CraneSim {
   Eigen::Vector3d v_tcp_prev_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d a_tcp_ = Eigen::Vector3d::Zero();
   double beta_p_ = 0, beta_p_dot_ = 0, beta_r_ = 0, beta_r_dot_ = 0;
+  EndStopImpacts impacts_;
+  void NoteEndStop(int joint, double speed) noexcept;
   int pitch_q_ = -1, roll_q_ = -1;
 };
 

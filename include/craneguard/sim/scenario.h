@@ -170,6 +170,9 @@ struct RunResult {
     double duration = 0;               ///< s, until the crane moved again (to the end of the goal if it did not)
   };
   std::vector<ProtectiveStop> protective_stops;
+  /// Joints that arrived at an end stop faster than the cushioning is for (CraneSim): a failure.
+  CraneSim::EndStopImpacts end_stops;
+  std::string end_stop_joint;  ///< the joint of the worst, when any
   int protective_stop_cycles = 0;
 };
 
