@@ -4,6 +4,7 @@ add_library(craneguard SHARED
   io/cloud_io.cc
   io/mesh_io.cc
   io/mesh_prescan.cc
+  io/mesh_file_gate.cc
   io/local_origin.cc
   io/scan_formats.cc
   model/robot_model.cc

@@ -19,6 +19,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "common/number_text.h"
+#include "io/mesh_file_gate.h"
 #include "io/mesh_prescan.h"
 
 namespace craneguard {
@@ -87,8 +88,12 @@ TriangleMesh LoadMesh(const std::string& path) {
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, false);
   // assimp's own validation runs first among its steps: a face naming a vertex the mesh does not
   // have (a PLY index of -2^31) is an error there, not a crash in the steps after it.
+  // Every file assimp opens goes through the input gate (an OBJ's mtllib too).
+  auto* const gate = new internal::MeshFileGate(internal::kMaxMeshBytes);
+  importer.SetIOHandler(gate);  // the importer owns it
   const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                                                      aiProcess_SortByPType | aiProcess_FindDegenerates);
+  if (!gate->refused().empty()) throw LoadError(gate->refused(), gate->reason() + " (" + path + " names it)");
   if (scene == nullptr || scene->mRootNode == nullptr)
     throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
   Eigen::Affine3d X_root = Eigen::Affine3d::Identity();

@@ -18,6 +18,7 @@
 #include "json_util.h"
 #include "time_stats.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/environment/cloud_filters.h"
 #include "craneguard/environment/environment.h"
@@ -308,6 +309,9 @@ void RunCertify(const CertifyArgs& args) {
 void RunAccuracyReport(const CertifyArgs& args, const std::string& path) {
   if (!args.env_file.empty()) throw ArgumentError("--report compares with the scene's meshes: use --scene, not --env");
   const Setup s = MakeSetup(args, true);
+  // The inputs are read: a report path naming one of them, a folder or a device, or one that cannot
+  // be written, is refused before the measurements.
+  if (path != "-") CheckOutputsWritable({path});
   const std::vector<Eigen::Isometry3d> poses = MakePoses(s, s.scan_env.cloud, args.poses, args.seed, args.margin);
   const Truths truth = ComputeTruths(s, poses);
   const double r_link = s.sampled.covering_radius_m;
@@ -376,14 +380,7 @@ void RunAccuracyReport(const CertifyArgs& args, const std::string& path) {
     return;
   }
   // Atomically: a half-written table never replaces the committed one.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw LoadError(path, "cannot open for writing");
-    out << md.str();
-    if (!out.flush()) throw LoadError(path, "cannot write");
-  }
-  std::filesystem::rename(tmp, path);
+  WriteFileAtomically(path, [&](std::ostream& out) { out << md.str(); });
   std::cout << md.str();
 }
 

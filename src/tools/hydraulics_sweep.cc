@@ -15,6 +15,7 @@
 
 #include "commands.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 
 namespace craneguard::tools {
 
@@ -114,19 +115,26 @@ struct Args {
 void Run(const Args& args) {
   if (args.jobs < 1 || args.jobs > 64) throw ArgumentError("--jobs must be in [1, 64]");
   const std::vector<HydraulicsVariant> grid = HydraulicsGrid(args.levels);
-  std::ofstream csv;
+  // Every scenario read before the CSV is opened: --csv naming one of them (or a folder, a device,
+  // a path that cannot be written) is refused before the first run, and nothing is replaced until
+  // every run is in (an input the runs read later is refused at the commit).
+  std::vector<Scenario> scenarios;
+  for (const std::string& file : args.scenarios) scenarios.push_back(Scenario::Load(file));
+  std::unique_ptr<AtomicOutput> csv_file;
+  std::ostream* csv = nullptr;
   if (!args.csv.empty()) {
-    csv.open(args.csv + ".tmp");
-    if (!csv) throw LoadError(args.csv, "cannot open for writing");
-    csv << "scenario,time_constant_s,deadband,compensated,acceleration_scale,pendulum_damping,delay_periods,goals,reached,collided,"
+    csv_file = std::make_unique<AtomicOutput>(args.csv);
+    csv = &csv_file->stream();
+    *csv << "scenario,time_constant_s,deadband,compensated,acceleration_scale,pendulum_damping,delay_periods,goals,reached,collided,"
            "reason,min_certified_clearance_m,min_true_clearance_m,deepest_penetration_m,deepest_pair,peak_tcp_acceleration_m_s2,"
            "peak_swing_rad,hard_brake_cycles,accel_limit_breaks,safety_stop_cycles\n";
   }
   nlohmann::json out = nlohmann::json::array();
   int total_runs = 0, total_collisions = 0;
   std::cout << std::fixed;
-  for (const std::string& file : args.scenarios) {
-    const Scenario scenario = Scenario::Load(file);
+  for (std::size_t n = 0; n < scenarios.size(); ++n) {
+    const std::string& file = args.scenarios[n];
+    const Scenario& scenario = scenarios[n];
     const Scene scene = LoadScene(scenario.scene);
     const EnvironmentModel environment = BuildScenarioEnvironment(scenario, scene);  // the same scan for every variant
     std::vector<HydraulicsRow> rows(grid.size());
@@ -164,7 +172,7 @@ void Run(const Args& args) {
       breaks += r.accel_limit_breaks > 0;
       if (csv) {
         const auto& v = r.variant;
-        csv << r.scenario << "," << v.time_constant << "," << v.deadband << "," << v.compensated << "," << v.acceleration_scale << ","
+        *csv << r.scenario << "," << v.time_constant << "," << v.deadband << "," << v.compensated << "," << v.acceleration_scale << ","
             << v.pendulum_damping << "," << v.delay_periods << "," << r.goals << "," << r.reached << "," << r.collided << ","
             << ShortName(r.reason) << "," << r.min_certified_clearance << "," << r.min_true_clearance << "," << r.deepest_penetration
             << "," << r.deepest_pair << "," << r.peak_tcp_acceleration << "," << r.peak_swing << "," << r.hard_brake_cycles << ","
@@ -193,10 +201,7 @@ void Run(const Args& args) {
                 << peak_acc << " | " << std::setprecision(1) << peak_swing * 180 / M_PI << " | " << hard << " |\n"
                 << std::flush;
   }
-  if (csv) {
-    csv.close();
-    std::filesystem::rename(args.csv + ".tmp", args.csv);
-  }
+  if (csv_file) csv_file->Commit();
   if (args.json) std::cout << nlohmann::json{{"levels", args.levels}, {"scenarios", out}, {"collisions", total_collisions}}.dump(2) << "\n";
   else std::cout << "total: " << total_runs << " runs, " << total_collisions << " collisions\n";
 }

@@ -9,6 +9,7 @@
 #include "option_ranges.h"
 #include "json_util.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
 #include "craneguard/io/mesh_io.h"
 #include "craneguard/model/surface_sampler.h"
@@ -75,10 +76,10 @@ void Run(const SampleArgs& args) {
       fs::create_directories(args.output, ec);
       if (ec) throw LoadError(args.output, "cannot create output folder: " + ec.message());
     }
-    for (std::size_t i = 0; i < clouds.size(); ++i) {
+    for (std::size_t i = 0; i < clouds.size(); ++i)
       files[i] = single ? args.output : (fs::path(args.output) / (clouds[i].link_name + ".ply")).string();
-      WritePly(files[i], clouds[i].surface.cloud, args.ascii);
-    }
+    CheckOutputsWritable(files);  // one link's file that cannot be written leaves every other untouched
+    for (std::size_t i = 0; i < clouds.size(); ++i) WritePly(files[i], clouds[i].surface.cloud, args.ascii);
   }
 
   std::size_t total = 0;

@@ -85,6 +85,13 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   mkfifo((d + "/posefifo.pose").c_str(), 0600);
   std::filesystem::create_symlink("/dev/zero", d + "/zero.3d");
   std::filesystem::create_directories(d + "/folder.ply");
+  // Files a mesh names, which assimp opens itself: an OBJ's material library.
+  const std::string triangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  mkfifo((d + "/fifo.mtl").c_str(), 0600);
+  std::filesystem::create_symlink("/dev/zero", d + "/zero.mtl");
+  std::filesystem::create_directories(d + "/folder.mtl");
+  for (const char* name : {"fifo", "zero", "folder"}) Write(d + "/" + name + "_mtl.obj", std::string("mtllib ") + name + ".mtl\n" + triangle);
+  Write(d + "/fifo_mtl.urdf", "<robot name='r'><link name='a'><collision><geometry><mesh filename='fifo_mtl.obj'/></geometry></collision></link></robot>");
   // Models.
   Write(d + "/mimic.urdf", "<robot name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'><parent link='a'/>"
                            "<child link='b'/><limit lower='0' upper='1' effort='1' velocity='1'/><mimic joint='ghost'/></joint></robot>");
@@ -143,6 +150,10 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"scan --input " + d + "/posefifo.3d", "posefifo.pose"},
       {"scan --input " + d + "/zero.3d", "zero.3d"},
       {"merge-sweep " + d + "/fifo.json", "fifo.json"},
+      {"sample " + d + "/fifo_mtl.obj", "fifo.mtl: not a regular file"},
+      {"sample " + d + "/zero_mtl.obj", "zero.mtl: not a regular file"},
+      {"query " + d + "/folder_mtl.obj " + test::SourcePath("models/hiab_xs033/meshes/grabber.stl"), "folder.mtl: is a folder"},
+      {"model-info " + d + "/fifo_mtl.urdf", "fifo.mtl"},
       // A scenario whose run has no cycle (its first goal is refused at once) has no path to bench.
       {"bench --modes cycle --scenario " + d + "/refused.yaml", "refused.yaml"},
       {"query " + d + "/wrap.pcd " + d + "/loop.ply", "wrap.pcd"},
@@ -211,6 +222,27 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   const std::string stl = Read(d + "/grabber.stl");
   ExpectOneErrorLine("sample " + d + "/grabber.stl -o " + d + "/grabber.stl", "grabber.stl");
   EXPECT_EQ(Read(d + "/grabber.stl"), stl);
+  // hydraulics --csv and validate --report: an input (by any name) is refused before any run, untouched.
+  Write(d + "/hydraulics.yaml", Scenario("", ""));
+  const std::string scenario = Read(d + "/hydraulics.yaml");
+  std::filesystem::create_hard_link(d + "/hydraulics.yaml", d + "/hydraulics.csv");
+  ExpectOneErrorLine("hydraulics " + d + "/hydraulics.yaml --csv " + d + "/hydraulics.yaml", "is an input");
+  ExpectOneErrorLine("hydraulics " + d + "/hydraulics.yaml --csv " + d + "/hydraulics.csv", "is an input");
+  ExpectOneErrorLine("hydraulics " + d + "/hydraulics.yaml --csv " + d + "/no_such_folder/h.csv", "h.csv");
+  EXPECT_EQ(Read(d + "/hydraulics.yaml"), scenario);
+  Write(d + "/scene.yaml", Read(test::SourcePath("models/scenes/paper.yaml")));
+  const std::string scene = Read(d + "/scene.yaml");
+  std::filesystem::create_symlink(d + "/scene.yaml", d + "/report.md");
+  ExpectOneErrorLine("validate --scene " + d + "/scene.yaml --report " + d + "/report.md --poses 5", "is an input");
+  ExpectOneErrorLine("validate --scene " + d + "/scene.yaml --report " + d + "/scene.yaml --poses 5", "is an input");
+  EXPECT_EQ(Read(d + "/scene.yaml"), scene);
+  // sample -o FOLDER: a link's file that cannot be written (a folder of that name) leaves every
+  // other link's file untouched.
+  std::filesystem::create_directories(d + "/links/grabber.ply");
+  const std::vector<std::string> others = {"base_link", "column", "boom", "jib", "extension", "swing_link", "rotator"};
+  for (const std::string& link : others) Write(d + "/links/" + link + ".ply", "keep");
+  ExpectOneErrorLine("sample " + test::CraneUrdf() + " -n 20 -o " + d + "/links", "grabber.ply");
+  for (const std::string& link : others) EXPECT_EQ(Read(d + "/links/" + link + ".ply"), "keep") << link;
   // A rejected later option leaves an earlier -o untouched.
   Write(d + "/keep.ply", "keep me");
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/keep.ply --octomap " + d + "/map.txt", "map.txt");
