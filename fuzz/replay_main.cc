@@ -2,7 +2,7 @@
 // sanitized (gcc ASan + UBSan) build runs each target's seeds and corpus against a library that is
 // instrumented throughout. Arguments are files or folders (every regular file in a folder, in
 // name order); a path that does not exist is reported and skipped (e.g. without
-// ../shared/testdata, or before a fuzzing run has grown a corpus). A finding aborts the process
+// the third-party test files, or before a fuzzing run has grown a corpus). A finding aborts the process
 // (the target's own checks, or the sanitizers'); the input being replayed is printed first.
 
 #include <algorithm>

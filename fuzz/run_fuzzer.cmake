@@ -1,5 +1,5 @@
 # Runs one file-reader fuzzer for SECONDS over CORPUS, first copying the seed files (SEEDS: files
-# or folders, "|"-separated; missing ones are skipped, e.g. without ../shared/testdata) into it.
+# or folders, "|"-separated; missing ones are skipped, e.g. without the third-party test files) into it.
 string(REPLACE "|" ";" seeds "${SEEDS}")
 foreach(s IN LISTS seeds)
   if(IS_DIRECTORY "${s}")

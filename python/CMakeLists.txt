@@ -25,13 +25,13 @@ pybind11_add_module(craneguard_python MODULE NO_EXTRAS
   bind_environment.cc
   bind_distance.cc
   bind_world.cc
-  # The command's helpers the module shares, so both load objects and summarise timings alike.
+  # The command's object loading and timing code the module shares, so both load objects and summarise timings alike.
   ${PROJECT_SOURCE_DIR}/src/tools/object_loading.cc
   ${PROJECT_SOURCE_DIR}/src/tools/time_stats.cc
 )
 set_target_properties(craneguard_python PROPERTIES OUTPUT_NAME craneguard LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
 target_compile_options(craneguard_python PRIVATE -Wall -Wextra)
-# The library's private helpers (PoseFromXyzRpy) and the tools' headers, as the command uses them.
+# The library's private functions (PoseFromXyzRpy) and the tools' headers, as the command uses them.
 target_include_directories(craneguard_python PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(craneguard_python PRIVATE craneguard)
 set(CRANEGUARD_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "Where the built Python module is (for PYTHONPATH)")

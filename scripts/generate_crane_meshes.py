@@ -157,7 +157,7 @@ def hiab_xs033_meshes():
 
 def patu655_meshes():
     """A PATU 655-like forestry crane: 1.426 m column to the lift pivot, 2.88 m lift boom, outer
-    boom plus extension 2.58 m at zero extension (CRANE.md, the published LUT PATU geometry)."""
+    boom plus extension 2.58 m at zero extension (the published LUT PATU geometry)."""
     parts = {}
     # Pedestal on the forwarder's frame; slew bearing at z = 0.40 m.
     parts["base"] = box([-0.45, -0.45, 0.0], [0.45, 0.45, 0.34]).add(cylinder([0, 0, 0.37], "z", 0.34, 0.06))

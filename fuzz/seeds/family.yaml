@@ -18,7 +18,7 @@ family:
     - {kind: pole, count: [0, 1], radius: [0.05, 0.12], height: [4.5, 6.0]}
   goals: {count: [1, 2], placement: beside, distance: [0.6, 1.3], time_limit: 60, return_to_start: true}
   scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.1], outliers: [0.0, 0.002]}
-  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+  hydraulics:                      # the ranges of valve-controlled loader cranes: lag 0.05-0.2 s, deadband 5-15 % (compensated)
     time_constant: [0.05, 0.2]
     deadband: [0.05, 0.15]
     pendulum_damping: [0.15, 0.6]

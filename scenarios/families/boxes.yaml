@@ -1,6 +1,6 @@
 # Boxes of any size and yaw, one to three, between a random start and goals behind the first;
 # the scanner on a mast behind the crane, moved and turned, its scan with dropouts; the
-# hydraulics drawn from CRANE.md's ranges. docs/scene_families.md gives every key and its range.
+# hydraulics drawn from the ranges of valve-controlled loader cranes. docs/scene_families.md gives every key and its range.
 family:
   name: boxes
   base: ../paper.yaml
@@ -17,7 +17,7 @@ family:
     - {kind: box, count: [1, 3], size_x: [0.4, 1.6], size_y: [0.4, 1.6], height: [0.5, 1.6], yaw_deg: [-90, 90]}
   goals: {count: [1, 2], placement: behind, distance: [0.6, 1.3], time_limit: 60}
   scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.05], outliers: 0.0}
-  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+  hydraulics:                      # the ranges of valve-controlled loader cranes: lag 0.05-0.2 s, deadband 5-15 % (compensated)
     time_constant: [0.05, 0.2]
     deadband: [0.05, 0.15]
     pendulum_damping: [0.15, 0.6]

@@ -17,7 +17,7 @@ family:
     - {kind: overhead, count: 1, size_x: [2.0, 4.0], size_y: [0.3, 0.6], thickness: [0.2, 0.4], bottom: [3.0, 3.6], yaw_deg: [-90, 90]}
   goals: {count: [1, 2], placement: behind, distance: [0.6, 1.3], time_limit: 60}
   scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.05], outliers: 0.0}
-  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+  hydraulics:                      # the ranges of valve-controlled loader cranes: lag 0.05-0.2 s, deadband 5-15 % (compensated)
     time_constant: [0.05, 0.2]
     deadband: [0.05, 0.15]
     pendulum_damping: [0.15, 0.6]

@@ -17,7 +17,7 @@ family:
   goals: {count: [1, 2], placement: beside, distance: [0.6, 1.2], time_limit: 60}
   scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.05], outliers: [0.0, 0.001]}
   processing: {outlier_radius: 0.15, outlier_min_neighbours: 2}   # drops the spurious echoes (a surface has more)
-  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+  hydraulics:                      # the ranges of valve-controlled loader cranes: lag 0.05-0.2 s, deadband 5-15 % (compensated)
     time_constant: [0.05, 0.2]
     deadband: [0.05, 0.15]
     pendulum_damping: [0.15, 0.6]

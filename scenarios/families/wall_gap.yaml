@@ -16,7 +16,7 @@ family:
     - {kind: wall, count: 1, length: [4.0, 6.0], thickness: [0.15, 0.3], height: [1.0, 1.6], gap: [1.2, 1.8]}
   goals: {count: 1, placement: behind, distance: [0.7, 1.5], time_limit: 60}
   scanner: {mount: mast, mast_height: 4.5, mast_distance: 1.5, offset: [0.5, 0.5, 0.3], heading_deg: 15, dropout: [0.0, 0.05], outliers: 0.0}
-  hydraulics:                      # CRANE.md's ranges: lag 0.05-0.2 s, deadband 5-15 % (compensated)
+  hydraulics:                      # the ranges of valve-controlled loader cranes: lag 0.05-0.2 s, deadband 5-15 % (compensated)
     time_constant: [0.05, 0.2]
     deadband: [0.05, 0.15]
     pendulum_damping: [0.15, 0.6]

@@ -29,7 +29,7 @@ target_link_libraries(craneguard_cli PRIVATE craneguard CLI11::CLI11 nlohmann_js
 file(RELATIVE_PATH bin_to_lib "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${CMAKE_INSTALL_LIBDIR}")
 set_target_properties(craneguard_cli PROPERTIES INSTALL_RPATH "$ORIGIN/${bin_to_lib}")
 install(TARGETS craneguard_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# The tools share the library's private helpers (YAML reading).
+# The tools share the library's private code (YAML reading).
 target_include_directories(craneguard_cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(craneguard_cli PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Default data paths (models/, scenarios/, configs/): the source tree when run from this build

@@ -1,5 +1,5 @@
 #pragma once
-// JSON helpers shared by the subcommands' --json output.
+// JSON functions shared by the subcommands' --json output.
 
 #include <cmath>
 #include <limits>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The backend contract (DESIGN.md): an initialization phase per object and per pair, then a
+/// The backend contract: an initialization phase per object and per pair, then a
 /// real-time calculation phase per pair. Backends are plugins chosen by name (BackendRegistry).
 
 #include <cstdint>
