@@ -55,6 +55,9 @@ void Campaign(const CampaignArgs& args) {
     const std::string backend = f.backend.empty() ? f.base.distance.backend : f.backend;
     if (meta.backends.find(backend) == std::string::npos) meta.backends += (meta.backends.empty() ? "" : ",") + backend;
   }
+  // The families, their scenarios and models are read: --csv or --records naming one of them, a
+  // folder, a device or a path that cannot be written is refused before the first run.
+  CheckOutputsWritable({args.csv, args.records});
   std::vector<SweepRecord> records;
   Progress progress("campaign", static_cast<std::size_t>(args.runs) * families.size(), args.json || args.list);
   std::size_t done = 0;

@@ -71,6 +71,9 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
     if (!b.empty()) backends.push_back(b);
   const Scene scene0 = LoadScene(base.scene);
   if (backends.empty()) throw ArgumentError("--sweep-backends: no backend named");
+  // The scenario and scene are read: --csv or --records naming one of them, a folder, a device or
+  // a path that cannot be written is refused before the first run, not after the last.
+  CheckOutputsWritable({opt.csv, opt.records});
   const std::vector<Variant> variants = {{"paper + safety layer", true}, {"paper only", false}};
   SweepMeta meta;
   meta.scenario = base.name;

@@ -251,6 +251,7 @@ void PrintSweepTable(const nlohmann::json& j) {
 
 void FinishSweep(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records, const std::string& csv,
                  const std::string& records_path, bool json) {
+  CheckOutputsWritable({csv, records_path});  // neither is written unless both can be
   if (!csv.empty())
     WriteFileAtomically(csv, [&](std::ostream& out) {
       out << SweepCsvHeader();

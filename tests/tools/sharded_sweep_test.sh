@@ -36,4 +36,20 @@ if "$cg" merge-sweep "$work/shards/shard-1-of-2.json" "$work/one.json" 2> "$work
 grep -q "belongs to another sweep" "$work/err"
 if "$cg" simulate "$work/short.yaml" --sweep 3 --shard 3/2 2> "$work/err"; then echo "--shard 3/2 accepted"; exit 1; fi
 grep -q -- "--shard" "$work/err"
+# Every output checked before any is written, and no input replaced: a --records that cannot be
+# written leaves --csv unwritten; --records naming the scenario is refused before the first run.
+if "$cg" merge-sweep "$work/one.json" --csv "$work/merged.csv" --records "$work/no_such_folder/r.json" 2> "$work/err"; then
+  echo "an unwritable --records was accepted"; exit 1; fi
+grep -q "no_such_folder/r.json" "$work/err"
+test ! -e "$work/merged.csv" || { echo "--csv was written although --records could not be"; exit 1; }
+cp "$work/one.json" "$work/one.keep"
+if "$cg" merge-sweep "$work/one.json" --records "$work/one.json" 2> "$work/err"; then echo "merge-sweep replaced its input"; exit 1; fi
+grep -q "is an input" "$work/err"
+cmp -s "$work/one.json" "$work/one.keep" || { echo "merge-sweep changed its input"; exit 1; }
+cp "$work/short.yaml" "$work/short.keep"
+start=$(date +%s)
+if "$cg" simulate "$work/short.yaml" --sweep 3 --records "$work/short.yaml" 2> "$work/err"; then echo "a sweep replaced its scenario"; exit 1; fi
+grep -q "is an input" "$work/err"
+cmp -s "$work/short.yaml" "$work/short.keep" || { echo "the sweep changed its scenario"; exit 1; }
+test $(( $(date +%s) - start )) -lt 20 || { echo "the sweep ran before refusing its --records"; exit 1; }
 echo "ok"
