@@ -8,3 +8,8 @@ add_executable(client_example client_example.cc)
 target_compile_options(client_example PRIVATE -Wall -Wextra)
 target_link_libraries(client_example PRIVATE craneguard)
 target_compile_definitions(client_example PRIVATE CRANEGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The README's C++ quick start.
+add_executable(quick_start quick_start.cc)
+target_compile_options(quick_start PRIVATE -Wall -Wextra)
+target_link_libraries(quick_start PRIVATE craneguard)

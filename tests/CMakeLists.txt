@@ -124,6 +124,12 @@ craneguard_test(mimic_world_test world/mimic_world_test.cc)
 add_dependencies(mimic_world_test craneguard_backend_brute craneguard_backend_fcl)
 craneguard_test(scenario_reference_test docs/scenario_reference_test.cc)
 add_dependencies(scenario_reference_test craneguard_backend_brute craneguard_backend_eobb craneguard_backend_fcl craneguard_backend_dualtree)
+# The product speaks of itself only (tests/docs/product_wording_test.py lists what it refuses).
+add_test(NAME docs.product_wording COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/product_wording_test.py ${PROJECT_SOURCE_DIR})
+# The README's C++ quick start, on a scan from a file (the bundled scene's cloud, written by scan).
+add_test(NAME examples.quick_start COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/quick_start_test.sh
+  $<TARGET_FILE:quick_start> $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/quick_start)
+set_tests_properties(examples.quick_start PROPERTIES PASS_REGULAR_EXPRESSION "grabber/environment +0\\.[0-9]+ m \\(certified clearance >= -?0\\.[0-9]+ m\\).*nearest: 0\\.[0-9]+ m over [0-9]+ pairs" TIMEOUT 300)
 add_dependencies(clearance_bound_test craneguard_backend_brute craneguard_backend_fcl craneguard_backend_eobb craneguard_backend_dualtree)
 craneguard_test(certify_test tools/certify_test.cc)
 add_dependencies(certify_test craneguard_cli craneguard_backend_eobb craneguard_backend_brute craneguard_backend_fcl)
