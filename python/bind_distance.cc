@@ -50,8 +50,8 @@ void BindPairResult(py::module_& m) {
       .def_readonly("distance", &PairResult::distance, "|p_WCa − p_WCb| in m; +inf when beyond the margin.")
       .def_property_readonly("p_WCa", [](const PairResult& r) { return Vector3ToNumpy(r.p_WCa); }, "Closest point on A, in W.")
       .def_property_readonly("p_WCb", [](const PairResult& r) { return Vector3ToNumpy(r.p_WCb); }, "Closest point on B, in W.")
-      .def_property_readonly("p_ACa", [](const PairResult& r) { return Vector3ToNumpy(r.p_ACa); }, "Closest point on A, in A's frame.")
-      .def_property_readonly("p_BCb", [](const PairResult& r) { return Vector3ToNumpy(r.p_BCb); }, "Closest point on B, in B's frame.")
+      .def_property_readonly("p_ACa", [](const PairResult& r) { return Vector3ToNumpy(r.p_ACa); }, "Closest point on A, in A's own frame (a georeferenced cloud's file frame).")
+      .def_property_readonly("p_BCb", [](const PairResult& r) { return Vector3ToNumpy(r.p_BCb); }, "Closest point on B, in B's own frame (a georeferenced cloud's file frame).")
       .def_property_readonly("nhat_BA_W", [](const PairResult& r) { return Vector3ToNumpy(r.nhat_BA_W); }, "Unit vector from Cb to Ca in W.")
       .def_readonly("index_a", &PairResult::index_a, "Index of Ca in A's cloud; -1 for mesh or voxel results.")
       .def_readonly("index_b", &PairResult::index_b)
@@ -153,6 +153,9 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              const auto [a, o] = b.pair_objects[static_cast<std::size_t>(pair)];
              b.get().ComputeDistance(pair, b.PointsPose(a, PoseFromPython(pose_a, "pose_a")), b.PointsPose(o, PoseFromPython(pose_b, "pose_b")), mg, &r);
              ApplyClearanceBound(b.PairBound(pair), mg, &r);
+             // The closest points in each object's own frame (a georeferenced cloud's file frame).
+             if (r.p_ACa.allFinite()) r.p_ACa = b.X_frame_points[static_cast<std::size_t>(a)] * r.p_ACa;
+             if (r.p_BCb.allFinite()) r.p_BCb = b.X_frame_points[static_cast<std::size_t>(o)] * r.p_BCb;
              return r;
            }, py::arg("pair"), py::arg("pose_a"), py::arg("pose_b"), py::arg("margin") = std::nullopt,
            "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers; each places its object's own frame, a georeferenced cloud's file frame, so UTM-sized poses keep their millimetres): a PairResult, with its clearance lower bound from both objects' bounds (ObjectGeometry.bound; as `craneguard query`). margin defaults to the config's.")

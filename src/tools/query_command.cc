@@ -95,6 +95,10 @@ void Run(const QueryArgs& args) {
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   ApplyClearanceBound(bound, config.margin, &r);
+  // The closest points in each object's own frame (a georeferenced cloud's file frame), not in
+  // its local origin's.
+  if (r.p_ACa.allFinite()) r.p_ACa = a.points.X_W_local * r.p_ACa;
+  if (r.p_BCb.allFinite()) r.p_BCb = b.points.X_W_local * r.p_BCb;
   const TimeStats t = Summarize(us);
   if (args.json) {
     nlohmann::json j;

@@ -115,6 +115,11 @@ def test_a_query_at_utm_poses_equals_the_command_and_a_double_brute_force(utm_te
     assert r.distance == pytest.approx(j["distance_m"], abs=1e-9)
     np.testing.assert_allclose(r.p_WCa, j["p_A_W"], atol=1e-6)
     np.testing.assert_allclose(r.p_WCb, j["p_B_W"], atol=1e-6)
+    # In each object's own frame: the terrain's is the file's (its pose is the identity here).
+    np.testing.assert_allclose(r.p_BCb, j["p_B_B"], atol=1e-6)
+    np.testing.assert_allclose(r.p_BCb, r.p_WCb, atol=1e-6)
+    np.testing.assert_allclose(r.p_ACa, j["p_A_A"], atol=1e-6)
+    assert np.abs(r.p_ACa).max() < 2.0  # on the grabber, in its mesh frame
     # Independently: every grabber sample placed in double against every file point.
     X = np.eye(4)
     X[:3, :3] = _rpy(*pose[3:])
