@@ -25,6 +25,8 @@ craneguard_test(mesh_io_test io/mesh_io_test.cc)
 craneguard_test(hostile_mesh_test io/hostile_mesh_test.cc)
 craneguard_test(urdf_loader_test model/urdf_loader_test.cc)
 craneguard_test(surface_sampler_test model/surface_sampler_test.cc)
+craneguard_test(input_file_test common/input_file_test.cc)
+target_include_directories(input_file_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 craneguard_test(urdf_xml_check_test model/urdf_xml_check_test.cc)
 target_include_directories(urdf_xml_check_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 # valgrind sees what ASan cannot: urdfdom's TinyXML is not instrumented. The files that made it read

@@ -1,5 +1,12 @@
 #include "common/input_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -23,6 +30,34 @@ std::uintmax_t CheckInputFile(const std::string& path, std::uintmax_t max_bytes,
                               " may have");
   RecordInput(path);
   return size;
+}
+
+std::string ReadInputFile(const std::string& path, std::uintmax_t max_bytes, const char* kind) {
+  CheckInputFile(path, max_bytes, kind);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw LoadError(path, std::string("cannot open for reading: ") + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw LoadError(path, std::string("cannot look it up: ") + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) throw LoadError(path, std::string("not a regular file, expected ") + kind);
+  // Blocking again for the read: a regular file's reads never wait for a writer.
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  std::string text;
+  text.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(static_cast<std::uintmax_t>(st.st_size), max_bytes)));
+  char buffer[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw LoadError(path, std::string("read failed: ") + std::strerror(errno));
+    if (n == 0) break;
+    if (text.size() + static_cast<std::size_t>(n) > max_bytes)
+      throw LoadError(path, "holds more than the " + std::to_string(max_bytes) + " bytes " + kind + " may have");
+    text.append(buffer, static_cast<std::size_t>(n));
+  }
+  return text;
 }
 
 bool PathExists(const std::string& path) noexcept {

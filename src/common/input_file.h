@@ -18,6 +18,13 @@ inline constexpr std::uintmax_t kMaxOctoMapBytes = std::uintmax_t{4} << 30; ///<
 /// command (see TrackInputs). Returns its size in bytes.
 std::uintmax_t CheckInputFile(const std::string& path, std::uintmax_t max_bytes, const char* kind);
 
+/// The whole file, through the gate above and without a window between the check and the read:
+/// the file is opened without blocking (a FIFO put in its place does not hang the open), checked
+/// again on the open descriptor, and read to at most `max_bytes` whatever size it reports (a
+/// file that grows while read, or a /proc file that reports 0, is refused beyond it).
+/// @throws LoadError naming `path` as CheckInputFile does, or when it cannot be read.
+std::string ReadInputFile(const std::string& path, std::uintmax_t max_bytes, const char* kind);
+
 /// Whether something exists at `path`; false, never an exception, when it cannot be looked up
 /// (a name too long, a folder without permission): std::filesystem::exists throws there, and
 /// every path a reader checks came from a file or a command line.

@@ -11,9 +11,9 @@
 namespace craneguard::internal {
 
 YamlReader YamlReader::LoadFile(const std::string& path) {
-  CheckInputFile(path, kMaxYamlBytes, "a YAML file");
+  const std::string text = ReadInputFile(path, kMaxYamlBytes, "a YAML file");
   try {
-    return YamlReader(YAML::LoadFile(path), path, "");
+    return YamlReader(YAML::Load(text), path, "");
   } catch (const YAML::Exception& e) {
     throw LoadError(path + ":" + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
   }

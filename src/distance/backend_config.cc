@@ -92,10 +92,10 @@ void BackendConfig::CheckOnlyKeys(const std::vector<std::string>& known) const {
 }
 
 BackendConfig LoadBackendConfig(const std::string& yaml_path) {
-  internal::CheckInputFile(yaml_path, internal::kMaxYamlBytes, "a YAML configuration file");
+  const std::string text = internal::ReadInputFile(yaml_path, internal::kMaxYamlBytes, "a YAML configuration file");
   YAML::Node root;
   try {
-    root = YAML::LoadFile(yaml_path);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw LoadError(yaml_path + ":" + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
   }

@@ -19,13 +19,9 @@ constexpr int kScanDepth = 4;
 
 std::string PackageNameIn(const fs::path& package_xml) {
   // A package.xml is a few kilobytes; a FIFO or device of that name would block the search.
-  internal::CheckInputFile(package_xml.string(), std::uintmax_t{1} << 20, "a ROS package manifest (package.xml)");
-  std::ifstream in(package_xml);
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = internal::ReadInputFile(package_xml.string(), std::uintmax_t{1} << 20, "a ROS package manifest (package.xml)");
   static const std::regex kName("<name>\\s*([^<\\s]+)\\s*</name>");
   std::smatch m;
-  const std::string text = ss.str();
   return std::regex_search(text, m, kName) ? m[1].str() : std::string();
 }
 

@@ -234,13 +234,7 @@ void WarnAboutMimicRanges(RobotModel* model) {
 }  // namespace
 
 RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
-  internal::CheckInputFile(path, internal::kMaxUrdfBytes, "a URDF file");
-  std::ifstream in(path);
-  if (!in) throw LoadError(path, "cannot open for reading");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw LoadError(path, "read failed");
-  return internal::ParseUrdf(ss.str(), path, options);
+  return internal::ParseUrdf(internal::ReadInputFile(path, internal::kMaxUrdfBytes, "a URDF file"), path, options);
 }
 
 RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, const UrdfLoadOptions& options) {

@@ -27,12 +27,10 @@ struct MergeArgs {
 
 nlohmann::json ReadDocument(const std::string& path) {
   // The input gate: a regular file of a sane size, recorded so --records or --csv cannot replace it.
-  internal::CheckInputFile(path, std::uintmax_t{1} << 30, "a sweep records file (.json)");
-  std::ifstream in(path);
-  if (!in) throw LoadError(path, "cannot open");
+  const std::string text = internal::ReadInputFile(path, std::uintmax_t{1} << 30, "a sweep records file (.json)");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw LoadError(path, std::string("not JSON: ") + e.what());
   }
