@@ -131,7 +131,7 @@ void BindEnvironment(py::module_& m) {
              if (processing) o.processing = *processing;
              o.cloud_source = CloudSourceFromName(cloud_source);
              o.build_octomap = build_octomap;
-             o.read.unit_m = unit_m;
+             o.read.unit_m = UnitFromPython(unit_m, "unit_m");
              o.range_noise.sigma_m = range_noise;
              return o;
            }), py::arg("processing") = std::nullopt, py::arg("cloud_source") = "filtered_scan", py::arg("build_octomap") = true,
@@ -144,7 +144,8 @@ void BindEnvironment(py::module_& m) {
                     [](EnvironmentOptions& o, const std::string& s) { o.cloud_source = CloudSourceFromName(s); })
       .def_readwrite("build_octomap", &EnvironmentOptions::build_octomap)
       .def_property("unit_m", [](const EnvironmentOptions& o) { return o.read.unit_m; },
-                    [](EnvironmentOptions& o, double u) { o.read.unit_m = u; }, "Meters per file unit of a file scan (0: the format's own).")
+                    [](EnvironmentOptions& o, double u) { o.read.unit_m = UnitFromPython(u, "unit_m"); },
+                    "Meters per file unit of a file scan (0: the format's own; [1e-6, 1000], as `scan --units`).")
       .def_property("range_noise", [](const EnvironmentOptions& o) { return o.range_noise.sigma_m; },
                     [](EnvironmentOptions& o, double s) { o.range_noise.sigma_m = s; },
                     "1-sigma range noise of a file scan, m (NaN: not stated, left out of the clearance bound).");

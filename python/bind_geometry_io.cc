@@ -72,7 +72,9 @@ an (N, 3) C-ordered float32 array, so `points` (and numpy.asarray(cloud)) is a z
                std::to_string(r.dropped_non_finite) + " non-finite dropped>";
       });
 
-  m.def("read_cloud", [](const std::string& path, double unit_m) { return ReadPointCloud(path, nullptr, {.unit_m = unit_m}); },
+  m.def("read_cloud", [](const std::string& path, double unit_m) {
+          return ReadPointCloud(path, nullptr, {.unit_m = UnitFromPython(unit_m, "unit_m")});
+        },
         py::arg("path"), py::arg("unit_m") = 0.0,
         R"doc(Reads a point cloud, choosing the format by extension: .ply (ascii/binary), .pcd (ascii, binary,
 binary_compressed, organized), .xyz/.txt/.csv/.pts, 3DTK .3d (with its .pose), OctoMap scan graph .dat.
@@ -82,7 +84,7 @@ own, 3DTK centimetres, the rest meters). Non-finite points are dropped.
 Raises LoadError naming the file (and line) when it is missing or malformed.)doc");
   m.def("read_cloud_report", [](const std::string& path, double unit_m) {
           CloudReadReport report;
-          PointCloud cloud = ReadPointCloud(path, &report, {.unit_m = unit_m});
+          PointCloud cloud = ReadPointCloud(path, &report, {.unit_m = UnitFromPython(unit_m, "unit_m")});
           return py::make_tuple(std::move(cloud), report);
         }, py::arg("path"), py::arg("unit_m") = 0.0, "As read_cloud, and what the reader found: returns (PointCloud, CloudReadReport).");
   m.def("write_ply", [](const std::string& path, const py::handle& cloud, bool ascii) { WritePly(path, CloudFromPython(cloud, "cloud"), ascii); },

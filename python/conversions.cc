@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <sstream>
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
@@ -141,6 +142,13 @@ py::array_t<double> VectorToNumpy(const Eigen::Ref<const Eigen::VectorXd>& v) {
   py::array_t<double> a(v.size());
   Eigen::Map<Eigen::VectorXd>(a.mutable_data(), v.size()) = v;
   return a;
+}
+
+double UnitFromPython(double unit_m, const char* what) {
+  if (unit_m == 0 || (unit_m >= 1e-6 && unit_m <= 1000)) return unit_m;
+  std::ostringstream text;
+  text << what << ": '" << unit_m << "' is outside the valid range [1e-06, 1000] (meters per file unit; 0: the format's own)";
+  throw ArgumentError(text.str());
 }
 
 }  // namespace craneguard::python

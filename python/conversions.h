@@ -55,6 +55,10 @@ Eigen::VectorXd VectorFromPython(const py::handle& object, const char* what);
 /// A copy of a vector as a 1-D numpy array.
 py::array_t<double> VectorToNumpy(const Eigen::Ref<const Eigen::VectorXd>& v);
 
+/// `unit_m` (meters per file unit; 0: the format's own) when it is 0 or in [1e-6, 1000], the range
+/// `craneguard scan --units` takes. @throws ArgumentError naming `what` and the range otherwise.
+double UnitFromPython(double unit_m, const char* what);
+
 /// "(3, 4)"-style text of an array's shape, for error messages.
 std::string ShapeText(const py::array& a);
 

@@ -172,3 +172,11 @@ def test_the_same_errors(tmp_path):
     with pytest.raises(cg.LoadError) as info:
         cg.load_environment(str(cropped), cg.EnvironmentOptions(processing))
     assert str(info.value) == cli_error("scan", "--input", cropped, "--area", -1, -1, -1, 1, 1, 1)
+    # A unit out of range: refused before the file is read, naming the parameter and the range
+    # the command gives for --units.
+    cli = cli_error("scan", "--input", cropped, "--units", 5000)
+    for call in (lambda: cg.EnvironmentOptions(unit_m=5000), lambda: cg.read_cloud(str(cropped), unit_m=5000)):
+        with pytest.raises(cg.ArgumentError) as info:
+            call()
+        assert str(info.value).startswith("unit_m: '5000' is outside the valid range [1e-06, 1000]")
+        assert cli.startswith("--units: '5000' is outside the valid range [1e-06, 1000]")
