@@ -119,9 +119,29 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
 }
 
 void CheckOutputsWritable(const std::vector<std::string>& paths) {
+  // Two outputs of one file (by any name: ./a, a symlink, a hard link): the second would replace the first.
+  struct Seen {
+    std::filesystem::path canonical;
+    dev_t dev = 0;
+    ino_t ino = 0;
+    bool exists = false;
+    const std::string* path = nullptr;
+  };
+  std::vector<Seen> seen;
   for (const std::string& path : paths) {
     if (path.empty()) continue;
     AtomicOutput probe(path);  // its destructor removes the temporary; the destination is untouched
+    Seen s;
+    std::error_code ec;
+    s.canonical = std::filesystem::weakly_canonical(path, ec);
+    if (ec) s.canonical = std::filesystem::absolute(path, ec).lexically_normal();
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0) s = {s.canonical, st.st_dev, st.st_ino, true, nullptr};
+    s.path = &path;
+    for (const Seen& other : seen)
+      if (other.canonical == s.canonical || (s.exists && other.exists && other.dev == s.dev && other.ino == s.ino))
+        throw LoadError(path, "is given as two outputs (also as " + *other.path + ")");
+    seen.push_back(s);
   }
 }
 

@@ -111,6 +111,23 @@ TEST(AtomicOutput, DevicesAndFoldersAreNeverReplaced) {
               AllOf(HasSubstr("a.txt"), HasSubstr("cannot create a temporary file")));
 }
 
+TEST(CheckOutputsWritable, OneFileGivenAsTwoOutputsIsRefusedWhateverItsNames) {
+  const std::string dir = test::TempDir("atomic_twice");
+  std::ofstream(dir + "/a.csv") << "keep";
+  std::filesystem::create_hard_link(dir + "/a.csv", dir + "/hard.csv");
+  std::filesystem::create_symlink(dir + "/a.csv", dir + "/link.csv");
+  EXPECT_NO_THROW(CheckOutputsWritable({dir + "/a.csv", dir + "/b.json", "", ""}));
+  for (const std::string& second : {dir + "/a.csv", dir + "/./a.csv", dir + "/hard.csv", dir + "/link.csv"})
+    EXPECT_THAT(ErrorOf([&] { CheckOutputsWritable({dir + "/a.csv", second}); }),
+                AllOf(HasSubstr(second + ": is given as two outputs"), HasSubstr("also as " + dir + "/a.csv")))
+        << second;
+  // Not there yet: the same name twice.
+  EXPECT_THAT(ErrorOf([&] { CheckOutputsWritable({dir + "/new.csv", dir + "/../" + std::filesystem::path(dir).filename().string() + "/new.csv"}); }),
+              HasSubstr("is given as two outputs"));
+  EXPECT_EQ(Contents(dir + "/a.csv"), "keep");
+  EXPECT_EQ(Files(dir), (std::vector<std::string>{"a.csv", "hard.csv", "link.csv"}));
+}
+
 TEST(AtomicOutput, AnInputOfThisRunIsNeverOverwrittenWhateverItsName) {
   const std::string dir = test::TempDir("atomic_input");
   PointCloud cloud;

@@ -46,7 +46,8 @@ class AtomicOutput {
 /// folder, a device or an input of this command; a temporary can be created beside it), leaving
 /// nothing behind: a command calls it once its inputs are read and before it writes its first
 /// output, so one bad output path never leaves another output replaced.
-/// @throws LoadError naming the first path that could not be written.
+/// @throws LoadError naming the first path that could not be written, or the second name of a
+///         file given twice (by any name: a symlink, a hard link).
 void CheckOutputsWritable(const std::vector<std::string>& paths);
 
 /// Writes `path` atomically with `write`, which fills the stream (and may throw: then nothing is written).
