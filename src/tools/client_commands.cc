@@ -4,6 +4,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "commands.h"
 #include "option_ranges.h"
@@ -140,6 +141,9 @@ struct SendScanArgs {
   int chunk = 1000;
 };
 
+// A float's step is 1 mm at 16 km: the farthest coordinate a scan's datagram carries in W.
+constexpr double kMaxSentCoordinate_m = 16000.0;
+
 void AddSendScan(CLI::App* app) {
   auto args = std::make_shared<SendScanArgs>();
   CLI::App* cmd = app->add_subcommand("send-scan", "Send a cloud file (W) to a server as an environment update");
@@ -150,8 +154,23 @@ void AddSendScan(CLI::App* app) {
   cmd->add_option("--chunk", args->chunk, "Points per datagram")->capture_default_str()->check(Within(1, 100'000));
   AddKeyOption(cmd, &args->key);
   cmd->callback([args] {
-    const PointCloud cloud = ReadPointCloud(args->file);
+    PointCloud cloud = ReadPointCloud(args->file);
     if (cloud.empty()) throw LoadError(args->file, "the cloud has no points to send");
+    if (cloud.has_local_origin()) {
+      // Datagrams carry float32 coordinates in W: a georeferenced cloud goes in W's coordinates
+      // (composed in double) where a float keeps 1 mm, and is refused beyond.
+      const Eigen::Matrix3Xd p_W = (cloud.X_W_local.linear() * cloud.points.cast<double>()).colwise() + cloud.X_W_local.translation();
+      const double reach = p_W.cwiseAbs().maxCoeff();
+      if (reach > kMaxSentCoordinate_m) {
+        std::ostringstream what;
+        what << "georeferenced: its points reach " << std::fixed << std::setprecision(0) << reach
+             << " m from W's origin, beyond the 16 km within which a datagram's float32 coordinates keep 1 mm; "
+                "send the scan in the crane's frame W (its coordinates less the crane's position)";
+        throw LoadError(args->file, what.str());
+      }
+      cloud.points = p_W.cast<float>();
+      cloud.X_W_local = Eigen::Isometry3d::Identity();
+    }
     auto client = Open(args->address, args->key, 0.2);
     const protocol::AckState state = client->SendEnvironment(cloud, Eigen::Vector3d(args->origin[0], args->origin[1], args->origin[2]),
                                                              args->replace ? protocol::ChunkMode::kReplace : protocol::ChunkMode::kMerge,

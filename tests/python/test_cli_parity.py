@@ -142,6 +142,13 @@ def _rpy(roll, pitch, yaw):
     return Rz @ Ry @ Rx
 
 
+def test_send_scan_refuses_a_utm_cloud_before_it_connects(utm_terrain):
+    # The server's datagrams carry float32 in the crane's frame: a UTM scan would arrive metres off.
+    path, _ = utm_terrain
+    msg = cli_error("send-scan", "127.0.0.1:9", path, "--key", SOURCE / "configs/demo_keys/scanner.key", "--origin", 0, 0, 0)
+    assert msg.startswith(str(path) + ": georeferenced: its points reach 67") and "the crane's frame W" in msg
+
+
 def test_pose_bounds_are_stated_and_kept():
     # Beyond the readers' ±1e8 m nothing is a measured position: refused, naming the option.
     p = run_cli("query", GRABBER, GRABBER, "--pose-a", 0, 2e8, 0, 0, 0, 0, check=False)
