@@ -349,8 +349,12 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
 
   // The environment: the cloud the backends used, and the OctoMap's voxels when there is one.
   const nlohmann::json& files = info.contains("files") && info["files"].is_object() ? info["files"] : nlohmann::json::object();
-  const PointCloud cloud = ReadPointCloud(InsideRun(dir, files.value("environment_cloud", nlohmann::json("environment.ply")),
-                                                    info_path + ": files.environment_cloud"));
+  PointCloud cloud = ReadPointCloud(InsideRun(dir, files.value("environment_cloud", nlohmann::json("environment.ply")),
+                                              info_path + ": files.environment_cloud"));
+  if (cloud.has_local_origin()) {  // the page draws in W (float32 on the GPU): composed in double first
+    cloud.points = ((cloud.X_W_local.linear() * cloud.points.cast<double>()).colwise() + cloud.X_W_local.translation()).cast<float>();
+    cloud.X_W_local = Eigen::Isometry3d::Identity();
+  }
   std::vector<float> cloud_shown;
   ThinCloud(cloud, options.max_cloud_points, &cloud_shown);
   data["cloud"] = Base64(cloud_shown);
