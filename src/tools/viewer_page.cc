@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 #include "craneguard/environment/occupancy_map.h"
 #include "craneguard/io/cloud_io.h"
@@ -31,12 +32,13 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
+// The run folder's files and the page's scripts, through the input gate (a FIFO or /dev/zero in
+// their place is refused, not read without end).
+constexpr std::uintmax_t kMaxRunFileBytes = std::uintmax_t{1} << 30;
+
 std::string ReadWholeFile(const std::string& path, const std::string& hint) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw LoadError(path, "cannot read the file" + hint);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
+  if (!internal::PathExists(path)) throw LoadError(path, "cannot read the file" + hint);
+  return internal::ReadInputFile(path, kMaxRunFileBytes, "a run folder's file or the viewer's script");
 }
 
 // Binary arrays travel as base64 of little-endian float32/uint32: a tenth of the size of JSON
@@ -65,7 +67,10 @@ std::string Base64(const std::vector<T>& v) {
 // A CSV table of numbers (the run folder's logs), with the columns found by header name.
 class Csv {
  public:
-  explicit Csv(const std::string& path) : path_(path), in_(path) {
+  explicit Csv(const std::string& path) : path_(path) {
+    if (!internal::PathExists(path)) throw LoadError(path, "cannot read the file (is this a run folder written by `craneguard simulate -o`?)");
+    internal::CheckInputFile(path, kMaxRunFileBytes, "a run log (.csv)");
+    in_.open(path);
     if (!in_) throw LoadError(path, "cannot read the file (is this a run folder written by `craneguard simulate -o`?)");
     std::string header;
     if (!std::getline(in_, header)) throw LoadError(path, "empty file, expected a header line");

@@ -91,6 +91,11 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   std::filesystem::create_symlink("/dev/zero", d + "/zero.mtl");
   std::filesystem::create_directories(d + "/folder.mtl");
   for (const char* name : {"fifo", "zero", "folder"}) Write(d + "/" + name + "_mtl.obj", std::string("mtllib ") + name + ".mtl\n" + triangle);
+  // A run folder whose run.json is a FIFO or /dev/zero (view reads it whole).
+  std::filesystem::create_directories(d + "/fifo_run");
+  mkfifo((d + "/fifo_run/run.json").c_str(), 0600);
+  std::filesystem::create_directories(d + "/zero_run");
+  std::filesystem::create_symlink("/dev/zero", d + "/zero_run/run.json");
   Write(d + "/fifo_mtl.urdf", "<robot name='r'><link name='a'><collision><geometry><mesh filename='fifo_mtl.obj'/></geometry></collision></link></robot>");
   // Models.
   Write(d + "/mimic.urdf", "<robot name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'><parent link='a'/>"
@@ -154,6 +159,8 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"sample " + d + "/zero_mtl.obj", "zero.mtl: not a regular file"},
       {"query " + d + "/folder_mtl.obj " + test::SourcePath("models/hiab_xs033/meshes/grabber.stl"), "folder.mtl: is a folder"},
       {"model-info " + d + "/fifo_mtl.urdf", "fifo.mtl"},
+      {"view " + d + "/fifo_run", "fifo_run/run.json: not a regular file"},
+      {"view " + d + "/zero_run", "zero_run/run.json: not a regular file"},
       // A scenario whose run has no cycle (its first goal is refused at once) has no path to bench.
       {"bench --modes cycle --scenario " + d + "/refused.yaml", "refused.yaml"},
       {"query " + d + "/wrap.pcd " + d + "/loop.ply", "wrap.pcd"},
