@@ -13,6 +13,7 @@
 #include "option_ranges.h"
 #include "json_util.h"
 #include "object_loading.h"
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
@@ -53,6 +54,9 @@ struct SimulateArgs {
 };
 
 void Run(const SimulateArgs& args) {
+  // Through the input gate before anything opens it: a FIFO or /dev/zero named as the scenario is
+  // refused, not read without end.
+  internal::CheckInputFile(args.scenario, internal::kMaxYamlBytes, "a scenario (.yaml)");
   if (IsSceneFamilyFile(args.scenario))
     throw ArgumentError(args.scenario + ": a scene family, not a scenario: run its members with craneguard campaign " + args.scenario +
                         " --runs N");

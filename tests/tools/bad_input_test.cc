@@ -160,6 +160,8 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"query " + d + "/folder_mtl.obj " + test::SourcePath("models/hiab_xs033/meshes/grabber.stl"), "folder.mtl: is a folder"},
       {"model-info " + d + "/fifo_mtl.urdf", "fifo.mtl"},
       {"view " + d + "/fifo_run", "fifo_run/run.json: not a regular file"},
+      {"simulate " + d + "/fifo_run/run.json", "run.json: not a regular file"},
+      {"simulate /dev/zero", "/dev/zero: not a regular file"},
       {"view " + d + "/zero_run", "zero_run/run.json: not a regular file"},
       // A scenario whose run has no cycle (its first goal is refused at once) has no path to bench.
       {"bench --modes cycle --scenario " + d + "/refused.yaml", "refused.yaml"},
