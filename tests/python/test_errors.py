@@ -41,6 +41,26 @@ def test_bad_clouds_and_maps(tmp_path):
     _same_as_cli(lambda: cg.load_object_file(str(tmp_path / "x.unknown")), "query", tmp_path / "x.unknown", MESH)
 
 
+def test_every_loader_refuses_what_is_not_a_regular_file(tmp_path):
+    # The module's loaders go through the same input gate as the command: a FIFO would never end,
+    # /dev/zero would be read without end, a symlink to a folder is no file.
+    import os
+    (tmp_path / "folder").mkdir()
+    loaders = [(cg.load_actuator_params, ".yaml"), (cg.load_apf_params, ".yaml"), (cg.load_backend_config, ".yaml"),
+               (cg.load_collision_rules, ".yaml"), (cg.load_scenario, ".yaml"), (cg.load_scene, ".yaml"),
+               (cg.load_environment, ".ply"), (cg.load_object_file, ".pcd"), (cg.read_cloud, ".ply"), (cg.read_cloud_report, ".xyz"),
+               (cg.load_mesh, ".stl"), (cg.load_octomap, ".bt"), (cg.load_robot, ".urdf")]
+    for load, ext in loaders:
+        fifo, zero, folder = (tmp_path / f"{kind}_{load.__name__}{ext}" for kind in ("fifo", "zero", "folder"))
+        os.mkfifo(fifo)
+        os.symlink("/dev/zero", zero)
+        os.symlink(tmp_path / "folder", folder)
+        for path, reason in [(fifo, "not a regular file"), (zero, "not a regular file"), (folder, "is a folder")]:
+            with pytest.raises(cg.LoadError) as info:
+                load(str(path))
+            assert str(info.value).startswith(f"{path}: {reason}"), (load.__name__, str(info.value))
+
+
 def test_bad_backend_configurations(tmp_path):
     _same_as_cli(lambda: cg.create_backend("nope"), "query", "--backend", "nope", MESH, MESH)
     cfg = tmp_path / "c.yaml"
