@@ -131,3 +131,10 @@ def test_help_renders():
     text = pydoc.render_doc(cg, renderer=pydoc.plaintext)
     for name in ("simulate(", "create_backend(", "class CollisionWorld", "class PointCloud", "LoadError"):
         assert name in text
+
+
+def test_a_mesh_sampled_beyond_the_reach_is_an_argument_error():
+    # Coordinates near float's largest overflowed the covering radius's distances.
+    far = cg.TriangleMesh(np.array([[0, 0, 0], [3e38, 0, 0], [0, 1, 0]], float), np.array([[0, 1, 2]], np.int32))
+    with pytest.raises(cg.ArgumentError, match="vertex 1 lies 3e\\+38 m from the origin, beyond the 1e\\+07 m"):
+        cg.sample_surface(far, 100)
