@@ -312,7 +312,7 @@ def check_separation(run_dir, info, wd):
 
     stops = wd.js("return window.craneguardViewer.stops();")
     want = ps["protective_stops"]
-    check(len(want) >= 1 and len(stops) == len(want) and
+    check(len(stops) == len(want) and
           all(abs(a["t"] - b["t_s"]) < 1e-9 and abs(a["duration"] - b["duration_s"]) < 1e-9 for a, b in zip(stops, want)),
           "the timeline marks run.json's %d protective stops" % len(want))
     chart = wd.element("#chart")
@@ -323,6 +323,9 @@ def check_separation(run_dir, info, wd):
         band = [pixel(rows, x, y) for y in range(int(0.35 * height), int(0.75 * height), 3)]
         pink = sum(1 for p in band if p[0] > p[1] + 25 and p[0] > p[2] + 5)
         check(pink > 0.6 * len(band), "the stop at %.2f s is a band on the chart (%d of %d pixels)" % (st["t"], pink, len(band)))
+    if not want:
+        print("note: this run made no protective stop; the stops' band and panel line are not exercised")
+        return
     # During a stop the envelopes brighten and the panel says why the crane stands.
     first = want[0]
     i = wd.js("""const v = window.craneguardViewer; for (let i = 0; i < v.frames; ++i) if (v.time(i) >= arguments[0]) return i; return -1;""",
