@@ -74,6 +74,16 @@ def test_voxel_clouds_and_units_match(tmp_path):
     np.testing.assert_allclose(_sorted_rows(env.cloud.points_W()), _sorted_rows(cli_cloud.points_W()), rtol=0, atol=1e-6)
 
 
+def test_an_octomap_loads_as_the_command_loads_it(tmp_path):
+    bt = tmp_path / "milk.bt"
+    run_cli("scan", "--input", third_party("scans/pcl/milk.pcd"), "--octomap", bt, "--resolution", 0.01)
+    j, cli_cloud = _scan(bt, tmp_path)
+    env = cg.load_environment(str(bt))
+    assert env.octree is not None and env.report.map_resolution == pytest.approx(0.01)
+    assert env.report.points == j["points"] == len(cli_cloud) > 0
+    np.testing.assert_allclose(_sorted_rows(env.cloud.points_W()), _sorted_rows(cli_cloud.points_W()), rtol=0, atol=1e-6)
+
+
 @pytest.fixture
 def utm_terrain(tmp_path):
     """A 40 m × 40 m undulating terrain at UTM coordinates, written in double (ASCII XYZ)."""
