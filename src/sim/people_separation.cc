@@ -80,7 +80,15 @@ void PeopleSeparation::AddCells(const std::vector<Eigen::Vector3f>& centres_W) {
 }
 
 void PeopleSeparation::SetFromMap(const ObservedSpace& map, const PeopleParams& params) {
-  SetArrived(map.ArrivedCentres());
+  // Not the ground's surface layer: beams grazing the floor cross its cells and range noise
+  // then puts floor hits into them, which reads as an arrival (measured in the people family:
+  // a floor cell 1.36 m from the grabber stopped the crane from its first merge for 90 s). A
+  // person who arrives is seen in the cells of their body above it.
+  std::vector<Eigen::Vector3f> arrived = map.ArrivedCentres();
+  const float floor_top = static_cast<float>(map.area().min.z() + kFloorLayer);
+  arrived.erase(std::remove_if(arrived.begin(), arrived.end(), [floor_top](const Eigen::Vector3f& c) { return c.z() < floor_top; }),
+                arrived.end());
+  SetArrived(arrived);
   if (params.hidden_width > 0) {
     // A crouching person's body above the floor layer (the working area's bottom is the ground,
     // whose surface cells are occupied): one that fits in unobserved space could be there unseen.

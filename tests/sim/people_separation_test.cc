@@ -118,5 +118,33 @@ TEST(PeopleSeparation, ArrivedIsOccupiedWhereThreeBatchesHadSeenThroughAwayFromS
   EXPECT_TRUE(arrived[0].isApprox((wall + up).cast<float>()));
 }
 
+// Beams grazing the ground cross its surface cells and range noise then puts floor hits into
+// them: an "arrival" the map cannot tell from a person's feet. The separation counts what arrives
+// above the ground's 0.1 m surface layer (a person's body), not in it. A column of beams straight
+// down, three batches carving through the floor layer to below the grid, then a batch ending in
+// the floor layer: those cells arrive in the map, and SetFromMap leaves them out; the same
+// column ending at 0.5 m height instead is kept.
+TEST(PeopleSeparation, TheGroundsSurfaceLayerIsNotAnArrival) {
+  const RobotModel model = LoadUrdf(test::CraneUrdf());
+  const std::vector<int> links = {model.FindLink("grabber")};
+  for (const double end_z : {0.02, 0.5}) {
+    ObservedSpace m(Aabb{Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(2, 2, 1)}, 0.05);
+    auto column = [&](double z) {
+      Scan s;
+      for (double x = 0.6; x <= 1.4; x += 0.025)
+        for (double y = 0.6; y <= 1.4; y += 0.025) s.Append(Beam(Eigen::Vector3d(x, y, 0.95), Eigen::Vector3d(x, y, z)));
+      m.Insert(s, 100, 0);
+    };
+    for (int k = 0; k < 3; ++k) column(-0.5);  // seen through, to the lower clamp and once more
+    column(end_z);
+    const std::vector<Eigen::Vector3f> arrived = m.ArrivedCentres();
+    ASSERT_FALSE(arrived.empty()) << "the cells at " << end_z << " m arrive in the map";
+    PeopleSeparation people(model, links, {});
+    people.SetFromMap(m, PeopleParams{});
+    if (end_z < 0.1) EXPECT_EQ(people.arrived(), 0u) << "the ground's surface layer";
+    else EXPECT_GT(people.arrived(), 0u) << "a body above it";
+  }
+}
+
 }  // namespace
 }  // namespace craneguard
