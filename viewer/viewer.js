@@ -572,8 +572,11 @@
     judgeExact: judgeExact,
     separation: separation ? separation.m : 0,
     // Each envelope drawn: its link, its box size (m), whether it is shown, and its centre in W now.
-    envelopes: () => envelopes.map((e) => ({ link: e.parent.name, size: e.userData.size, visible: e.visible,
-                                             centre: e.getWorldPosition(new THREE.Vector3()).toArray() })),
+    // The scene's world matrices first: setFrame moves the links, and the envelopes' world
+    // positions follow only when the matrices are updated (otherwise at the next render).
+    envelopes: () => { scene.updateMatrixWorld(true);
+                       return envelopes.map((e) => ({ link: e.parent.name, size: e.userData.size, visible: e.visible,
+                                                      centre: e.getWorldPosition(new THREE.Vector3()).toArray() })); },
     envelopeOpacity: () => envelopeMaterial.opacity,
     // Each protective stop: its time span and the chart's pixel columns for it.
     stops: () => stops.map((st) => ({ t: st.t, duration: st.duration, x0: xOf(st.t), x1: xOf(Math.min(st.t + st.duration, tEnd)) })),

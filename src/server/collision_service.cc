@@ -94,21 +94,9 @@ CollisionService::CollisionService(const ServerConfig& config, const Scene* scen
       watched_links_.push_back(p.link_a);
   if (live_) {
     const PerceptionParams& perception = config_.scenario.perception;
-    LiveMapOptions options;
-    options.resolution = perception.resolution;
-    options.self_filter_padding = perception.self_filter_padding;
-    options.map_max_range = perception.map_max_range;
-    options.no_return_as_free = perception.no_return_as_free;
-    RangeNoise noise;
-    noise.sigma_m = loaded.scanner.range_noise_sigma;
-    noise.resolution_m = loaded.scanner.range_resolution;
-    for (const MountedLidar& m : perception.scanners) {
-      noise.sigma_m = std::max(noise.sigma_m, m.lidar.range_noise_sigma);
-      noise.resolution_m = std::max(noise.resolution_m, m.lidar.range_resolution);
-    }
     std::vector<const LinkCloud*> clouds;
     for (const LinkCloud& c : crane_clouds_) clouds.push_back(&c);
-    live_map_ = std::make_unique<LiveMap>(loaded.processing.working_area, options, clouds, noise);
+    live_map_ = std::make_unique<LiveMap>(loaded.processing.working_area, perception.MapOptions(), clouds, PerceptionRangeNoise(perception, loaded));
     for (const Aabb& box : loaded.declared_free) live_map_->space().DeclareFree(box);
     if (config_.scenario.people.enabled) {
       separation_ = ScenarioSeparation(config_.scenario);

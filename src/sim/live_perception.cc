@@ -56,6 +56,26 @@ void PerceptionParams::Validate(const std::string& where) const {
   check("map_max_range", map_max_range, 1e-3, 200);
 }
 
+LiveMapOptions PerceptionParams::MapOptions() const {
+  LiveMapOptions o;
+  o.resolution = resolution;
+  o.self_filter_padding = self_filter_padding;
+  o.map_max_range = map_max_range;
+  o.no_return_as_free = no_return_as_free;
+  return o;
+}
+
+RangeNoise PerceptionRangeNoise(const PerceptionParams& params, const Scene& scene) {
+  RangeNoise noise;
+  noise.sigma_m = scene.scanner.range_noise_sigma;
+  noise.resolution_m = scene.scanner.range_resolution;
+  for (const MountedLidar& m : params.scanners) {
+    noise.sigma_m = std::max(noise.sigma_m, m.lidar.range_noise_sigma);
+    noise.resolution_m = std::max(noise.resolution_m, m.lidar.range_resolution);
+  }
+  return noise;
+}
+
 PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
   const auto root = internal::YamlReader::LoadFile(yaml_file);
   PerceptionParams p;
@@ -116,19 +136,7 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
     lidars_.emplace_back(m.lidar);
     lidar_link_.push_back(link);
   }
-  RangeNoise noise;
-  noise.sigma_m = scene.scanner.range_noise_sigma;
-  noise.resolution_m = scene.scanner.range_resolution;
-  for (const MountedLidar& m : params.scanners) {
-    noise.sigma_m = std::max(noise.sigma_m, m.lidar.range_noise_sigma);
-    noise.resolution_m = std::max(noise.resolution_m, m.lidar.range_resolution);
-  }
-  LiveMapOptions map_options;
-  map_options.resolution = params.resolution;
-  map_options.self_filter_padding = params.self_filter_padding;
-  map_options.map_max_range = params.map_max_range;
-  map_options.no_return_as_free = params.no_return_as_free;
-  map_ = std::make_unique<LiveMap>(scene.processing.working_area, map_options, link_clouds, noise);
+  map_ = std::make_unique<LiveMap>(scene.processing.working_area, params.MapOptions(), link_clouds, PerceptionRangeNoise(params, scene));
   // The start: the site's declared-free space, the crane's own surroundings, the fixed scanner's
   // sweep with the crane standing in its beams, and one revolution of every lidar.
   for (const Aabb& box : scene.declared_free) map_->space().DeclareFree(box);

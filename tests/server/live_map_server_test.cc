@@ -63,6 +63,29 @@ struct Served {
 };
 
 // Asks for reports until the environment version reaches `version` (the builder merged).
+// The simulator's side: its perception at q0 keeping the scanners' raw batches, with the crane
+// sampled as the collision world samples it and the links the server watches.
+struct Local {
+  Local(const Scenario& scenario, const RobotModel& model, const Scene& scene, const CollisionService& service, const Eigen::VectorXd& q0)
+      : clouds(SampleRobot(model, Sampling(scenario))) {
+    std::vector<const LinkCloud*> cloud_ptrs;
+    for (const LinkCloud& c : clouds) cloud_ptrs.push_back(&c);
+    for (const WatchedPair& p : service.world().pairs())
+      if (p.link_b < 0) watched.push_back(p.link_a);
+    perception = std::make_unique<LivePerception>(scenario.perception, model, scene, cloud_ptrs, watched, q0, /*keep_raw_batches=*/true);
+  }
+  static SamplerOptions Sampling(const Scenario& scenario) {
+    SamplerOptions sampling;
+    sampling.num_points = scenario.collision.points_per_link;
+    sampling.seed = scenario.collision.seed;
+    return sampling;
+  }
+  LivePerception* operator->() const { return perception.get(); }
+  std::vector<LinkCloud> clouds;
+  std::vector<int> watched;
+  std::unique_ptr<LivePerception> perception;
+};
+
 uint32_t AwaitVersion(ServerClient& crane, const Eigen::VectorXd& q, uint32_t version, protocol::DistanceReport* report) {
   for (int i = 0; i < 3000; ++i) {
     crane.Query(q, 0.0, report);
@@ -82,16 +105,7 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
 
   Served served(config);
   ASSERT_TRUE(served.service.live_map());
-  SamplerOptions sampling;
-  sampling.num_points = scenario.collision.points_per_link;
-  sampling.seed = scenario.collision.seed;
-  const std::vector<LinkCloud> clouds = SampleRobot(model, sampling);
-  std::vector<const LinkCloud*> cloud_ptrs;
-  for (const LinkCloud& c : clouds) cloud_ptrs.push_back(&c);
-  std::vector<int> watched;
-  for (const WatchedPair& p : served.service.world().pairs())
-    if (p.link_b < 0) watched.push_back(p.link_a);
-  LivePerception local(scenario.perception, model, scene, cloud_ptrs, watched, q0, /*keep_raw_batches=*/true);
+  const Local local(scenario, model, scene, served.service, q0);
 
   ServerClient crane(served.Options("crane")), scanner(served.Options("scanner"));
   auto report = std::make_unique<protocol::DistanceReport>();
@@ -99,8 +113,8 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
   EXPECT_TRUE(report->flags & protocol::kStaleEnvironment) << "nothing merged yet: the map cannot be trusted";
   const double free_range = scenario.perception.no_return_as_free ? scenario.perception.map_max_range : 0.0;
   uint32_t version = 1;
-  ASSERT_GE(local.raw_batches().size(), 2u) << "the mast's sweep and a revolution of each lidar";
-  for (const Scan& batch : local.raw_batches()) {
+  ASSERT_GE(local->raw_batches().size(), 2u) << "the mast's sweep and a revolution of each lidar";
+  for (const Scan& batch : local->raw_batches()) {
     ASSERT_EQ(scanner.SendScan(batch, 0.0, free_range), protocol::AckState::kQueued);
     ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
   }
@@ -109,9 +123,9 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
   // Three merges with the crane standing: the lidars' columns and the mast's sweep go on.
   for (int cycle = 0; cycle < 30; ++cycle) {
     const double t = cycle * scenario.control_period;
-    if (!local.Advance(t, t + scenario.control_period, q0, q0)) continue;
-    ASSERT_EQ(local.raw_batches().size(), 1u);
-    ASSERT_EQ(scanner.SendScan(local.raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
+    if (!local->Advance(t, t + scenario.control_period, q0, q0)) continue;
+    ASSERT_EQ(local->raw_batches().size(), 1u);
+    ASSERT_EQ(scanner.SendScan(local->raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
     ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
   }
   EXPECT_EQ(version, after_start + 3);
@@ -129,7 +143,7 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
   }
   EXPECT_GE(dated, 6);
   served.Stop();
-  const std::vector<Cell> server_cells = Cells(served.service.environment().cloud), local_cells = Cells(local.Environment().cloud);
+  const std::vector<Cell> server_cells = Cells(served.service.environment().cloud), local_cells = Cells(local->Environment().cloud);
   EXPECT_EQ(server_cells.size(), local_cells.size());
   EXPECT_TRUE(server_cells == local_cells) << "the server's map differs from the simulator's";
 }
@@ -152,17 +166,8 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
   ASSERT_NE(served.service.separation(), nullptr);
   const double S = served.service.separation()->separation;
   EXPECT_NEAR(S, ScenarioSeparation(scenario).separation, 1e-12);
-  SamplerOptions sampling;
-  sampling.num_points = scenario.collision.points_per_link;
-  sampling.seed = scenario.collision.seed;
-  const std::vector<LinkCloud> clouds = SampleRobot(model, sampling);
-  std::vector<const LinkCloud*> cloud_ptrs;
-  for (const LinkCloud& c : clouds) cloud_ptrs.push_back(&c);
-  std::vector<int> watched;
-  for (const WatchedPair& p : served.service.world().pairs())
-    if (p.link_b < 0) watched.push_back(p.link_a);
-  LivePerception local(scenario.perception, model, scene, cloud_ptrs, watched, q0, /*keep_raw_batches=*/true);
-  PeopleSeparation reference(model, watched, scene.people_zones);
+  const Local local(scenario, model, scene, served.service, q0);
+  PeopleSeparation reference(model, local.watched, scene.people_zones);
   KinematicsData kin(model);
   ComputeForwardKinematics(model, q0, &kin);
 
@@ -171,7 +176,7 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
   crane.Query(q0, 0.0, report.get());
   const double free_range = scenario.perception.no_return_as_free ? scenario.perception.map_max_range : 0.0;
   uint32_t version = 1;
-  for (const Scan& batch : local.raw_batches()) {
+  for (const Scan& batch : local->raw_batches()) {
     ASSERT_EQ(scanner.SendScan(batch, 0.0, free_range), protocol::AckState::kQueued);
     ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
   }
@@ -179,10 +184,10 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
   bool was_within = false;
   for (int cycle = 0; cycle * scenario.control_period < 13.5; ++cycle) {  // out of the area at 12 s, forgotten soon after
     const double t = cycle * scenario.control_period;
-    if (!local.Advance(t, t + scenario.control_period, q0, q0)) continue;
-    ASSERT_EQ(scanner.SendScan(local.raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
+    if (!local->Advance(t, t + scenario.control_period, q0, q0)) continue;
+    ASSERT_EQ(scanner.SendScan(local->raw_batches()[0], 0.0, free_range), protocol::AckState::kQueued);
     ASSERT_EQ(AwaitVersion(crane, q0, ++version, report.get()), version);
-    reference.SetFromMap(local.map(), scenario.people);
+    reference.SetFromMap(local->map(), scenario.people);
     int link = -1;
     Eigen::Vector3f cell;
     const double d = reference.Nearest(kin, &link, &cell);

@@ -55,7 +55,13 @@ struct PerceptionParams {
 
   /// @throws LoadError naming `where` and the key when a value is outside its range.
   void Validate(const std::string& where) const;
+  /// The live map's options these parameters give.
+  LiveMapOptions MapOptions() const;
 };
+
+/// The range error the live map's environment carries: the worst of the scene's fixed scanner
+/// and every crane-mounted lidar (sigma and quantum each).
+RangeNoise PerceptionRangeNoise(const PerceptionParams& params, const Scene& scene);
 
 /// The optional `perception:` section of a scenario file. @throws LoadError naming the key.
 PerceptionParams LoadPerceptionParams(const std::string& yaml_file);
