@@ -577,7 +577,12 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
         reject("start link surfaces near an obstacle");
         continue;
       }
-      if (!(Judge(model, scene, s.collision, 0.3).Evaluate(q0, 0.0) >= std::min(f.start_clearance, 0.2))) {
+      // With a live map the space within perception.start_free of the links is declared free at
+      // the start, which is only true when nothing lies in it: the floor neither (a start whose
+      // grabber hangs lower made the member fail at its start).
+      const double near_floor = s.perception.enabled ? s.perception.start_free + 0.5 * std::sqrt(3.0) * s.perception.resolution : 0.0;
+      if (!(Judge(model, scene, s.collision, std::max(0.3, near_floor + 0.05)).Evaluate(q0, 0.0) >=
+            std::max(std::min(f.start_clearance, 0.2), near_floor))) {
         reject("start links near the floor or each other");
         continue;
       }

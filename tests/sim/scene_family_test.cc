@@ -160,8 +160,13 @@ TEST(SceneFamily, AFamilyWhoseObstaclesCannotFitSaysWhyItsDrawsFailed) {
 TEST(SceneFamily, PeopleCrossBeyondTheGoalFromOutsideTheAreaToOutsideIt) {
   const SceneFamily f = SceneFamily::Load(test::SourcePath("scenarios/families/people.yaml"));
   const RobotModel model = LoadUrdf(f.base.model);
-  for (int i = 0; i < 12; ++i) {
+  for (int i = 0; i < 16; ++i) {
     const FamilyMember m = DrawFamilyMember(f, model, i);
+    // What the live map declares free at the start (start_free around the links, the whole
+    // cells) holds nothing: the crane starts that far from the floor and everything else.
+    const double declared = m.scenario.perception.start_free + 0.5 * std::sqrt(3.0) * m.scenario.perception.resolution;
+    EXPECT_GE(Judge(model, m.scene, m.scenario.collision, 0.3).Evaluate(ScenarioStartConfiguration(m.scenario, model), 0.0), declared)
+        << m.description;
     ASSERT_GE(m.scene.moving.size(), 1u) << m.description;
     ASSERT_LE(m.scene.moving.size(), 2u) << m.description;
     const Aabb& area = m.scene.processing.working_area;
