@@ -631,6 +631,7 @@ std::size_t CollisionService::HandleChunk(const protocol::Header& h, const uint8
   const std::size_t n = reply_ack(protocol::AckState::kQueued);
   std::swap(receiving_, building_);
   building_.q = q_;
+  building_.q_known = have_joints_;
   building_.completed_at = now;
   receiving_.active = false;
   builder_state_.store(kPending);
@@ -773,6 +774,10 @@ Scan CollisionService::BuiltScan(bool free_beams) const {
 
 void CollisionService::MergeIntoLiveMap(KinematicsData* kinematics) {
   const auto t0 = std::chrono::steady_clock::now();
+  // Without the crane's pose its own returns would be taken for obstacles and, at the first
+  // update, free space declared around a crane that is not there.
+  if (!building_.q_known)
+    throw LoadError("environment update", "no joint state had arrived: the crane's own returns cannot be filtered out (send joints first)");
   if (ComputeForwardKinematics(*model_, building_.q, kinematics) != KinematicsStatus::kOk)
     throw LoadError("environment update", "the crane's joints at the update could not be posed, so its own returns cannot be filtered");
   live_map_->PoseCrane(kinematics->X_WL);

@@ -256,7 +256,7 @@ Reject DecodeEnvironmentChunk(const uint8_t* p, std::size_t size, EnvironmentChu
   out->mode = static_cast<ChunkMode>(p[8]);
   out->kind = static_cast<ChunkKind>(p[9]);
   out->sample_age = GetF64(p + 40);
-  if (!(out->sample_age >= 0) || !std::isfinite(out->sample_age)) return Reject::kBadPayload;
+  if (!(out->sample_age >= 0 && out->sample_age <= kMaxSampleAge)) return Reject::kBadPayload;
   out->num_points = n;
   for (int k = 0; k < 3; ++k) {
     out->origin_W[k] = GetF64(p + 16 + 8 * k);

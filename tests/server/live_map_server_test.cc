@@ -215,5 +215,26 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
   EXPECT_NEAR(report->separation, S, 1e-12);
 }
 
+// A scan that completes before any joint state: the crane's own returns could not be filtered
+// out, nor its surroundings declared free where it stands; the update is not merged.
+TEST(LiveMapServer, AScanBeforeAnyJointStateIsNotMerged) {
+  Served served(LiveConfig());
+  ServerClient crane(served.Options("crane")), scanner(served.Options("scanner"));
+  Scan scan;
+  scan.origins_W.push_back(Eigen::Vector3d(0, 0, 2));
+  scan.points.points = Eigen::Vector3f(1, 1, 0.01);
+  scan.line.push_back(0);
+  ASSERT_EQ(scanner.SendScan(scan, 0.0, 0.0), protocol::AckState::kQueued);
+  protocol::StatusReply status;
+  for (int i = 0; i < 200 && served.service.building(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  auto report = std::make_unique<protocol::DistanceReport>();
+  crane.Query(Eigen::VectorXd::Zero(6), 0.0, report.get());
+  EXPECT_EQ(report->environment_version, 1u);
+  EXPECT_TRUE(report->flags & protocol::kStaleEnvironment);
+  ASSERT_TRUE(crane.GetStatus(&status));
+  EXPECT_EQ(status.counters[static_cast<std::size_t>(Counter::kEnvironmentUpdates)], 0u);
+}
+
 }  // namespace
 }  // namespace craneguard

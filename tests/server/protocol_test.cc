@@ -382,7 +382,7 @@ TEST(Protocol, PayloadLayoutsAreCheckedAgainstTheirCounts) {
   c[9] = 2;  // no such kind
   EXPECT_EQ(DecodeEnvironmentChunk(c.data(), c.size(), &chunk), Reject::kBadPayload);
   c[9] = 0;
-  for (const double age : {-0.001, std::nan(""), std::numeric_limits<double>::infinity()}) {
+  for (const double age : {-0.001, std::nan(""), std::numeric_limits<double>::infinity(), 3600.5, 1e300}) {
     std::memcpy(c.data() + 40, &age, 8);  // a sample age that cannot be
     EXPECT_EQ(DecodeEnvironmentChunk(c.data(), c.size(), &chunk), Reject::kBadPayload) << age;
   }

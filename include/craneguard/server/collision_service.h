@@ -180,6 +180,7 @@ class CollisionService {
     std::vector<uint8_t> line_kind;          // per line: protocol::ChunkKind
     double captured_at = 0;         // steady s: the oldest chunk's points were taken then
     Eigen::VectorXd q;              // the crane's pose when the update completed (self-filter)
+    bool q_known = false;           // a joint state had arrived by then
     double completed_at = 0;
   };
   UpdateBuffer receiving_, building_;

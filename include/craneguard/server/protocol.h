@@ -27,6 +27,8 @@ inline constexpr std::size_t kMaxDatagram = 65000;
 inline constexpr int kMaxPositions = 32;
 inline constexpr int kMaxPairs = 256;
 inline constexpr int kMaxChunkPoints = 4096;
+/// s: the oldest a chunk's points may be when sent (an hour; older data is no map).
+inline constexpr double kMaxSampleAge = 3600.0;
 inline constexpr std::size_t kPairRecordSize = 104;
 inline constexpr std::size_t kReportFixedSize = 80;
 
