@@ -1,12 +1,16 @@
 #include "craneguard/model/robot_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <queue>
 
+#include "common/number_text.h"
 #include "craneguard/common/error.h"
 
 namespace craneguard {
+
+using internal::NumberText;
 
 const char* ToString(JointType type) {
   switch (type) {
@@ -82,6 +86,7 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
     jt.q_index = jt.actuated_index = jt.source_q_index = -1;
     jt.source_multiplier = 1.0;
     jt.source_offset = 0.0;
+    jt.narrowed_by.clear();
     if (!jt.is_movable()) continue;
     CG_THROW_UNLESS(jt.axis_J.norm() > 1e-9, "joint '", jt.name, "' has a zero axis");
     jt.axis_J.normalize();
@@ -98,6 +103,7 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
     if (!jt.passive) jt.actuated_index = num_actuated_++;
   }
   ResolveMimicJoints();
+  ApplyMimicLimits();
 
   chains_.resize(links_.size());
   for (int l = 0; l < nl; ++l) {
@@ -154,6 +160,55 @@ void RobotModel::ResolveMimicJoints() {
     jt.source_q_index = at->q_index;
     jt.source_multiplier = m;
     jt.source_offset = o;
+  }
+}
+
+void RobotModel::ApplyMimicLimits() {
+  for (Joint& jt : joints_) {
+    jt.declared_lower = jt.lower;
+    jt.declared_upper = jt.upper;
+    jt.declared_max_velocity = jt.max_velocity;
+  }
+  constexpr double kTolerance = 1e-9;  // rad or m: rounding in a description's numbers
+  for (const Joint& mimic : joints_) {
+    if (!mimic.is_movable() || !mimic.is_mimic()) continue;
+    Joint& source = joints_[static_cast<std::size_t>(q_to_joint_[static_cast<std::size_t>(mimic.source_q_index)])];
+    const double m = mimic.source_multiplier, o = mimic.source_offset;
+    bool narrowed = false;
+    if (std::isfinite(mimic.max_velocity) && m != 0.0) {
+      const double v = mimic.max_velocity / std::abs(m);
+      if (v < source.max_velocity) {
+        source.max_velocity = v;
+        narrowed = true;
+      }
+    }
+    if (mimic.type != JointType::kContinuous) {
+      // The leader's positions that keep the mimic within its own limits.
+      double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+      if (m != 0.0) {
+        const double a = (mimic.lower - o) / m, b = (mimic.upper - o) / m;
+        lo = std::min(a, b);
+        hi = std::max(a, b);
+      } else if (!(o >= mimic.lower - kTolerance && o <= mimic.upper + kTolerance)) {
+        lo = hi = std::numeric_limits<double>::quiet_NaN();
+      }
+      const double from = std::max(lo, source.declared_lower), to = std::min(hi, source.declared_upper);
+      if (!(to - from > kTolerance)) {
+        const double a = m * source.declared_lower + o, b = m * source.declared_upper + o;
+        AddWarning("mimic joint '" + mimic.name + "' reaches [" + NumberText(std::min(a, b)) + ", " + NumberText(std::max(a, b)) +
+                   "] over '" + source.name + "' from " + NumberText(source.declared_lower) + " to " + NumberText(source.declared_upper) +
+                   ", but its own limits [" + NumberText(mimic.lower) + ", " + NumberText(mimic.upper) +
+                   "] hold at no more than one position there (they contradict its multiplier " + NumberText(m) +
+                   "): they are left out, and '" + source.name + "' keeps its range");
+      } else {
+        if (lo > source.lower + kTolerance) { source.lower = lo; narrowed = true; }
+        if (hi < source.upper - kTolerance) { source.upper = hi; narrowed = true; }
+        CG_THROW_UNLESS(source.lower <= source.upper, "the mimic joints following '", source.name,
+                        "' leave it no range: '", mimic.name, "' keeps its own limits only with '", source.name, "' in [",
+                        NumberText(lo), ", ", NumberText(hi), "], outside what the others allow");
+      }
+    }
+    if (narrowed) source.narrowed_by.push_back(mimic.name);
   }
 }
 

@@ -206,31 +206,6 @@ void CheckMimic(const urdf::ModelInterface& robot, const tinyxml2::XMLDocument& 
   }
 }
 
-// A mimic joint is moved by its leader only, so its own limits are not enforced: say when the
-// leader's range takes it beyond them (a description whose mimic limits disagree with the
-// multiplier, e.g. a finger joint limited to [0, 1.57] that follows its leader with -1), or the
-// leader's top speed makes it faster than its own.
-void WarnAboutMimicRanges(RobotModel* model) {
-  for (const Joint& j : model->joints()) {
-    if (!j.is_movable() || !j.is_mimic()) continue;
-    const Joint& source = model->joint(model->joint_of_position(j.source_q_index));
-    const double speed = std::abs(j.source_multiplier) * source.max_velocity;
-    if (std::isfinite(j.max_velocity) && speed > j.max_velocity * (1 + 1e-9))
-      model->AddWarning("mimic joint '" + j.name + "' moves at up to " + NumberText(speed) + " per s with '" + source.name +
-                        "' at its top speed, beyond its own velocity limit " + NumberText(j.max_velocity) +
-                        " (which a mimic joint does not enforce)");
-    if (j.type == JointType::kContinuous || !std::isfinite(source.lower) || !std::isfinite(source.upper)) continue;
-    const double a = j.source_multiplier * source.lower + j.source_offset;
-    const double b = j.source_multiplier * source.upper + j.source_offset;
-    const double lo = std::min(a, b), hi = std::max(a, b), tolerance = 1e-9;
-    if (lo >= j.lower - tolerance && hi <= j.upper + tolerance) continue;
-    model->AddWarning("mimic joint '" + j.name + "' reaches [" + NumberText(lo) + ", " + NumberText(hi) + "] over '" +
-                      source.name + "' from " + NumberText(source.lower) + " to " + NumberText(source.upper) +
-                      ", beyond its own limits [" + NumberText(j.lower) + ", " + NumberText(j.upper) +
-                      "] (which a mimic joint does not enforce)");
-  }
-}
-
 }  // namespace
 
 RobotModel LoadUrdf(const std::string& path, const UrdfLoadOptions& options) {
@@ -386,7 +361,6 @@ RobotModel internal::ParseUrdf(const std::string& xml, const std::string& path, 
   try {
     RobotModel model(urdf_model->getName(), std::move(links), std::move(joints), tcp);
     for (auto& w : warnings) model.AddWarning(std::move(w));
-    WarnAboutMimicRanges(&model);
     return model;
   } catch (const ArgumentError& e) {
     throw LoadError(path, e.what());

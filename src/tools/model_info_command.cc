@@ -54,6 +54,8 @@ void Run(const ModelInfoArgs& args) {
                              {"parent", model.link(jt.parent_link).name}, {"child", model.link(jt.child_link).name},
                              {"lower", Number(jt.lower)}, {"upper", Number(jt.upper)},
                              {"max_velocity", Number(jt.max_velocity)}, {"q_index", jt.q_index},
+                             {"declared_lower", Number(jt.declared_lower)}, {"declared_upper", Number(jt.declared_upper)},
+                             {"declared_max_velocity", Number(jt.declared_max_velocity)}, {"narrowed_by", jt.narrowed_by},
                              {"axis", Vec3(jt.axis_J)},
                              {"mimic", jt.is_mimic() && jt.is_movable()
                                            ? nlohmann::json{{"joint", jt.mimic_joint}, {"multiplier", jt.mimic_multiplier},
@@ -107,6 +109,19 @@ void Run(const ModelInfoArgs& args) {
       const std::string& source = model.joint(model.joint_of_position(jt.source_q_index)).name;
       if (source != jt.mimic_joint) std::cout << "  (= " << jt.source_multiplier << " * " << source << " + " << jt.source_offset << ")";
       std::cout << "\n";
+    }
+    // A mimic joint's stop stops its leader: the leader's range and speed above are the ones in
+    // force, narrowed from what the description declares.
+    bool header = false;
+    for (const auto& jt : model.joints()) {
+      if (jt.narrowed_by.empty()) continue;
+      if (!header) std::cout << "\nlimits narrowed so every mimic joint stays within its own (declared in the file)\n";
+      header = true;
+      std::string by;
+      for (const auto& n : jt.narrowed_by) by += (by.empty() ? "" : ", ") + n;
+      std::cout << "  " << jt.name << ": " << Limit(jt.lower, jt.type) << " to " << Limit(jt.upper, jt.type) << ", "
+                << Speed(jt.max_velocity, jt.type) << " (declared " << Limit(jt.declared_lower, jt.type) << " to "
+                << Limit(jt.declared_upper, jt.type) << ", " << Speed(jt.declared_max_velocity, jt.type) << "), by " << by << "\n";
     }
   }
   std::cout << "\n" << std::left << std::setw(w) << "link" << std::setw(11) << "triangles" << std::setw(12) << "area m^2"

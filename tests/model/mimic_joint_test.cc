@@ -84,9 +84,15 @@ TEST(MimicJoints, Robotiq2F85HasOneCoordinateAndFiveJointsFollowingIt) {
     EXPECT_EQ(j.source_offset, 0.0) << name;
   }
   // The finger tips follow with -1 over [0, 0.8575] but are limited to [0, 1.5707] in the file:
-  // said, since a mimic joint's own limits are not enforced.
+  // limits that hold only at 0 contradict the multiplier, so they are left out (said) and the
+  // gripper keeps its whole stroke; the other mimics' limits contain their range.
   ASSERT_EQ(g.warnings().size(), 2u);
-  EXPECT_THAT(g.warnings()[0], AllOf(HasSubstr("finger_tip_joint' reaches [-0.8575, 0]"), HasSubstr("beyond its own limits [0, 1.5707]")));
+  EXPECT_THAT(g.warnings()[0], AllOf(HasSubstr("finger_tip_joint' reaches [-0.8575, 0]"), HasSubstr("own limits [0, 1.5707]"),
+                                     HasSubstr("contradict its multiplier -1"), HasSubstr("left out")));
+  EXPECT_EQ(leader.lower, 0.0);
+  EXPECT_EQ(leader.upper, 0.8575);
+  EXPECT_EQ(leader.max_velocity, 2.0);
+  EXPECT_TRUE(leader.narrowed_by.empty());
 }
 
 TEST(MimicJoints, Robotiq2F85LinkPosesEqualTheOnesComposedByHand) {
@@ -191,22 +197,60 @@ TEST(MimicJoints, AChainOfMimicsResolvesToTheIndependentJoint) {
   }
 }
 
-// A mimic joint's own limits are not enforced (its leader's are): a range or a speed the leader
-// takes it beyond is a warning.
-TEST(MimicJoints, LimitsTheLeaderTakesAMimicBeyondAreWarnings) {
+// A mimic joint's stop stops its leader: the leader's range and speed are narrowed so the mimic
+// stays within its own limits (q_triple = 3 q within [-2, 2] → q within [-2/3, 2/3]; 3 q_dot
+// within 2 → q_dot within 2/3), the declared ones kept beside them; no warning, it is enforced.
+TEST(MimicJoints, ALeaderIsNarrowedSoItsMimicsKeepTheirOwnLimits) {
   const std::string dir = test::TempDir("mimic_limits");
   const RobotModel m = LoadUrdf(WriteUrdf(dir, "fast.urdf", R"(
-  <link name="a"/><link name="b"/><link name="c"/>
+  <link name="a"/><link name="b"/><link name="c"/><link name="d"/>
   <joint name="lead" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
   <joint name="triple" type="revolute"><parent link="b"/><child link="c"/><limit lower="-2" upper="2" effort="1" velocity="2"/>
     <mimic joint="lead" multiplier="3"/></joint>
+  <joint name="shifted" type="prismatic"><parent link="c"/><child link="d"/><limit lower="0" upper="1" effort="1" velocity="5"/>
+    <mimic joint="lead" multiplier="-1" offset="0.5"/></joint>
 )"), {.load_geometry = false});
-  ASSERT_EQ(m.warnings().size(), 2u);
-  EXPECT_THAT(m.warnings()[0], AllOf(HasSubstr("'triple' moves at up to 3 per s"), HasSubstr("velocity limit 2")));
-  EXPECT_THAT(m.warnings()[1], AllOf(HasSubstr("'triple' reaches [-3, 3]"), HasSubstr("limits [-2, 2]")));
-  // Within both: no warning.
+  EXPECT_TRUE(m.warnings().empty()) << m.warnings().front();
+  const Joint& lead = m.joint(m.FindJoint("lead"));
+  // triple: [-2/3, 2/3]; shifted = 0.5 - q within [0, 1]: q within [-0.5, 0.5].
+  EXPECT_DOUBLE_EQ(lead.lower, -0.5);
+  EXPECT_DOUBLE_EQ(lead.upper, 0.5);
+  EXPECT_DOUBLE_EQ(lead.max_velocity, 2.0 / 3.0);
+  EXPECT_EQ(lead.declared_lower, -1.0);
+  EXPECT_EQ(lead.declared_upper, 1.0);
+  EXPECT_EQ(lead.declared_max_velocity, 1.0);
+  EXPECT_THAT(lead.narrowed_by, ::testing::ElementsAre("triple", "shifted"));
+  EXPECT_DOUBLE_EQ(m.lower_limits()[0], -0.5);
+  EXPECT_DOUBLE_EQ(m.upper_limits()[0], 0.5);
+  EXPECT_DOUBLE_EQ(m.velocity_limits()[0], 2.0 / 3.0);
+  // Over the range in force every mimic keeps its own limits.
+  for (const double q : {lead.lower, lead.upper}) {
+    for (const char* name : {"triple", "shifted"}) {
+      const Joint& j = m.joint(m.FindJoint(name));
+      const double p = j.Position(Eigen::VectorXd::Constant(1, q));
+      EXPECT_GE(p, j.lower - 1e-12) << name << " at q = " << q;
+      EXPECT_LE(p, j.upper + 1e-12) << name << " at q = " << q;
+    }
+  }
+  // Within both: nothing narrowed, no warning.
   const RobotModel chain = LoadUrdf(WriteUrdf(dir, "chain.urdf", kChain), {.load_geometry = false});
   EXPECT_TRUE(chain.warnings().empty()) << chain.warnings().front();
+  EXPECT_TRUE(chain.joint(chain.FindJoint("lead")).narrowed_by.empty());
+  EXPECT_EQ(chain.joint(chain.FindJoint("lead")).lower, -2.0);
+}
+
+// Mimics that each leave the leader a range but together none: an error naming the file and joints.
+TEST(MimicJoints, MimicsThatTogetherLeaveTheLeaderNoRangeAreRefused) {
+  const std::string dir = test::TempDir("mimic_no_range");
+  const std::string path = WriteUrdf(dir, "none.urdf", R"(
+  <link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+  <joint name="lead" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="low" type="revolute"><parent link="b"/><child link="c"/><limit lower="-1" upper="-0.5" effort="1" velocity="1"/>
+    <mimic joint="lead"/></joint>
+  <joint name="high" type="revolute"><parent link="c"/><child link="d"/><limit lower="0.5" upper="1" effort="1" velocity="1"/>
+    <mimic joint="lead"/></joint>
+)");
+  EXPECT_THAT(LoadErrorMessage(path), AllOf(HasSubstr("none.urdf"), HasSubstr("following 'lead' leave it no range"), HasSubstr("'high'")));
 }
 
 TEST(MimicJoints, LoopsSelfMimicsAndFixedLeadersAreRefusedNamingFileAndJoint) {

@@ -72,6 +72,25 @@ TEST(ModelInfoCommand, ReadsTheUr5WithPackageUris) {
   EXPECT_THAT(text.out, AllOf(HasSubstr("shoulder_pan_joint"), HasSubstr("upperarm.stl")));
 }
 
+// A leader narrowed for its mimic: the table's range is the one in force, and the listing says
+// from what and by which mimic; --json carries both.
+TEST(ModelInfoCommand, StatesALeaderNarrowedByItsMimicsLimits) {
+  const std::string dir = test::TempDir("cli_mimic_limits");
+  const std::string urdf = dir + "/lead.urdf";
+  std::ofstream(urdf) << R"(<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
+  <joint name="lead" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="double" type="revolute"><parent link="b"/><child link="c"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <mimic joint="lead" multiplier="2"/></joint></robot>)";
+  const Result text = RunCli("model-info " + urdf);
+  EXPECT_EQ(text.exit_code, 0) << text.out;
+  EXPECT_THAT(text.out, AllOf(HasSubstr("limits narrowed so every mimic joint stays within its own"),
+                              HasSubstr("lead: -28.6 deg to 28.6 deg, 28.6 deg/s (declared -57.3 deg to 57.3 deg, 57.3 deg/s), by double")));
+  const auto j = RunJson("model-info " + urdf + " --json");
+  EXPECT_DOUBLE_EQ(j["joints"][0]["upper"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(j["joints"][0]["declared_upper"].get<double>(), 1.0);
+  EXPECT_EQ(j["joints"][0]["narrowed_by"], nlohmann::json::array({"double"}));
+}
+
 TEST(SampleCommand, WritesExactlyNPointsAndReportsTheCoveringRadius) {
   const std::string dir = test::TempDir("cli_sample");
   const auto j = RunJson("sample " + test::CraneUrdf() + " --link grabber -n 1000 -o " + dir + "/grabber.ply --json");

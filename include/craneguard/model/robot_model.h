@@ -27,9 +27,12 @@ struct Joint {
   /// frame C equals J moved by the joint: X_PC = X_PJ · Motion(q).
   Eigen::Isometry3d X_PJ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d axis_J = Eigen::Vector3d::UnitX();  ///< unit axis, in J (= in C)
-  double lower = 0.0;         ///< rad or m; -inf for continuous joints
-  double upper = 0.0;         ///< rad or m; +inf for continuous joints
-  double max_velocity = 0.0;  ///< rad/s or m/s; +inf when the description gives none
+  /// The limits in force: rad or m (-inf, +inf for continuous joints) and rad/s or m/s (+inf when
+  /// the description gives none). RobotModel narrows an independent joint's to keep every mimic
+  /// joint following it within that joint's own limits (see `declared_*` and `narrowed_by`).
+  double lower = 0.0;
+  double upper = 0.0;
+  double max_velocity = 0.0;
   /// A non-actuated joint the controller cannot command but reads from a sensor (the grabber's
   /// free swing axes). Marked in the URDF's <craneguard> element.
   bool passive = false;
@@ -46,6 +49,14 @@ struct Joint {
   int source_q_index = -1;
   double source_multiplier = 1.0;
   double source_offset = 0.0;
+  /// Set by RobotModel: the limits as described, before narrowing (equal to lower, upper and
+  /// max_velocity unless `narrowed_by` names a mimic joint).
+  double declared_lower = 0.0;
+  double declared_upper = 0.0;
+  double declared_max_velocity = 0.0;
+  /// Set by RobotModel for an independent joint: the mimic joints whose own position or velocity
+  /// limits narrowed its range or speed (a mimic joint's stop stops its leader too).
+  std::vector<std::string> narrowed_by;
 
   bool is_movable() const { return type != JointType::kFixed; }
   bool is_mimic() const { return !mimic_joint.empty(); }
@@ -78,9 +89,15 @@ class RobotModel {
 
   /// Builds the model from links and joints in any order; sorts joints so that every joint comes
   /// after the joint of its parent link and assigns q and actuated indices in that order.
-  /// Resolves mimic joints to the independent joint at the end of their chain.
-  /// @throws ArgumentError when the links and joints do not form one tree, or a mimic joint
-  ///         names no movable joint, itself, or a chain of mimics that comes back to itself.
+  /// Resolves mimic joints to the independent joint at the end of their chain, and narrows that
+  /// joint's range and speed so each mimic joint stays within its own limits: q_mimic =
+  /// m · q + o within [lower, upper] and |m| · q_dot within max_velocity. A mimic whose own
+  /// range holds at no more than one position of its leader's (limits that contradict its
+  /// multiplier, e.g. a mirrored finger limited to the other side) cannot be what the mechanism
+  /// does: its range is left out, with a warning.
+  /// @throws ArgumentError when the links and joints do not form one tree, a mimic joint names
+  ///         no movable joint, itself, or a chain of mimics that comes back to itself, or the
+  ///         mimics of one joint together leave it no range.
   RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints, std::string tcp_link);
 
   const std::string& name() const { return name_; }
@@ -118,6 +135,7 @@ class RobotModel {
 
  private:
   void ResolveMimicJoints();
+  void ApplyMimicLimits();
 
   std::string name_;
   std::vector<Link> links_;
