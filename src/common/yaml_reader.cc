@@ -10,8 +10,11 @@
 
 namespace craneguard::internal {
 
-YamlReader YamlReader::LoadFile(const std::string& path) {
-  const std::string text = ReadInputFile(path, kMaxYamlBytes, "a YAML file");
+YamlReader YamlReader::LoadFile(const std::string& path) { return Load(InputFile::Open(path, kMaxYamlBytes, "a YAML file")); }
+
+YamlReader YamlReader::Load(const InputFile& file) {
+  const std::string& path = file.path();
+  const std::string text = file.ReadAll();
   try {
     return YamlReader(YAML::Load(text), path, "");
   } catch (const YAML::Exception& e) {

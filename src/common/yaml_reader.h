@@ -8,6 +8,8 @@
 #include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
 
+#include "common/input_file.h"
+
 namespace craneguard::internal {
 
 /// A YAML node plus where it is ("file.yaml: scanner.pose").
@@ -15,6 +17,8 @@ class YamlReader {
  public:
   /// Loads `path`; throws LoadError naming the file (and line) when missing or malformed.
   static YamlReader LoadFile(const std::string& path);
+  /// Loads the file the input gate opened (its path names it in errors).
+  static YamlReader Load(const InputFile& file);
 
   YamlReader(YAML::Node node, std::string file, std::string key) : node_(std::move(node)), file_(std::move(file)), key_(std::move(key)) {}
 

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 
 #include <octomap/AbstractOcTree.h>
 
@@ -113,9 +112,14 @@ void CheckResolution(const std::string& path, const octomap::OcTree& tree) {
 }  // namespace
 
 std::shared_ptr<octomap::OcTree> LoadOctoMap(const std::string& path) {
-  internal::CheckInputFile(path, internal::kMaxOctoMapBytes, "an OctoMap file");
+  return internal::LoadOctoMapFile(internal::InputFile::Open(path, internal::kMaxOctoMapBytes, "an OctoMap file"));
+}
+
+// The walk and the library's reader both read the descriptor the input gate checked.
+std::shared_ptr<octomap::OcTree> internal::LoadOctoMapFile(const InputFile& file) {
+  const std::string& path = file.path();
   const std::string ext = std::filesystem::path(path).extension().string();
-  std::ifstream in(path, std::ios::binary);
+  internal::InputStream in(file);
   std::string first;
   std::getline(in, first);
   in.seekg(0);

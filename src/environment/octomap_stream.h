@@ -7,7 +7,12 @@
 // library's reader will read.
 
 #include <istream>
+#include <memory>
 #include <string>
+
+#include <octomap/OcTree.h>
+
+#include "common/input_file.h"
 
 namespace craneguard::internal {
 
@@ -22,5 +27,9 @@ enum class OctoMapEncoding { kBinary, kFull };
 /// lists none, when a .ot node's log-odds is not finite, when the file ends inside its nodes, or
 /// when the node count differs from the header's size. Leaves `in` cleared at its start.
 void CheckOctoMapStream(std::istream& in, OctoMapEncoding encoding, const std::string& path);
+
+/// LoadOctoMap of a file the gate opened: the walk above and the library's reader read `file`'s
+/// descriptor. @throws LoadError as LoadOctoMap.
+std::shared_ptr<octomap::OcTree> LoadOctoMapFile(const InputFile& file);
 
 }  // namespace craneguard::internal

@@ -37,15 +37,17 @@ std::string Lower(std::string s) {
   return s;
 }
 
-// The whole file, read with one checked read: only regular files (a FIFO or /dev/zero would
-// never end) of at most kMaxCloudFileBytes.
+// The whole file, from the descriptor the input gate opened and checked: only regular files (a
+// FIFO or /dev/zero would never end) of at most kMaxCloudFileBytes.
 std::vector<char> ReadAll(const std::string& path) {
-  const std::uintmax_t size = internal::CheckInputFile(path, kMaxCloudFileBytes, "a point cloud file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw LoadError(path, "cannot open for reading");
-  std::vector<char> data(static_cast<std::size_t>(size));
-  if (size > 0 && !in.read(data.data(), static_cast<std::streamsize>(size)))
-    throw LoadError(path, "read failed after " + std::to_string(in.gcount()) + " of " + std::to_string(size) + " bytes");
+  const internal::InputFile file = internal::InputFile::Open(path, kMaxCloudFileBytes, "a point cloud file");
+  std::vector<char> data(static_cast<std::size_t>(file.size()));
+  std::size_t got = 0;
+  while (got < data.size()) {
+    const std::size_t n = file.ReadAt(got, data.data() + got, data.size() - got);
+    if (n == 0) throw LoadError(path, "read failed after " + std::to_string(got) + " of " + std::to_string(data.size()) + " bytes");
+    got += n;
+  }
   return data;
 }
 

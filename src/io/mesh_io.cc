@@ -19,6 +19,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/atomic_output.h"
 #include "common/number_text.h"
+#include "io/mesh_file.h"
 #include "io/mesh_file_gate.h"
 #include "io/mesh_prescan.h"
 
@@ -73,11 +74,16 @@ std::vector<MeshInstance> CollectInstances(const std::string& path, const aiScen
 }  // namespace
 
 TriangleMesh LoadMesh(const std::string& path) {
-  internal::CheckInputFile(path, internal::kMaxMeshBytes, "a mesh file");
+  return internal::LoadMeshFile(internal::InputFile::Open(path, internal::kMaxMeshBytes, "a mesh file"));
+}
+
+// One open file for the pre-scan and assimp: the file parsed is the file checked.
+TriangleMesh internal::LoadMeshFile(const InputFile& file) {
+  const std::string& path = file.path();
   const std::string ext = LowerExtension(path);
   if (!internal::IsMeshFormat(ext))
     throw LoadError(path, "unsupported mesh format '" + ext + "' (craneguard reads .stl, .obj, .dae and .ply meshes)");
-  internal::PrescanMeshFile(path, ext);
+  internal::PrescanMeshFile(file, ext);
   Assimp::Importer importer;
   // Keep points and lines out of the triangle list; they carry no surface to sample.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
@@ -88,8 +94,9 @@ TriangleMesh LoadMesh(const std::string& path) {
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, false);
   // assimp's own validation runs first among its steps: a face naming a vertex the mesh does not
   // have (a PLY index of -2^31) is an error there, not a crash in the steps after it.
-  // Every file assimp opens goes through the input gate (an OBJ's mtllib too).
-  auto* const gate = new internal::MeshFileGate(internal::kMaxMeshBytes);
+  // Every file assimp opens goes through the input gate (an OBJ's mtllib too), the mesh file as
+  // the descriptor opened above.
+  auto* const gate = new internal::MeshFileGate(file, internal::kMaxMeshBytes);
   importer.SetIOHandler(gate);  // the importer owns it
   const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                                                      aiProcess_SortByPType | aiProcess_FindDegenerates);

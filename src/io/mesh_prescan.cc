@@ -3,8 +3,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <string_view>
 #include <vector>
@@ -20,7 +18,7 @@ constexpr int kEof = std::char_traits<char>::eof();
 // The bytes of a file one at a time, through the stream's buffer.
 class Bytes {
  public:
-  explicit Bytes(const std::string& path) : in_(path, std::ios::binary), buf_(*in_.rdbuf()) {}
+  explicit Bytes(const InputFile& file) : in_(file), buf_(*in_.rdbuf()) {}
   int Next() { return buf_.sbumpc(); }
   int Peek() { return buf_.sgetc(); }
   // Consumes everything up to and including `terminator`; false when the file ends first.
@@ -35,7 +33,7 @@ class Bytes {
   }
 
  private:
-  std::ifstream in_;
+  InputStream in_;
   std::streambuf& buf_;
 };
 
@@ -66,8 +64,10 @@ bool Attribute(const std::string& tag, const std::string& name, std::string* val
 }
 
 // COLLADA is XML: its tags are walked without building a tree.
-void PrescanCollada(const std::string& path, std::uintmax_t file_bytes) {
-  Bytes in(path);
+void PrescanCollada(const InputFile& file) {
+  const std::string& path = file.path();
+  const std::uintmax_t file_bytes = file.size();
+  Bytes in(file);
   int depth = 0;
   constexpr std::size_t kTagKept = 4096;  // of a start tag's text, enough for any attribute we read
   for (int c = in.Next(); c != kEof; c = in.Next()) {
@@ -146,8 +146,10 @@ int BinarySize(const std::string& type) {
   return 1;  // a type assimp does not know: it reports it
 }
 
-void PrescanPly(const std::string& path, std::uintmax_t file_bytes) {
-  std::ifstream in(path, std::ios::binary);
+void PrescanPly(const InputFile& file) {
+  const std::string& path = file.path();
+  const std::uintmax_t file_bytes = file.size();
+  InputStream in(file);
   std::string line;
   std::uintmax_t header_bytes = 0;
   bool binary = false, ended = false;
@@ -209,12 +211,9 @@ bool IsMeshFormat(const std::string& lower_extension) {
   return lower_extension == ".stl" || lower_extension == ".obj" || lower_extension == ".dae" || lower_extension == ".ply";
 }
 
-void PrescanMeshFile(const std::string& path, const std::string& lower_extension) {
-  std::error_code ec;
-  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
-  if (ec) throw LoadError(path, "cannot read its size: " + ec.message());
-  if (lower_extension == ".dae") PrescanCollada(path, bytes);
-  if (lower_extension == ".ply") PrescanPly(path, bytes);
+void PrescanMeshFile(const InputFile& file, const std::string& lower_extension) {
+  if (lower_extension == ".dae") PrescanCollada(file);
+  if (lower_extension == ".ply") PrescanPly(file);
 }
 
 }  // namespace craneguard::internal

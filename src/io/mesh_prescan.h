@@ -8,6 +8,8 @@
 
 #include <string>
 
+#include "common/input_file.h"
+
 namespace craneguard::internal {
 
 /// The deepest COLLADA element nesting a mesh file may have (CAD exports nest a few dozen).
@@ -16,8 +18,8 @@ inline constexpr int kMaxMeshXmlDepth = 256;
 /// The mesh formats craneguard reads, each with its pre-scan: ".stl", ".obj", ".dae", ".ply".
 bool IsMeshFormat(const std::string& lower_extension);
 
-/// Pre-scans the mesh file at `path` (already behind the input gate) by its lower-case extension.
+/// Pre-scans the mesh file the input gate opened, by its lower-case extension.
 /// @throws LoadError naming the file and what is wrong.
-void PrescanMeshFile(const std::string& path, const std::string& lower_extension);
+void PrescanMeshFile(const InputFile& file, const std::string& lower_extension);
 
 }  // namespace craneguard::internal

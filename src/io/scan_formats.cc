@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <vector>
 
@@ -35,13 +34,8 @@ bool ParseDouble(const std::string& word, double* v) {
 
 // Through the input gate every reader uses: a regular file (a FIFO or /dev/zero would never end),
 // within the size a cloud file may have, recorded as an input so no output of this command may
-// replace it.
-std::ifstream OpenText(const std::string& path, const char* kind) {
-  internal::CheckInputFile(path, kMaxCloudFileBytes, kind);
-  std::ifstream in(path);
-  if (!in) throw LoadError(path, "cannot open for reading");
-  return in;
-}
+// replace it; the lines are read from the descriptor it checked.
+internal::InputFile OpenText(const std::string& path, const char* kind) { return internal::InputFile::Open(path, kMaxCloudFileBytes, kind); }
 
 void CheckUnit(const std::string& path, double unit_m) {
   if (!(unit_m > 0 && unit_m <= kMaxCloudUnit_m))
@@ -81,7 +75,8 @@ struct Collector {
 const Eigen::Matrix3d kW_From3dtk = (Eigen::Matrix3d() << 0, 0, 1, -1, 0, 0, 0, 1, 0).finished();
 
 Eigen::Affine3d Read3dtkPose(const std::string& pose_path) {
-  std::ifstream in = OpenText(pose_path, "a 3DTK pose file (.pose)");
+  const internal::InputFile file = OpenText(pose_path, "a 3DTK pose file (.pose)");
+  internal::InputStream in(file);
   double v[6];
   int got = 0, line_no = 0;
   for (std::string line; got < 6 && std::getline(in, line);) {
@@ -110,7 +105,8 @@ Eigen::Affine3d Read3dtkPose(const std::string& pose_path) {
 
 PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport* report) {
   CheckUnit(path, unit_m);
-  std::ifstream in = OpenText(path, "a 3DTK scan (.3d)");
+  const internal::InputFile file = OpenText(path, "a 3DTK scan (.3d)");
+  internal::InputStream in(file);
   const std::string pose_path = std::filesystem::path(path).replace_extension(".pose").string();
   const bool has_pose = internal::PathExists(pose_path);
   const Eigen::Affine3d X_global_scan = has_pose ? Read3dtkPose(pose_path) : Eigen::Affine3d::Identity();
@@ -137,7 +133,8 @@ PointCloud Read3dtkScan(const std::string& path, double unit_m, CloudReadReport*
 
 PointCloud ReadOctoMapScanGraph(const std::string& path, double unit_m, CloudReadReport* report) {
   CheckUnit(path, unit_m);
-  std::ifstream in = OpenText(path, "an OctoMap scan graph (.dat)");
+  const internal::InputFile file = OpenText(path, "an OctoMap scan graph (.dat)");
+  internal::InputStream in(file);
   Collector points;
   int line_no = 0, nodes = 0;
   bool have_node = false;

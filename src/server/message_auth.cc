@@ -38,10 +38,12 @@ int HexDigit(char c) {
 
 ClientKey LoadKeyFile(const std::string& path) {
   InitSodium();
+  // The mode checked and the key read are those of one opened file (a key swapped in between
+  // would otherwise be read under the checked file's mode).
+  const internal::InputFile file = internal::InputFile::Open(path, internal::kMaxYamlBytes, "a key file");
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw LoadError(path, std::string("cannot read the key file: ") + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) throw LoadError(path, "a key file must be a regular file");
-  const auto reader = internal::YamlReader::LoadFile(path);
+  if (::fstat(file.fd(), &st) != 0) throw LoadError(path, std::string("cannot read the key file: ") + std::strerror(errno));
+  const auto reader = internal::YamlReader::Load(file);
   reader.CheckKeys({"client_id", "key", "demo"});
   ClientKey k;
   k.file = path;

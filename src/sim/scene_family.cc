@@ -181,7 +181,7 @@ bool IsGroundObject(const SceneFamily& family, const SceneObject& object) {
 
 bool IsSceneFamilyFile(const std::string& path) {
   try {
-    const YAML::Node n = YAML::LoadFile(path);
+    const YAML::Node n = YAML::Load(internal::ReadInputFile(path, internal::kMaxYamlBytes, "a scenario (.yaml)"));
     return n.IsMap() && n["family"];
   } catch (const YAML::Exception&) {
     return false;  // the scenario loader reports the file's own error

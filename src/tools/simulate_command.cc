@@ -54,9 +54,6 @@ struct SimulateArgs {
 };
 
 void Run(const SimulateArgs& args) {
-  // Through the input gate before anything opens it: a FIFO or /dev/zero named as the scenario is
-  // refused, not read without end.
-  internal::CheckInputFile(args.scenario, internal::kMaxYamlBytes, "a scenario (.yaml)");
   if (IsSceneFamilyFile(args.scenario))
     throw ArgumentError(args.scenario + ": a scene family, not a scenario: run its members with craneguard campaign " + args.scenario +
                         " --runs N");

@@ -67,11 +67,7 @@ std::string Base64(const std::vector<T>& v) {
 // A CSV table of numbers (the run folder's logs), with the columns found by header name.
 class Csv {
  public:
-  explicit Csv(const std::string& path) : path_(path) {
-    if (!internal::PathExists(path)) throw LoadError(path, "cannot read the file (is this a run folder written by `craneguard simulate -o`?)");
-    internal::CheckInputFile(path, kMaxRunFileBytes, "a run log (.csv)");
-    in_.open(path);
-    if (!in_) throw LoadError(path, "cannot read the file (is this a run folder written by `craneguard simulate -o`?)");
+  explicit Csv(const std::string& path) : path_(path), file_(Open(path)), in_(file_) {
     std::string header;
     if (!std::getline(in_, header)) throw LoadError(path, "empty file, expected a header line");
     line_ = 1;
@@ -120,8 +116,14 @@ class Csv {
     if (!line.empty() && line.back() == ',') out.emplace_back();
     return out;
   }
+  // Through the input gate: the rows are read from the descriptor it checked.
+  static internal::InputFile Open(const std::string& path) {
+    if (!internal::PathExists(path)) throw LoadError(path, "cannot read the file (is this a run folder written by `craneguard simulate -o`?)");
+    return internal::InputFile::Open(path, kMaxRunFileBytes, "a run log (.csv)");
+  }
   std::string path_;
-  std::ifstream in_;
+  internal::InputFile file_;
+  internal::InputStream in_;
   std::vector<std::string> header_;
   int line_ = 0;
 };

@@ -2,7 +2,10 @@
 // refused before the library reads it, naming the file and what is wrong; the deepest nesting
 // OctoMap can hold and the maps craneguard writes still load.
 
+#include <sys/stat.h>
+
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <string>
@@ -13,6 +16,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/environment/occupancy_map.h"
+#include "environment/octomap_stream.h"
 #include "error_of.h"
 #include "test_paths.h"
 
@@ -135,6 +139,31 @@ TEST(OctoMapFile, MapsCraneguardWritesLoadBackWithEveryNode) {
     const auto back = LoadOctoMap(dir + "/" + name);
     EXPECT_EQ(back->size(), tree->size()) << name;
     EXPECT_EQ(OccupiedVoxelCentres(*back, kEverywhere, false).size(), 4u) << name;
+  }
+}
+
+// The walk and the library's reader read the descriptor the input gate opened: a map nested far
+// deeper than OctoMap's tree (which the walk refuses and the library recursed through) renamed over
+// the file after the gate opened it, or a FIFO in its place, is never read.
+TEST(OctoMapFile, TheMapReadIsTheFileTheGateOpenedWhateverIsPutInItsPlace) {
+  const std::string dir = test::TempDir("octomap_swap");
+  PointCloud cloud;
+  cloud.points.resize(3, 2);
+  cloud.points << 0, 1, 2.5f, -3, 0, 0.5f;
+  const auto tree = OctoMapFromPoints(cloud, 0.05);
+  for (const std::string& name : {"map.bt", "map.ot"}) {
+    for (const std::string swap : {"file", "fifo"}) {
+      const std::string path = dir + "/" + name;
+      SaveOctoMap(*tree, path);
+      const internal::InputFile file = internal::InputFile::Open(path, internal::kMaxOctoMapBytes, "an OctoMap file");
+      std::filesystem::remove(path);
+      if (swap == "file") Write(path, name == "map.bt" ? BinaryChain(200'000) : FullChain(200'000));
+      else ASSERT_EQ(mkfifo(path.c_str(), 0600), 0);
+      std::shared_ptr<octomap::OcTree> back;
+      ASSERT_NO_THROW(back = internal::LoadOctoMapFile(file)) << name << " " << swap;
+      EXPECT_EQ(back->size(), tree->size()) << name << " " << swap;
+      std::filesystem::remove(path);
+    }
   }
 }
 

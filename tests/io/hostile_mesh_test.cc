@@ -2,8 +2,11 @@
 // mesh: each is an error naming the file and what is wrong, from the pre-scan before assimp
 // parses it, assimp's validation, or the checks after it; the nearest legal files still load.
 
+#include <sys/stat.h>
+
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -14,6 +17,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/io/mesh_io.h"
 #include "error_of.h"
+#include "io/mesh_file.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -132,6 +136,40 @@ TEST(HostileMesh, AMeshWithoutSurfaceOrOfAnotherFormatIsRefusedNamingWhy) {
   for (const std::string name : {"part.off", "part.zae", "part.gltf"})
     EXPECT_THAT(ErrorOfLoad(Write(dir + "/" + name, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")),
                 AllOf(HasSubstr(name), HasSubstr("unsupported mesh format"), HasSubstr(".stl, .obj, .dae and .ply")));
+}
+
+// The pre-scan and assimp read the descriptor the input gate opened, not the file's name again: a
+// file renamed over the mesh after the gate opened it (one the pre-scan would refuse, or one of
+// another size), a FIFO or a link to /dev/zero in its place, is never read.
+TEST(HostileMesh, TheMeshParsedIsTheFileTheGateOpenedWhateverIsPutInItsPlace) {
+  const std::string dir = test::TempDir("hostile_mesh_swap");
+  const std::string two = "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+                          "facet normal 0 0 1\nouter loop\nvertex 0 0 5\nvertex 1 0 5\nvertex 0 1 5\nendloop\nendfacet\nendsolid\n";
+  struct Case {
+    std::string name, good, swapped_in;
+  };
+  const std::vector<Case> cases = {
+      {"part.stl", Stl({0, 0, 0, 1, 0, 0, 0, 1, 0}), two},
+      {"part.dae", Collada("1", "Z_UP"), Collada("1", "Z_UP", 100'000)},
+      {"part.ply", Ply({0, 1, 2}), Ply({0, 1, 2}, "4000000000")},
+      {"part.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = Write(dir + "/" + c.name, c.good);
+    for (const std::string swap : {"file", "fifo", "zero"}) {
+      Write(path, c.good);
+      const internal::InputFile file = internal::InputFile::Open(path, internal::kMaxMeshBytes, "a mesh file");
+      std::filesystem::remove(path);
+      if (swap == "file") Write(path, c.swapped_in);
+      if (swap == "fifo") ASSERT_EQ(mkfifo(path.c_str(), 0600), 0);
+      if (swap == "zero") std::filesystem::create_symlink("/dev/zero", path);
+      TriangleMesh mesh;
+      ASSERT_NO_THROW(mesh = internal::LoadMeshFile(file)) << c.name << " " << swap;
+      EXPECT_EQ(mesh.num_triangles(), 1u) << c.name << " " << swap;
+      EXPECT_NEAR(mesh.Area(), 0.5, 1e-9) << c.name << " " << swap;
+      std::filesystem::remove(path);
+    }
+  }
 }
 
 }  // namespace

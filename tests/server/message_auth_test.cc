@@ -84,7 +84,14 @@ TEST_F(KeyFiles, EveryMistakeIsNamed) {
     EXPECT_NE(e.find(path), std::string::npos) << c.name << ": " << e;
     EXPECT_NE(e.find(c.expected), std::string::npos) << c.name << ": " << e;
   }
-  EXPECT_NE(Error((dir_ / "missing.key").string()).find("missing.key: cannot read the key file"), std::string::npos);
+  EXPECT_NE(Error((dir_ / "missing.key").string()).find("missing.key: no such file (expected a key file)"), std::string::npos);
+  // The gate's refusals, on the descriptor it opened: a FIFO would never end, /dev/zero neither.
+  ASSERT_EQ(mkfifo((dir_ / "fifo.key").c_str(), 0600), 0);
+  fs::create_symlink("/dev/zero", dir_ / "devzero.key");
+  fs::create_directory(dir_ / "folder.key");
+  EXPECT_NE(Error((dir_ / "fifo.key").string()).find("fifo.key: not a regular file, expected a key file"), std::string::npos);
+  EXPECT_NE(Error((dir_ / "devzero.key").string()).find("devzero.key: not a regular file, expected a key file"), std::string::npos);
+  EXPECT_NE(Error((dir_ / "folder.key").string()).find("folder.key: is a folder, expected a key file"), std::string::npos);
 }
 
 TEST_F(KeyFiles, ADemoKeyMayBeWorldReadableAndSaysSo) {
