@@ -4,6 +4,7 @@
 
 #include "bindings.h"
 #include "craneguard/common/error.h"
+#include "craneguard/io/atomic_output.h"
 
 namespace craneguard::python {
 namespace {
@@ -28,6 +29,21 @@ void BindErrors(py::module_& m) {
   });
 }
 
+// Like the command, a script never writes over a file it read: every writer of the module
+// (write_ply, write_pcd, write_stl, OcTree.save, save_octomap) writes a temporary beside the
+// destination and renames it into place, and refuses a destination that is a file this process
+// read, by identity (a hard link or a symlink to it too). On from import; a script that means to
+// rewrite a file in place turns it off.
+void BindInputTracking(py::module_& m) {
+  TrackInputs(true);
+  m.def("track_inputs", [](bool enabled) { TrackInputs(enabled); }, py::arg("enabled") = true,
+        "Whether the module's writers refuse to write over a file this process read (on from import, as the command does). "
+        "track_inputs(False) allows rewriting a file in place and forgets every file read so far; track_inputs(True) "
+        "remembers again from then on.");
+  m.def("tracked_inputs", [] { return TrackedInputs(); },
+        "The files read since input tracking was turned on, by the name each was read by: the files no writer of the module replaces.");
+}
+
 }  // namespace
 }  // namespace craneguard::python
 
@@ -40,8 +56,10 @@ Load a crane (load_robot), sample its links (sample_robot), read clouds and Octo
 create distance backends by name (backend_names, create_backend), query pairs
 (Backend.query), run the collision world and the controller per cycle (CollisionWorld,
 ApfController) and whole scenarios (simulate). Meters, radians, seconds; poses are 4×4
-matrices or (xyz, rpy); point arrays are (N, 3).)doc";
+matrices or (xyz, rpy); point arrays are (N, 3). Files are written whole or not at all, and never
+over a file this process read (track_inputs).)doc";
   BindErrors(m);
+  BindInputTracking(m);
   BindGeometryIo(m);
   BindModel(m);
   BindEnvironment(m);

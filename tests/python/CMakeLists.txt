@@ -26,7 +26,7 @@ if(CRANEGUARD_SANITIZE)
   list(APPEND python_test_env "LD_PRELOAD=${asan_runtime}:${cxx_runtime}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
 
-foreach(name IN ITEMS clouds model distance world simulate errors example cli_parity)
+foreach(name IN ITEMS clouds model distance world simulate errors outputs example cli_parity)
   add_test(NAME python.${name}
     COMMAND ${CRANEGUARD_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
   set_tests_properties(python.${name} PROPERTIES ENVIRONMENT "${python_test_env}" TIMEOUT 600)
