@@ -148,7 +148,12 @@ void BindEnvironment(py::module_& m) {
                     "Meters per file unit of a file scan (0: the format's own; [1e-6, 1000], as `scan --units`).")
       .def_property("range_noise", [](const EnvironmentOptions& o) { return o.range_noise.sigma_m; },
                     [](EnvironmentOptions& o, double s) { o.range_noise.sigma_m = s; },
-                    "1-sigma range noise of a file scan, m (NaN: not stated, left out of the clearance bound).");
+                    "1-sigma range noise of a file scan, m (NaN: not stated, left out of the clearance bound).")
+      .def_property("X_FW", [](const EnvironmentOptions& o) { return PoseToNumpy(o.X_FW); },
+                    [](EnvironmentOptions& o, const py::handle& X) { o.X_FW = PoseFromPython(X, "X_FW"); },
+                    "Where the crane's base (the origin of its frame W) stands in a cloud file's frame F: a 4x4, (xyz, rpy) or six "
+                    "numbers, as a scenario's environment.base_pose and `scan --base-pose` (a georeferenced site: easting, northing, "
+                    "height, heading as yaw). The file's points are placed in W by its inverse, in double. Identity: the file is in W.");
 
   py::class_<EnvironmentReport>(m, "EnvironmentReport",
                                 "Point counts through the environment pipeline and its time: every point that does not reach the "

@@ -84,6 +84,8 @@ craneguard_test(collision_service_test server/collision_service_test.cc)
 add_dependencies(collision_service_test craneguard_backend_eobb craneguard_backend_brute craneguard_backend_dualtree)
 craneguard_test(udp_test server/udp_test.cc)
 add_dependencies(udp_test craneguard_cli craneguard_backend_eobb craneguard_backend_brute craneguard_backend_fcl craneguard_backend_dualtree)
+craneguard_test(georeferenced_site_test server/georeferenced_site_test.cc)
+add_dependencies(georeferenced_site_test craneguard_cli craneguard_backend_brute craneguard_backend_eobb craneguard_backend_dualtree)
 craneguard_test(c_api_test c_api/c_api_test.cc)
 add_dependencies(c_api_test craneguard_backend_eobb craneguard_backend_brute craneguard_backend_dualtree)
 # The examples, as a user runs them: the C program (built as C) in process and against a server.

@@ -154,6 +154,9 @@ cg_result cg_client_query(cg_client* client, const double* q, int num_positions,
 /* A report for the latest joints the server holds (sent by any client). */
 cg_result cg_client_request_report(cg_client* client, cg_report* report);
 cg_result cg_client_status(cg_client* client, cg_server_status* status);
+/* Points are in the crane's frame W (its base at the origin), where a float keeps 1 mm within
+ * 16 km: georeferenced (UTM) points are expressed in W in double first, p_W = R_UW^T (p_U - p_UB)
+ * with the server scenario's environment.base_pose (docs/protocol.md). */
 /* Sends a scan (num_points × xyz floats, W) seen from origin_W; replace != 0 replaces the
  * environment, else it is merged. Returns when the server has queued it for building. */
 cg_result cg_client_send_scan(cg_client* client, const float* xyz, size_t num_points, const double origin_W[3], int replace);

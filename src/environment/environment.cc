@@ -10,6 +10,7 @@
 #include "craneguard/common/error.h"
 #include "craneguard/environment/cloud_filters.h"
 #include "craneguard/io/cloud_io.h"
+#include "io/local_origin.h"
 
 namespace craneguard {
 namespace {
@@ -145,6 +146,25 @@ ObjectGeometry EnvironmentGeometry(const EnvironmentModel& m) {
   return ObjectGeometry{"environment", m.cloud, nullptr, m.octree, m.bound.Total()};
 }
 
+namespace {
+
+// The file frame's pose a cloud is placed by: rigid, finite, within the coordinates a cloud file
+// holds; a map's cells cannot be turned, so a map takes none.
+void CheckFilePose(const Eigen::Isometry3d& X_FW, const std::string& path, bool is_map) {
+  if (X_FW.matrix() == Eigen::Matrix4d::Identity()) return;
+  if (is_map)
+    throw LoadError(path, "an OctoMap file's cells are aligned with its own frame, so the crane's base pose cannot place it: "
+                          "give the point cloud, or a map made in the crane's frame");
+  const Eigen::Matrix3d R = X_FW.linear();
+  const bool rigid = X_FW.matrix().allFinite() && (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-9 && R.determinant() > 0 &&
+                     X_FW.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 0.0);
+  if (!rigid) throw ArgumentError("the crane's base pose for " + path + " is not a rigid motion (a rotation and a translation)");
+  if (!(X_FW.translation().cwiseAbs().maxCoeff() <= internal::kMaxCoordinateMagnitude))
+    throw ArgumentError("the crane's base pose for " + path + " lies beyond the ±1e8 m a cloud file's coordinates reach");
+}
+
+}  // namespace
+
 EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report,
                                  const PointCloud* crane_points_W) {
   const double start = SteadySeconds();
@@ -159,6 +179,7 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
   // A map's points are its occupied voxel centres (and, if conservative, the unseen frontier),
   // a file cloud's are its finite points; both then go through the same crop and self-filter.
   PointCloud raw;
+  CheckFilePose(options.X_FW, path, is_map);
   if (is_map) {
     m.octree = LoadOctoMap(path);
     raw = OccupiedVoxelCentres(*m.octree, UnboundedArea(), false, path);
@@ -168,6 +189,9 @@ EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptio
     raw = ReadPointCloud(path, &read, options.read);
     r->points_in_file = read.points_in_file;
     r->dropped_non_finite = read.dropped_non_finite;
+    // A georeferenced site's cloud placed in the crane's frame, in double (io/local_origin.h).
+    internal::ReexpressInW(options.X_FW.inverse(), &raw);
+    internal::CheckLocalExtent(path, raw);
   }
   r->raw_points = raw.size();
   const std::vector<bool> inside = InsideBox(raw, p.working_area);

@@ -24,6 +24,27 @@ PointCloud CloudFromPointsInW(const std::vector<double>& xyz_W) {
   return cloud;
 }
 
+void ReexpressInW(const Eigen::Isometry3d& X_WF, PointCloud* cloud) {
+  if (X_WF.matrix() == Eigen::Matrix4d::Identity()) return;
+  const Eigen::Isometry3d X_W_old = X_WF * cloud->X_W_local;
+  const Eigen::Matrix3d R = X_W_old.linear();
+  const Eigen::Vector3d t = X_W_old.translation();
+  const Eigen::Index n = cloud->points.cols();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d p_W = R * cloud->points.col(i).cast<double>() + t;
+    lo = lo.cwiseMin(p_W);
+    hi = hi.cwiseMax(p_W);
+  }
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  if (n > 0 && std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()) > kLocalOriginThreshold)
+    origin = (0.5 * (lo + hi)).array().round().matrix();
+  const Eigen::Vector3d t_origin = t - origin;
+  for (Eigen::Index i = 0; i < n; ++i) cloud->points.col(i) = (R * cloud->points.col(i).cast<double>() + t_origin).cast<float>();
+  cloud->X_W_local = Eigen::Isometry3d::Identity();
+  cloud->X_W_local.translation() = origin;
+}
+
 void CheckLocalExtent(const std::string& path, const PointCloud& cloud) {
   if (cloud.empty()) return;
   const double reach_m = static_cast<double>(cloud.points.cwiseAbs().maxCoeff());

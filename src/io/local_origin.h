@@ -34,6 +34,14 @@ inline constexpr double kMaxLocalExtent_m = 16000.0;
 /// X_W_local is identity and the points are the coordinates as given.
 PointCloud CloudFromPointsInW(const std::vector<double>& xyz_W);
 
+/// Re-expresses `cloud`, whose points are in a file's frame F (cloud->X_W_local then places its
+/// local origin in F), in W given X_WF: X_WF composed with the local origin in double (a UTM
+/// site's 10⁶ m cancel there, to nanometres), each point rotated and moved in double, and stored
+/// relative to a new whole-unit local origin by CloudFromPointsInW's rule (identity within
+/// kLocalOriginThreshold of W's origin), so X_W_local stays a translation and float points keep
+/// their millimetres. X_WF must be rigid and finite.
+void ReexpressInW(const Eigen::Isometry3d& X_WF, PointCloud* cloud);
+
 /// Throws LoadError naming `path` when a point of `cloud` (already in meters) lies farther than
 /// kMaxLocalExtent_m from its local origin.
 void CheckLocalExtent(const std::string& path, const PointCloud& cloud);

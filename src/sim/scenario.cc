@@ -33,8 +33,18 @@ Scenario Scenario::Load(const std::string& path) {
   if (!internal::PathExists(s.scene)) throw LoadError(r.Where("scene"), "no such file " + s.scene);
   if (r.Has("environment")) {
     const auto e = r.Child("environment");
-    e.CheckKeys({"file", "cloud", "conservative_unknown", "unknown_space", "range_noise"});
+    e.CheckKeys({"file", "base_pose", "cloud", "conservative_unknown", "unknown_space", "range_noise"});
     if (e.Has("file")) s.environment = e.ResolvePath(e.String("file"));
+    if (e.Has("base_pose")) {
+      if (!e.Has("file")) throw LoadError(e.Where("base_pose"), "places the environment file in the crane's frame, and there is none (file:)");
+      const auto b = e.Child("base_pose");
+      b.CheckKeys({"xyz", "rpy"});
+      const Eigen::Vector3d xyz = b.Vector3("xyz", Eigen::Vector3d::Zero()), rpy = b.Vector3("rpy", Eigen::Vector3d::Zero());
+      if (!(xyz.cwiseAbs().maxCoeff() <= kMaxBasePoseCoordinate))
+        throw LoadError(b.Where("xyz"), "must be within ±1e8 m (the coordinates a cloud file holds; UTM northings reach 10^7 m)");
+      if (!(rpy.cwiseAbs().maxCoeff() <= 2 * M_PI)) throw LoadError(b.Where("rpy"), "must be within ±2π rad");
+      s.X_FW = internal::PoseFromXyzRpy(xyz, rpy);
+    }
     const std::string cloud = e.String("cloud", "scan");
     if (cloud != "scan" && cloud != "voxels") throw LoadError(e.Where("cloud"), "must be scan or voxels, got '" + cloud + "'");
     s.cloud_source = cloud == "voxels" ? EnvironmentCloudSource::kOccupiedVoxels : EnvironmentCloudSource::kFilteredScan;
@@ -213,6 +223,7 @@ EnvironmentOptions ScenarioEnvironmentOptions(const Scenario& scenario, const Sc
   if (scenario.unknown_space_set) options.processing.unknown_space = scenario.unknown_space;
   options.cloud_source = scenario.cloud_source;
   options.range_noise.sigma_m = scenario.range_noise_sigma;
+  options.X_FW = scenario.X_FW;
   return options;
 }
 

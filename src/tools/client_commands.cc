@@ -6,7 +6,9 @@
 #include <memory>
 #include <sstream>
 
+#include "base_pose_option.h"
 #include "commands.h"
+#include "io/local_origin.h"
 #include "option_ranges.h"
 #include "json_util.h"
 #include "time_stats.h"
@@ -137,6 +139,7 @@ struct SendScanArgs {
   std::string key;
   std::string file;
   std::vector<double> origin;
+  std::vector<double> base_pose;  // empty: the cloud is in W
   bool replace = false;
   int chunk = 1000;
 };
@@ -146,33 +149,47 @@ constexpr double kMaxSentCoordinate_m = 16000.0;
 
 void AddSendScan(CLI::App* app) {
   auto args = std::make_shared<SendScanArgs>();
-  CLI::App* cmd = app->add_subcommand("send-scan", "Send a cloud file (W) to a server as an environment update");
+  CLI::App* cmd = app->add_subcommand("send-scan", "Send a cloud file to a server as an environment update (in the crane's frame W)");
   cmd->add_option("address", args->address, "host:port of the server")->required();
-  cmd->add_option("cloud", args->file, "PLY/PCD/XYZ cloud in W")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--origin", args->origin, "Scanner position x y z in W (m)")->expected(3)->required()->check(Within(-1e6, 1e6));
+  cmd->add_option("cloud", args->file, "PLY/PCD/XYZ cloud, in W (or in the site's frame with --base-pose)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--origin", args->origin,
+                  "Scanner position x y z (m) in the cloud's frame: W, or the site's with --base-pose (UTM-sized too, within ±1e8 m)")
+      ->expected(3)
+      ->required()
+      ->check(Within(-kMaxWorldCoordinate_m, kMaxWorldCoordinate_m));
+  AddBasePoseOption(cmd, &args->base_pose, "the cloud and --origin are placed in W, in double, before they are sent");
   cmd->add_flag("--replace", args->replace, "Replace the environment instead of merging into it");
   cmd->add_option("--chunk", args->chunk, "Points per datagram")->capture_default_str()->check(Within(1, 100'000));
   AddKeyOption(cmd, &args->key);
   cmd->callback([args] {
+    const Eigen::Isometry3d X_WF = BasePose(args->base_pose).inverse();
     PointCloud cloud = ReadPointCloud(args->file);
     if (cloud.empty()) throw LoadError(args->file, "the cloud has no points to send");
-    if (cloud.has_local_origin()) {
-      // Datagrams carry float32 coordinates in W: a georeferenced cloud goes in W's coordinates
-      // (composed in double) where a float keeps 1 mm, and is refused beyond.
-      const Eigen::Matrix3Xd p_W = (cloud.X_W_local.linear() * cloud.points.cast<double>()).colwise() + cloud.X_W_local.translation();
-      const double reach = p_W.cwiseAbs().maxCoeff();
-      if (reach > kMaxSentCoordinate_m) {
-        std::ostringstream what;
-        what << "georeferenced: its points reach " << std::fixed << std::setprecision(0) << reach
-             << " m from W's origin, beyond the 16 km within which a datagram's float32 coordinates keep 1 mm; "
-                "send the scan in the crane's frame W (its coordinates less the crane's position)";
-        throw LoadError(args->file, what.str());
-      }
-      cloud.points = p_W.cast<float>();
-      cloud.X_W_local = Eigen::Isometry3d::Identity();
+    // Datagrams carry float32 coordinates in W: a georeferenced cloud goes in W's coordinates
+    // (composed in double) where a float keeps 1 mm, and is refused beyond.
+    internal::ReexpressInW(X_WF, &cloud);
+    const Eigen::Matrix3Xd p_W = (cloud.X_W_local.linear() * cloud.points.cast<double>()).colwise() + cloud.X_W_local.translation();
+    const double reach = p_W.cwiseAbs().maxCoeff();
+    if (reach > kMaxSentCoordinate_m) {
+      std::ostringstream what;
+      what << "its points reach " << std::fixed << std::setprecision(0) << reach
+           << " m from the crane's base (W's origin), beyond the 16 km within which a datagram's float32 coordinates keep 1 mm; "
+           << (args->base_pose.empty() ? "give --base-pose, where the crane stands in the cloud's frame (the server scenario's environment.base_pose)"
+                                       : "check --base-pose, or crop the cloud to the crane's surroundings");
+      throw LoadError(args->file, what.str());
+    }
+    cloud.points = p_W.cast<float>();
+    cloud.X_W_local = Eigen::Isometry3d::Identity();
+    const Eigen::Vector3d origin_W = X_WF * Eigen::Vector3d(args->origin[0], args->origin[1], args->origin[2]);
+    if (!(origin_W.cwiseAbs().maxCoeff() <= kMaxSentCoordinate_m)) {
+      std::ostringstream what;
+      what << "--origin: the scanner stands " << std::fixed << std::setprecision(0) << origin_W.norm()
+           << " m from the crane's base, farther than the 16 km its points may reach; "
+           << (args->base_pose.empty() ? "with a georeferenced cloud give --base-pose" : "check --origin and --base-pose");
+      throw ArgumentError(what.str());
     }
     auto client = Open(args->address, args->key, 0.2);
-    const protocol::AckState state = client->SendEnvironment(cloud, Eigen::Vector3d(args->origin[0], args->origin[1], args->origin[2]),
+    const protocol::AckState state = client->SendEnvironment(cloud, origin_W,
                                                              args->replace ? protocol::ChunkMode::kReplace : protocol::ChunkMode::kMerge,
                                                              args->chunk);
     if (state == protocol::AckState::kRejected) throw LoadError(args->address, "the server rejected the update (see its log)");

@@ -47,6 +47,8 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   j["smoothness"]["peak_swing_rad"] = run.judge.peak_swing;
   j["cycles"] = run.cycles;
   j["environment_points"] = run.environment.cloud.size();
+  // Where the crane's frame W (every position here) stands in the environment file's frame.
+  j["base_pose"] = s.X_FW.matrix() == Eigen::Matrix4d::Identity() ? nlohmann::json(nullptr) : PoseJson(s.X_FW);
   const TimeStats q = Summarize(run.query_us), c = Summarize(run.controller_us);
   j["query_us"] = {{"median", q.median}, {"p99", q.p99}, {"max", q.max}, {"mean", q.mean}};
   j["controller_us"] = {{"median", c.median}, {"p99", c.p99}, {"max", c.max}, {"mean", c.mean}};

@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 
+#include "base_pose_option.h"
 #include "commands.h"
 #include "option_ranges.h"
 #include "json_util.h"
@@ -37,6 +38,7 @@ struct ScanArgs {
   std::vector<double> q;
   double units = 0;          // meters per file unit; 0: the format's own
   std::vector<double> area;  // xmin ymin zmin xmax ymax zmax, m in W; empty: the scene's, or none
+  std::vector<double> base_pose;  // the crane's base in the --input file's frame; empty: the file is in W
 };
 
 // The working area: --area, else the scene's, else (a file scan without a scene) everything, so
@@ -92,6 +94,8 @@ void Run(const ScanArgs& args) {
   if (args.units != 0 && !(args.units > 0 && std::isfinite(args.units)))
     throw ArgumentError("--units " + std::to_string(args.units) + ": must be a positive number of meters per file unit");
   options.read.unit_m = args.units;
+  options.X_FW = BasePose(args.base_pose);
+  if (!args.base_pose.empty() && args.input.empty()) throw ArgumentError("--base-pose places an --input cloud; a simulated scan is in W already");
   if (args.resolution != 0) {
     if (!(args.resolution > 0)) throw ArgumentError("--resolution " + std::to_string(args.resolution) + ": must be > 0 m");
     options.processing.octomap_resolution = args.resolution;
@@ -217,6 +221,7 @@ void AddScanCommand(CLI::App* app) {
                   "with --input and no scene, nothing is cropped)")
       ->expected(6)
       ->check(Within(-1e8, 1e8));
+  AddBasePoseOption(cmd, &args->base_pose, "an --input cloud is placed in W, in double, and written there");
   cmd->add_option("--units", args->units,
                   "Meters per unit of the --input file, e.g. 0.001 for millimetres (default: the format's own: 3DTK .3d "
                   "centimetres, everything else meters)")

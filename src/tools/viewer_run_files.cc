@@ -68,6 +68,9 @@ void WriteViewerRunFiles(const Scenario& scenario, const RunResult& run, const s
                              {"link_a", model.link(p.link_a).name},
                              {"link_b", p.link_b < 0 ? nlohmann::json("environment") : nlohmann::json(model.link(p.link_b).name)},
                              {"margin_m", p.margin}});
+  // Everything here is in the crane's frame W; a georeferenced environment file's frame has W at
+  // base_pose (null: the file is in W).
+  info["base_pose"] = scenario.X_FW.matrix() == Eigen::Matrix4d::Identity() ? nlohmann::json(nullptr) : PoseJson(scenario.X_FW);
   info["start_tcp"] = Vec3(scenario.start_tcp);
   info["goals"] = nlohmann::json::array();
   for (const auto& g : scenario.goals) info["goals"].push_back(Vec3(g.p_WG));

@@ -152,11 +152,35 @@ def _rpy(roll, pitch, yaw):
     return Rz @ Ry @ Rx
 
 
-def test_send_scan_refuses_a_utm_cloud_before_it_connects(utm_terrain):
+def test_send_scan_refuses_a_utm_cloud_without_the_base_pose_before_it_connects(utm_terrain):
     # The server's datagrams carry float32 in the crane's frame: a UTM scan would arrive metres off.
     path, _ = utm_terrain
     msg = cli_error("send-scan", "127.0.0.1:9", path, "--key", SOURCE / "configs/demo_keys/scanner.key", "--origin", 0, 0, 0)
-    assert msg.startswith(str(path) + ": georeferenced: its points reach 67") and "the crane's frame W" in msg
+    assert msg.startswith(str(path) + ": its points reach 67") and "give --base-pose" in msg
+    # With the crane's base pose the cloud is near W's origin; an origin left at 0 0 0 in the
+    # site's frame is then 6.7e6 m from the crane: refused, naming the option.
+    base = [*(UTM_ORIGIN + [3.0, -2.0, -1.5]), 0, 0, 0.4]
+    msg = cli_error("send-scan", "127.0.0.1:9", path, "--key", SOURCE / "configs/demo_keys/scanner.key", "--origin", 0, 0, 0,
+                    "--base-pose", *base)
+    assert msg.startswith("--origin: the scanner stands 67") and "m from the crane's base" in msg
+
+
+def test_a_base_pose_places_a_utm_scan_in_the_crane_frame_as_the_command_does(tmp_path, utm_terrain):
+    path, p_U = utm_terrain
+    base = [*(UTM_ORIGIN + [3.0, -2.0, -1.5]), 0, 0, 0.4]
+    j, cli_cloud = _scan(path, tmp_path, "--base-pose", *base, "--spacing", 0)
+    options = cg.EnvironmentOptions()
+    options.processing.min_spacing = 0
+    options.X_FW = base
+    env = cg.load_environment(str(path), options)
+    assert not env.cloud.has_local_origin  # within 1000 m of the crane: no local origin needed
+    assert env.report.points == j["points"] == len(p_U)
+    # Independently, in double: p_W = R_UW^T (p_U - p_UB).
+    R = _rpy(*base[3:])
+    p_W = (p_U - np.asarray(base[:3])) @ R
+    np.testing.assert_allclose(_sorted_rows(env.cloud.points_W()), _sorted_rows(p_W), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(_sorted_rows(cli_cloud.points_W()), _sorted_rows(p_W), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(options.X_FW[:3, 3], base[:3], rtol=0, atol=1e-9)
 
 
 def test_pose_bounds_are_stated_and_kept():

@@ -80,6 +80,13 @@ struct EnvironmentOptions {
   /// The range noise of scans that do not carry their own (real scans from files); simulated
   /// scans state theirs (Scan::range_noise).
   RangeNoise range_noise;
+  /// For point cloud files: the crane's frame W in the file's frame F — where the crane's base
+  /// stands in a georeferenced site (UTM easting, northing, height; the heading as yaw), a
+  /// scenario's `environment.base_pose`. The file's points are placed in W by its inverse,
+  /// composed in double with their local origin (ReexpressInW). Identity: the file is in W.
+  /// Translation within ±1e8 m; an OctoMap file takes only the identity (its cells are aligned
+  /// with its own frame).
+  Eigen::Isometry3d X_FW = Eigen::Isometry3d::Identity();
 };
 
 /// The bound of an environment cloud made from `cloud_source` with these options (the voxel
@@ -94,8 +101,9 @@ EnvironmentModel BuildEnvironment(const Scan& scan, const EnvironmentOptions& op
 /// A real scan from a file: PLY/PCD/XYZ and the other cloud formats ReadPointCloud reads
 /// (points, with the same crop, self-filter against `crane_points_W` (may be null) and thinning
 /// or voxelization; the OctoMap marks the points occupied, as the file has no sensor origins) or
-/// .bt/.ot (the map at its own resolution, and its occupied voxel centres as the cloud). To keep
-/// every point, give an unbounded working area (UnboundedArea()).
+/// .bt/.ot (the map at its own resolution, and its occupied voxel centres as the cloud). A cloud
+/// file's points are in the frame F that options.X_FW relates to W. To keep every point, give an
+/// unbounded working area (UnboundedArea()).
 /// @throws LoadError naming the file, also when nothing is left after filtering.
 EnvironmentModel LoadEnvironment(const std::string& path, const EnvironmentOptions& options, EnvironmentReport* report = nullptr,
                                  const PointCloud* crane_points_W = nullptr);

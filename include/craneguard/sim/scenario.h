@@ -25,6 +25,8 @@ namespace craneguard {
 /// a time limit in (0, kMaxGoalTimeLimit] s; control_period in [0.001, 0.1] s.
 inline constexpr std::size_t kMaxScenarioGoals = 100;
 inline constexpr double kMaxGoalTimeLimit = 600.0;
+/// The largest base_pose coordinate, m: what a cloud file's coordinates reach (io/local_origin.h).
+inline constexpr double kMaxBasePoseCoordinate = 1e8;
 
 struct ScenarioGoal {
   Eigen::Vector3d p_WG = Eigen::Vector3d::Zero();  ///< TCP target in W, m
@@ -37,6 +39,9 @@ struct Scenario {
   std::string model;        ///< URDF path (resolved)
   std::string scene;        ///< scene YAML (resolved): the true world, and the scanner
   std::string environment;  ///< optional cloud/OctoMap file used instead of scanning the scene
+  /// The crane's frame W in the environment file's frame F (`environment.base_pose`: where the
+  /// crane's base stands in a georeferenced site). Everything else in a scenario is in W.
+  Eigen::Isometry3d X_FW = Eigen::Isometry3d::Identity();
   EnvironmentCloudSource cloud_source = EnvironmentCloudSource::kFilteredScan;
   bool unknown_space_set = false;  ///< the scenario chose unknown_space (else the scene's, default shadow)
   UnknownSpace unknown_space = UnknownSpace::kShadow;
