@@ -1,6 +1,6 @@
 // A crane standing at a UTM position (a northing near 6.7e6 m) in a georeferenced site scan: the
 // scenario's environment.base_pose places the file in the crane's frame W, and the in-process
-// world, the collision server built from the same scenario, and a scan sent with
+// world, the C API's world, the collision server built from the same scenario, and a scan sent with
 // `send-scan --base-pose` all give the distances a brute force in double on the file's own
 // numbers gives, to a tenth of a millimetre (float UTM coordinates would be ~0.5 m off).
 
@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "craneguard/c_api.h"
 #include "craneguard/client/server_client.h"
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
@@ -122,6 +123,17 @@ TEST(GeoreferencedSite, ACraneAtAUtmPositionMeasuresTheSiteScanToATenthOfAMillim
   ASSERT_EQ(walled.Update(q0), WorldStatus::kOk);
   for (std::size_t i = 0; i < world.pairs().size(); ++i)
     if (std::isfinite(truth[i])) ASSERT_NEAR(walled.results()[i].distance, truth[i], 1e-4) << world.pairs()[i].name << " is nearer the wall";
+
+  // The C API's world from the same file answers the same.
+  {
+    cg_world* c_world = nullptr;
+    ASSERT_EQ(cg_world_create((dir + "/site.yaml").c_str(), &c_world), CG_OK) << cg_last_error();
+    auto c_report = std::make_unique<cg_report>();
+    ASSERT_EQ(cg_world_update(c_world, q0.data(), static_cast<int>(q0.size()), c_report.get()), CG_OK) << cg_last_error();
+    for (std::size_t i = 0; i < world.pairs().size(); ++i)
+      if (std::isfinite(truth[i])) EXPECT_NEAR(c_report->pairs[i].distance, truth[i], 1e-4) << "C API, " << world.pairs()[i].name;
+    cg_world_destroy(c_world);
+  }
 
   // The server built from the same scenario answers the same.
   ServerConfig config = ServerConfig::Load(test::SourcePath("configs/paper_server.yaml"));
