@@ -12,6 +12,7 @@ add_executable(craneguard_cli
   campaign_command.cc
   hydraulics_sweep.cc
   bench_command.cc
+  bench_clouds.cc
   nanoflann_baseline.cc
   serve_command.cc
   client_commands.cc

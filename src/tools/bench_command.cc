@@ -1,9 +1,11 @@
 // craneguard bench: every method on the same clouds and poses in one run, for the scanned
-// environment and for environments 10× and 100× denser:
+// environment and for environments 10× and 100× denser (or, --layout faces, as many points drawn
+// exactly on the scene's faces: a floor plane and a box, the layout that breaks median splits):
 // - per query: the grabber (1000 points) against the environment, margin 0.3 m, in seeded pose
 //   sequences (10 cycles of 3 mm and 0.3° each, so warm starts matter as on a crane), half of
 //   them starting close (0.02–0.3 m) and half far (0.3–1.5 m); plus the environment's build time;
 // - per cycle: all pairs of one control cycle, cycle by cycle along the paper's path.
+// - the monitor's share (--modes monitor): every Nth pair a cycle, as the server's monitor runs;
 // - per merge (--modes merge, a scenario with lidars): the live map's time from a batch of returns
 //   to query-ready, and beams merged per second.
 // Median, p99 and max, and each method's ratio to the first method (the production backend).
@@ -14,7 +16,9 @@
 #include <iostream>
 #include <random>
 #include <sstream>
+#include <type_traits>
 
+#include "bench_clouds.h"
 #include "commands.h"
 #include "data_paths.h"
 #include "option_ranges.h"
@@ -24,6 +28,8 @@
 #include "object_loading.h"
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/environment/cloud_filters.h"
+#include "craneguard/environment/scene.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/scenario.h"
 
@@ -36,38 +42,30 @@ struct BenchArgs {
   std::string cycle_backends = "";  // empty: the same as backends
   std::string densities = "1,10,100";
   std::string modes = "query,cycle";
+  std::string layout = "scan";
   int cycles = 400;
   int queries = 1000;
   int warmup = 20;
+  int monitor_every = 13;  // the shipped server configuration's monitor period
   double budget = 4.0;
   uint64_t seed = 1;
   bool json = false;
 };
 
 template <typename T>
-std::vector<T> SplitList(const std::string& s) {
+std::vector<T> SplitList(const std::string& s, const std::string& option = "") {
   std::vector<T> out;
   std::stringstream ss(s);
   for (std::string item; std::getline(ss, item, ',');) {
     if (item.empty()) continue;
     std::istringstream in(item);
     T v;
-    if (!(in >> v)) throw ArgumentError("cannot read '" + item + "' in the list '" + s + "'");
+    // The whole item: "1.5" or "1e9" read as an integer stopped at the '.' or the 'e' (1).
+    if (!(in >> v) || !(in >> std::ws).eof())
+      throw ArgumentError((option.empty() ? "" : option + ": ") + "cannot read '" + item + "' in the list '" + s + "'" +
+                          (std::is_integral_v<T> ? " (each a whole number)" : ""));
     out.push_back(v);
   }
-  return out;
-}
-
-// The cloud with k − 1 jittered copies of every point (σ 1 cm): k× the density, same surfaces.
-PointCloud Denser(const PointCloud& cloud, int k, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> g(0.0f, 0.01f);
-  PointCloud out;
-  out.points.resize(3, cloud.points.cols() * k);
-  for (int c = 0; c < k; ++c)
-    for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
-      out.points.col(c * cloud.points.cols() + i) =
-          cloud.points.col(i) + (c == 0 ? Eigen::Vector3f::Zero() : Eigen::Vector3f(g(rng), g(rng), g(rng)));
   return out;
 }
 
@@ -175,7 +173,7 @@ nlohmann::json RunQueries(const BenchArgs& args, const BackendConfig& scenario_c
   }
   const Row& ref = table.front();
   if (!args.json) {
-    std::cout << "\nper query, environment ×" << density << " (" << env.size() << " points), grabber " << link.size()
+    std::cout << "\nper query, environment ×" << density << (args.layout == "faces" ? " on the scene's faces" : "") << " (" << env.size() << " points), grabber " << link.size()
               << " points, " << poses.size() << " poses (half starting at 0.02–0.3 m, half at 0.3–1.5 m), margin "
               << margin << " m; ratios are to " << ref.method << "\n"
               << std::left << std::setw(12) << "method" << std::right << std::setw(10) << "build ms" << std::setw(8)
@@ -184,7 +182,7 @@ nlohmann::json RunQueries(const BenchArgs& args, const BackendConfig& scenario_c
               << "×median" << std::setw(9) << "×p99" << std::setw(9) << "×max" << "\n";
   }
   for (const Row& row : table) {
-    rows.push_back({{"method", row.method}, {"density", density}, {"environment_points", env.size()},
+    rows.push_back({{"method", row.method}, {"layout", args.layout}, {"density", density}, {"environment_points", env.size()},
                     {"build_ms", row.build_ms}, {"queries", row.done}, {"within_margin", row.within},
                     {"budget_exhausted", row.exhausted}, {"query_us", StatsJson(row.all)},
                     {"close_us", StatsJson(row.close)}, {"far_us", StatsJson(row.far)},
@@ -258,19 +256,21 @@ void Run(const BenchArgs& args) {
   if (args.cycles < 1 || args.warmup < 0) throw ArgumentError("--cycles must be ≥ 1 and --warmup ≥ 0");
   if (args.queries < 1) throw ArgumentError("--queries must be ≥ 1");
   if (!(args.budget > 0)) throw ArgumentError("--budget must be > 0 s");
-  bool do_query = false, do_cycle = false, do_merge = false;
+  bool do_query = false, do_cycle = false, do_merge = false, do_monitor = false;
   for (const auto& m : SplitList<std::string>(args.modes)) {
     if (m == "query") do_query = true;
     else if (m == "cycle") do_cycle = true;
     else if (m == "merge") do_merge = true;
-    else throw ArgumentError("--modes takes query, cycle and/or merge, got '" + m + "'");
+    else if (m == "monitor") do_monitor = true;
+    else throw ArgumentError("--modes takes query, cycle, monitor and/or merge, got '" + m + "'");
   }
   if (SplitList<std::string>(args.backends).empty()) throw ArgumentError("--backends is empty");
+  if (args.layout != "scan" && args.layout != "faces") throw ArgumentError("--layout takes scan or faces, got '" + args.layout + "'");
   RegisterNanoflannBaseline();
   const Scenario scenario = Scenario::Load(args.scenario);
   nlohmann::json merge_results = nlohmann::json::array();
   if (do_merge) merge_results = RunMerges(args, scenario);
-  if (!do_query && !do_cycle) {
+  if (!do_query && !do_cycle && !do_monitor) {
     if (args.json) std::cout << nlohmann::json{{"scenario", scenario.name}, {"merge_results", merge_results}}.dump(2) << "\n";
     return;
   }
@@ -295,10 +295,19 @@ void Run(const BenchArgs& args) {
     if (c == nullptr) throw LoadError(scenario.model, "the per-query table needs a link named 'grabber'");
     return c->surface.cloud;
   }();
+  // The environment at density k: the scan with k − 1 jittered copies, or as many points on the
+  // scene's axis-aligned faces, each exactly on its plane (the working area's part of them).
+  const TriangleMesh faces_W = args.layout == "faces" ? LoadScene(scenario.scene).CombinedMesh() : TriangleMesh();
+  const Aabb area_W = reference.environment.mapped_volume_W.empty() ? UnboundedBox() : reference.environment.mapped_volume_W;
+  const auto environment = [&](int k) {
+    if (k < 1 || k > 1000) throw ArgumentError("--densities: each factor must be in [1, 1000]");
+    if (args.layout == "faces")
+      return SampleAxisAlignedFaces(faces_W, area_W, reference.environment.cloud.size() * static_cast<std::size_t>(k), 7 + static_cast<uint64_t>(k));
+    return Denser(reference.environment.cloud, k, 7);
+  };
   if (do_query) {
-    for (int k : SplitList<int>(args.densities)) {
-      if (k < 1) throw ArgumentError("--densities must be ≥ 1");
-      for (auto& row : RunQueries(args, scenario.distance, grabber, Denser(reference.environment.cloud, k, 7), k))
+    for (int k : SplitList<int>(args.densities, "--densities")) {
+      for (auto& row : RunQueries(args, scenario.distance, grabber, environment(k), k))
         query_results.push_back(row);
     }
   }
@@ -311,9 +320,8 @@ void Run(const BenchArgs& args) {
               << "points" << std::setw(8) << "pairs" << std::setw(9) << "cycles" << std::setw(12) << "median us"
               << std::setw(12) << "p99 us" << std::setw(12) << "max us" << std::setw(12) << "mean us" << std::setw(10)
               << "×median" << std::setw(9) << "×p99" << "\n";
-  for (int k : SplitList<int>(do_cycle ? args.densities : std::string())) {
-    if (k < 1 || k > 1000) throw ArgumentError("--densities: each factor must be in [1, 1000]");
-    const PointCloud env = Denser(reference.environment.cloud, k, 7);
+  for (int k : SplitList<int>(do_cycle ? args.densities : std::string(), "--densities")) {
+    const PointCloud env = environment(k);
     double ref_median = 0, ref_p99 = 0;
     for (const auto& name : SplitList<std::string>(cycle_list)) {
       const BackendConfig config = MethodConfig(scenario.distance, name);
@@ -337,7 +345,7 @@ void Run(const BenchArgs& args) {
         ref_median = t.median;
         ref_p99 = t.p99;
       }
-      results.push_back({{"backend", name}, {"density", k}, {"environment_points", env.size()}, {"pairs", world.pairs().size()},
+      results.push_back({{"backend", name}, {"layout", args.layout}, {"density", k}, {"environment_points", env.size()}, {"pairs", world.pairs().size()},
                          {"cycles", us.size()}, {"cycle_us", StatsJson(t)},
                          {"ratio_to_first", {{"median", t.median / ref_median}, {"p99", t.p99 / ref_p99}}}});
       if (!args.json)
@@ -347,9 +355,54 @@ void Run(const BenchArgs& args) {
                   << std::setw(10) << Ratio(t.median, ref_median) << std::setw(9) << Ratio(t.p99, ref_p99) << "\n";
     }
   }
+  // The server's monitor: a second backend on the pairs i with i % every == cycle % every, cycle by
+  // cycle along the same path (CollisionWorld::UpdateSubset, as the service calls it).
+  nlohmann::json monitor_results = nlohmann::json::array();
+  if (!args.json && do_monitor)
+    std::cout << "\nper cycle, the monitor's share: every " << args.monitor_every << "th pair a cycle (each pair once in "
+              << args.monitor_every << " cycles), " << path.size() << " cycles along the path of " << scenario.name << "\n\n"
+              << std::left << std::setw(16) << "backend" << std::right << std::setw(8) << "env ×" << std::setw(10) << "points"
+              << std::setw(9) << "cycles" << std::setw(12) << "median us" << std::setw(12) << "p99 us" << std::setw(12)
+              << "max us" << std::setw(12) << "mean us" << std::setw(10) << "×median" << std::setw(9) << "×p99" << "\n";
+  for (int k : SplitList<int>(do_monitor ? args.densities : std::string(), "--densities")) {
+    const PointCloud env = environment(k);
+    double ref_median = 0, ref_p99 = 0;
+    for (const auto& name : SplitList<std::string>(cycle_list)) {
+      CollisionWorld world(model, scenario.collision, {"environment", env, nullptr, reference.environment.octree, reference.environment.bound.Total()},
+                           CreateBackend(MethodConfig(scenario.distance, name)));
+      world.SetMappedVolume(reference.environment.mapped_volume_W);
+      const int every = args.monitor_every;
+      std::vector<double> us;
+      const auto started = std::chrono::steady_clock::now();
+      std::size_t cycle = 0;
+      for (int w = 0; w < args.warmup && Seconds(started) < 0.25 * args.budget; ++w, ++cycle)
+        world.UpdateSubset(path[cycle % path.size()], static_cast<int>(cycle % static_cast<std::size_t>(every)), every);
+      Progress progress("bench monitor " + name + " x" + std::to_string(k), path.size(), args.json);
+      for (const auto& q : path) {
+        progress.Update(us.size());
+        const auto t0 = std::chrono::steady_clock::now();
+        world.UpdateSubset(q, static_cast<int>(cycle++ % static_cast<std::size_t>(every)), every);
+        us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+        if (Seconds(started) > args.budget) break;
+      }
+      progress.Finish();
+      const TimeStats t = Summarize(us);
+      if (ref_median == 0) {
+        ref_median = t.median;
+        ref_p99 = t.p99;
+      }
+      monitor_results.push_back({{"backend", name}, {"layout", args.layout}, {"density", k}, {"environment_points", env.size()},
+                                 {"every", every}, {"cycles", us.size()}, {"cycle_us", StatsJson(t)}});
+      if (!args.json)
+        std::cout << std::left << std::setw(16) << name << std::right << std::setw(8) << k << std::setw(10) << env.size()
+                  << std::setw(9) << us.size() << std::fixed << std::setprecision(1) << std::setw(12) << t.median << std::setw(12)
+                  << t.p99 << std::setw(12) << t.max << std::setw(12) << t.mean << std::setw(10) << Ratio(t.median, ref_median)
+                  << std::setw(9) << Ratio(t.p99, ref_p99) << "\n";
+    }
+  }
   if (args.json)
     std::cout << nlohmann::json{{"scenario", scenario.name}, {"query_results", query_results}, {"results", results},
-                                {"merge_results", merge_results}}.dump(2)
+                                {"monitor_results", monitor_results}, {"merge_results", merge_results}}.dump(2)
               << "\n";
   else std::cout << "\n(the paper: 1.0 ms mean, 1.7 ms std per cycle on a 2017 laptop i7; the fcl backend uses the OctoMap, "
                     "whose voxels do not change with the point density)\n";
@@ -367,12 +420,19 @@ void AddBenchCommand(CLI::App* app) {
       ->capture_default_str();
   cmd->add_option("--cycle-backends", args->cycle_backends, "Methods for the per-cycle table (default: --backends)");
   cmd->add_option("--modes", args->modes,
-                  "query (grabber vs environment), cycle (all pairs) and/or merge (the live map, a scenario with lidars)")
+                  "query (grabber vs environment), cycle (all pairs), monitor (the server monitor's share of the pairs "
+                  "a cycle, --cycle-backends) and/or merge (the live map, a scenario with lidars)")
       ->capture_default_str();
   cmd->add_option("--queries", args->queries, "Poses per density in the per-query table")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the per-query poses")->capture_default_str();
-  cmd->add_option("--densities", args->densities, "Environment density factors")->capture_default_str();
+  cmd->add_option("--densities", args->densities, "Environment density factors, each in [1, 1000]")->capture_default_str();
+  cmd->add_option("--layout", args->layout,
+                  "scan: the scenario's scan, k× denser by jittered copies (σ 1 cm); faces: as many points drawn on the "
+                  "scene's axis-aligned faces in the working area, each exactly on its plane (a floor and a box)")
+      ->capture_default_str();
   cmd->add_option("--cycles", args->cycles, "Cycles along the path")->capture_default_str()->check(Within(1, 10'000'000));
+  cmd->add_option("--monitor-every", args->monitor_every, "--modes monitor: cycles per monitor period (the server's monitor.every)")
+      ->capture_default_str()->check(Within(1, 1'000'000));
   cmd->add_option("--warmup", args->warmup, "Untimed cycles first")->capture_default_str()->check(Within(0, 1'000'000));
   cmd->add_option("--budget", args->budget, "Seconds at most per method, density and table (slow methods stop early)")
       ->capture_default_str()->check(Within(0.001, 3600));

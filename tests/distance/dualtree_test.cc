@@ -169,8 +169,8 @@ TEST(DualTree, EqualsBruteForceOnTenToTheFiveNearContactQueries) {
 }
 
 // The build splits at a sampled median: clouds where that median cannot split (every point the
-// same, most points the same, every point on one line or one plane) still give brute force's
-// distance, to the bit.
+// same, most points the same, every point on one line or one plane, a floor with a box standing on
+// it, a voxel lattice) still give brute force's distance, to the bit.
 TEST(DualTree, DegenerateCloudsEqualBruteForce) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
@@ -187,6 +187,13 @@ TEST(DualTree, DegenerateCloudsEqualBruteForce) {
   });
   make("a line", 3000, [&](int) { return Eigen::Vector3f(unit(rng), 0.0f, 0.0f); });
   make("a plane with repeated rows", 3000, [&](int i) { return Eigen::Vector3f(0.01f * (i % 7), unit(rng), 0.0f); });
+  // Most points on one exact plane while a box's side makes z the widest axis (a floor and a box
+  // sampled on their faces), and voxel centres: every coordinate one of a few values.
+  make("a floor and a box", 6000, [&](int i) {
+    if (i % 4 != 0) return Eigen::Vector3f(unit(rng), unit(rng), 0.0f);
+    return Eigen::Vector3f(i % 8 == 0 ? 0.3f : 0.5f, 0.2f * unit(rng), 0.75f + 0.75f * unit(rng));
+  });
+  make("a voxel lattice", 4096, [](int i) { return Eigen::Vector3f(0.05f * (i % 16), 0.05f * (i / 16 % 16), 0.05f * (i / 256)); });
   const double margin = 0.5;
   std::uniform_real_distribution<double> offset(-0.3, 0.3);
   for (const auto& [name, env] : clouds) {

@@ -1,6 +1,7 @@
 // The dualtree backend's k-d tree holds any layout: every point once, leaves of at most
-// kLeafSlots points and small extent, and no two children of a node whose boxes overlap — on the layouts that broke a median split (a floor plane with a wall rising from it,
-// collinear points, duplicates, a voxel lattice, a plane tilted off the axes).
+// kLeafSlots points and small extent, and no two children of a node whose boxes overlap — on the
+// layouts that broke a median split (a floor plane with a wall or a box rising from it, collinear
+// points, duplicates, a voxel lattice, a plane tilted off the axes).
 
 #include "kd_tree.h"
 
@@ -82,6 +83,26 @@ void ExpectSound(const Eigen::Matrix3Xf& points, float max_leaf_extent, const ch
 
 TEST(KdTree, AFloorWithAWallRisingFromItSplitsWithoutOverlapAndWithSmallLeaves) {
   ExpectSound(FloorAndWall(200), 0.075f, "floor and wall");  // eight points 1 cm apart in a row: 0.07 m
+}
+
+// The paper's floor and box sampled on their faces, each point exactly on its face's plane (as
+// `craneguard bench --layout faces` draws them): four fifths of the points share z = 0 while the
+// box's 1.5 m sides make z the widest axis of every node around it. A split that sent the floor
+// nowhere and fell back to halving by position gave overlapping children and leaves 1.5 m tall.
+TEST(KdTree, AFloorWithABoxStandingOnItSplitsWithoutOverlapAndWithSmallLeaves) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<Eigen::Vector3f> p;
+  for (int i = 0; i < 50000; ++i) {
+    const float r = u(rng);
+    if (r < 0.8f) p.emplace_back(-0.8f + 6.1f * u(rng), -2.0f + 4.6f * u(rng), 0.0f);  // floor
+    else if (r < 0.83f) p.emplace_back(2.8f + u(rng), -0.5f + u(rng), 1.5f);           // top
+    else if (r < 0.875f) p.emplace_back(2.8f, -0.5f + u(rng), 1.5f * u(rng));          // sides
+    else if (r < 0.92f) p.emplace_back(3.8f, -0.5f + u(rng), 1.5f * u(rng));
+    else if (r < 0.965f) p.emplace_back(2.8f + u(rng), -0.5f, 1.5f * u(rng));
+    else p.emplace_back(2.8f + u(rng), 0.5f, 1.5f * u(rng));
+  }
+  ExpectSound(FromPoints(p), 0.25f, "floor and box");  // ~1400 points a square metre: 8 span ~0.1 m
 }
 
 TEST(KdTree, CollinearDuplicatedLatticeAndTiltedLayoutsSplitSoundly) {
