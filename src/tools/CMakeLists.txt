@@ -1,5 +1,6 @@
 add_executable(craneguard_cli
   craneguard_main.cc
+  command_help.cc
   model_info_command.cc
   sample_command.cc
   scan_command.cc

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <string>
 
+#include "command_help.h"
 #include "commands.h"
 #include "data_paths.h"
 #include "error_format.h"
@@ -57,6 +58,7 @@ int main(int argc, char** argv) {
   craneguard::tools::AddCampaignCommand(&app);
   craneguard::tools::AddViewCommand(&app);
   craneguard::tools::AddHydraulicsCommand(&app);
+  craneguard::tools::AddCommandHelp(&app);
   app.footer(HelpFooter);  // after the commands: theirs keep their own help
   // A command never overwrites a file it read (by identity: hard links and other names too).
   craneguard::TrackInputs();

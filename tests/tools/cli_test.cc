@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -17,6 +18,7 @@ namespace {
 
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 using Result = test::CliResult;
 using test::RunCli;
@@ -70,6 +72,29 @@ TEST(ModelInfoCommand, ReadsTheUr5WithPackageUris) {
   const Result text = RunCli("model-info " + test::Ur5Urdf());
   EXPECT_EQ(text.exit_code, 0);
   EXPECT_THAT(text.out, AllOf(HasSubstr("shoulder_pan_joint"), HasSubstr("upperarm.stl")));
+}
+
+// Every command's --help reads as a man page: what it does, examples, the exit status; the
+// examples name this build's data folder, not a placeholder.
+TEST(Help, EveryCommandHasADescriptionExamplesAndExitStatus) {
+  const Result top = RunCli("--help", true);
+  ASSERT_EQ(top.exit_code, 0);
+  std::istringstream lines(top.out.substr(top.out.find("Subcommands:")));
+  std::string line;
+  std::getline(lines, line);
+  int commands = 0;
+  while (std::getline(lines, line) && !line.empty()) {
+    std::istringstream words(line);
+    std::string name;
+    words >> name;
+    const Result help = RunCli(name + " --help", true);
+    EXPECT_EQ(help.exit_code, 0) << name;
+    EXPECT_THAT(help.out, AllOf(HasSubstr("\nDescription:\n"), HasSubstr("\nExamples:\n  craneguard " + name), HasSubstr("\nExit status: ")))
+        << name;
+    EXPECT_THAT(help.out, Not(HasSubstr("DATA/"))) << name;
+    ++commands;
+  }
+  EXPECT_GE(commands, 16);
 }
 
 // A leader narrowed for its mimic: the table's range is the one in force, and the listing says
