@@ -33,7 +33,7 @@ set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3-matplotlib, cmake, g++")
 set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 add_custom_target(installed)
 add_dependencies(installed craneguard craneguard_cli craneguard_backend_brute craneguard_backend_eobb
-  craneguard_backend_fcl craneguard_backend_dualtree)
+  craneguard_backend_fcl craneguard_backend_dualtree craneguard_backend_nanoflann_exact)
 if(TARGET craneguard_python)
   add_dependencies(installed craneguard_python)
 endif()

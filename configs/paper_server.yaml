@@ -21,9 +21,11 @@ limits:
   query_deadline: 0.008      # s: within the 10 ms cycle, leaving 2 ms for the controller
 
 # A second, diverse backend checks the primary continuously: 2 of the 26 pairs per cycle, so each
-# pair once per 13 cycles (0.13 s) for ~1 ms of extra work. dualtree and brute are both exact on
-# the same clouds (same pair, same arithmetic: 0 error), so any difference beyond rounding is a fault.
+# pair once per 13 cycles (0.13 s). nanoflann_exact is another library, tree and traversal than
+# dualtree (docs/protocol.md, the monitor) and costs tens of µs a cycle where brute force cost
+# milliseconds; both are exact on the same clouds (the same distance up to double rounding), so
+# any difference beyond that is a fault.
 monitor:
-  backend: brute
+  backend: nanoflann_exact
   every: 13
   bound: 1.0e-9              # m

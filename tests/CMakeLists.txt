@@ -194,3 +194,9 @@ craneguard_test(message_auth_test server/message_auth_test.cc)
 add_test(NAME hydraulics_sweep.jobs_2_equals_jobs_1
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/hydraulics_jobs_test.sh $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR})
 set_tests_properties(hydraulics_sweep.jobs_2_equals_jobs_1 PROPERTIES TIMEOUT 900)  # under TSan each run also searches a path at its start
+# The shipped server configuration's monitor backend.
+foreach(t no_alloc_test backend_conformance_test collision_service_test udp_test georeferenced_site_test c_api_test)
+  add_dependencies(${t} craneguard_backend_nanoflann_exact)
+endforeach()
+craneguard_test(nanoflann_exact_test distance/nanoflann_exact_test.cc)
+add_dependencies(nanoflann_exact_test craneguard_backend_nanoflann_exact)

@@ -82,7 +82,8 @@ TEST_P(PointBackendTest, EqualsBruteForceWithinTheMargin) {
       ++within;
       ASSERT_EQ(r.status, DistanceStatus::kWithinMargin) << "false negative at trial " << trial << ", brute " << truth.distance;
       EXPECT_NEAR(r.distance, truth.distance, 1e-6) << trial;
-      if (GetParam() == "backend: dualtree") EXPECT_NEAR(r.distance, truth.distance, 1e-9) << trial;
+      if (GetParam() == "backend: dualtree" || GetParam() == "backend: nanoflann_exact")
+        EXPECT_NEAR(r.distance, truth.distance, 1e-9) << trial;  // both exact in double
       if (r.index_a != truth.index_a || r.index_b != truth.index_b) {
         // A tie: another pair at the same distance.
         EXPECT_NEAR((r.p_WCa - r.p_WCb).norm(), truth.distance, 1e-9);
@@ -154,7 +155,8 @@ TEST_P(PointBackendTest, RejectsBadInputWithAStatusOrAnError) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, PointBackendTest,
-                         ::testing::Values("backend: eobb", "backend: brute", "backend: fcl, mode: points", "backend: dualtree"),
+                         ::testing::Values("backend: eobb", "backend: brute", "backend: fcl, mode: points", "backend: dualtree",
+                                           "backend: nanoflann_exact"),
                          [](const auto& info) {
                            std::string n = info.param.substr(9);
                            return n.find("fcl") == 0 ? std::string("fcl_points") : n;

@@ -198,7 +198,7 @@ TEST(NoAllocation, ServerCycleAndRemoteControllerCycle) {
   EXPECT_GT(within, 100) << "the sweep must exercise the within-margin path";
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, NoAllocationBackend, ::testing::Values("eobb", "brute", "dualtree"),
+INSTANTIATE_TEST_SUITE_P(Backends, NoAllocationBackend, ::testing::Values("eobb", "brute", "dualtree", "nanoflann_exact"),
                          [](const auto& info) { return info.param; });
 
 }  // namespace

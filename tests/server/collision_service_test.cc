@@ -27,15 +27,17 @@ namespace {
 using protocol::Counter;
 using protocol::MessageType;
 
-// A backend that is brute force plus a fixed error on every distance within the margin: the
+// A backend that is another one (`inner`, brute force unless set) plus a fixed error on every
+// distance within the margin, or (`miss: 1`) that reports every such pair beyond its margin: the
 // "corrupted channel" the monitor must catch.
 class OffsetBackend : public DistanceBackend {
  public:
   std::string name() const override { return "offset_test"; }
   void Configure(const BackendConfig& config) override {
     offset_ = config.GetDouble("offset", 0.01);
+    miss_ = config.GetInt("miss", 0) != 0;
     BackendConfig inner = config;
-    inner.backend = "brute";
+    inner.backend = config.GetString("inner", "brute");
     inner.options.clear();
     inner_ = CreateBackend(inner);
   }
@@ -50,13 +52,16 @@ class OffsetBackend : public DistanceBackend {
   void DoComputeDistance(PairId pair, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
     inner_->ComputeDistance(pair, X_WA, X_WB, margin, result);
-    if (result->within_margin()) result->distance += offset_;
+    if (!result->within_margin()) return;
+    if (miss_) *result = PairResult{};
+    else result->distance += offset_;
   }
   int32_t num_pairs() const override { return pairs_; }
 
  private:
   std::unique_ptr<DistanceBackend> inner_;
   double offset_ = 0.01;
+  bool miss_ = false;
   int32_t pairs_ = 0;
 };
 
@@ -492,6 +497,48 @@ TEST(CollisionService, MonitorRaisesDisagreementWithinOnePeriodForACorruptedBack
     } else {
       EXPECT_EQ(first_flag, -1) << "two exact backends must agree";
       EXPECT_EQ(service.counter(Counter::kDisagreements), 0u);
+    }
+  }
+}
+
+// The shipped monitor, a second exact method, against a primary that answers wrong: every
+// distance within the margin 1 mm long, or every such pair reported beyond its margin. Each is
+// flagged within one monitor period; the true primary (dualtree) is never flagged, near the
+// obstacle where most pairs are within their margins.
+TEST(CollisionService, TheShippedMonitorFlagsAPrimaryThatAnswersWrong) {
+  BackendRegistry::Global().Register("offset_test", "another backend plus an offset (test double)",
+                                     [] { return std::make_unique<OffsetBackend>(); });
+  for (const std::string corruption : {"", "offset", "miss"}) {
+    SCOPED_TRACE("corruption '" + corruption + "'");
+    ServerConfig config = PaperConfig();
+    ASSERT_TRUE(config.monitor.enabled);
+    ASSERT_EQ(config.monitor.distance.backend, "nanoflann_exact");
+    ASSERT_EQ(config.scenario.distance.backend, "dualtree");
+    if (!corruption.empty()) {
+      config.scenario.distance.backend = "offset_test";
+      config.scenario.distance.options = {{"inner", "dualtree"}, {"offset", "0.001"}, {"miss", corruption == "miss" ? "1" : "0"}};
+    }
+    Lines log;  // outlives the service, which flushes its last lines on destruction
+    CollisionService service(config);
+    service.set_log(&Lines::Sink, &log);
+    Sender sender(&service, CraneKey(config));
+    const double t0 = SteadySeconds();
+    int first_flag = -1, within = 0;
+    for (int cycle = 0; cycle < 2 * config.monitor.every; ++cycle) {
+      ASSERT_GT(sender.Joints(NearObstacle(), t0 + 0.01 * cycle), 0u);
+      if (first_flag < 0 && (sender.Report().flags & protocol::kDisagreement)) first_flag = cycle;
+      if (cycle == 0)
+        for (const auto& r : service.world().results()) within += r.within_margin();
+    }
+    EXPECT_EQ(service.counter(Counter::kMonitorChecks), 2u * 26u);
+    if (corruption.empty()) {
+      EXPECT_GT(within, 3) << "the pose must put pairs within their margins";
+      EXPECT_EQ(first_flag, -1) << "two exact backends must agree";
+      EXPECT_EQ(service.counter(Counter::kDisagreements), 0u);
+    } else {
+      ASSERT_GE(first_flag, 0) << "no disagreement raised";
+      EXPECT_LT(first_flag, config.monitor.every) << "raised later than one monitor period";
+      EXPECT_TRUE(log.Contains(service, "monitor nanoflann_exact says"));
     }
   }
 }

@@ -1,0 +1,2 @@
+craneguard_backend_plugin(nanoflann_exact nanoflann_exact_backend.cc)
+target_link_libraries(craneguard_backend_nanoflann_exact PRIVATE nanoflann::nanoflann)

@@ -1,0 +1,251 @@
+// nanoflann_exact: exact point-cloud distance by a different method and a different library than
+// dualtree, so that it can serve as the server's diverse monitor. The larger cloud T of a pair is
+// a nanoflann k-d tree measuring in double; the smaller cloud Q is a small ball tree of its own
+// (median splits, each node the centre and radius of its points). A query descends Q's ball tree
+// from the root: one nanoflann nearest-neighbour search for a ball's centre gives a lower bound
+// (that distance minus the radius) for every point in it, so a ball that cannot beat the best
+// distance so far is skipped whole, and the points of the balls that remain are searched one by
+// one. The previous query's closest pair, at the new poses, is the first bound (a warm start).
+//
+// Shared with dualtree: only the input points and FillPointResult. Not shared: the tree (nanoflann's
+// own build and search), the bounding volumes (balls, not boxes), the arithmetic (double
+// throughout, no float leaves), the traversal (single tree per ball, not dual tree).
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <vector>
+
+#include <nanoflann.hpp>
+
+#include "craneguard/common/error.h"
+#include "craneguard/distance/backend_registry.h"
+
+namespace craneguard {
+namespace {
+
+struct DoubleAdaptor {
+  const Eigen::Matrix3Xf* points;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const {
+    return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i));
+  }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, DoubleAdaptor>, DoubleAdaptor, 3, uint32_t>;
+
+// The nearest point strictly inside a squared radius that shrinks as points are found.
+struct BoundedNearest {
+  double radius_sq;
+  uint32_t index = std::numeric_limits<uint32_t>::max();
+  std::size_t size() const { return index == std::numeric_limits<uint32_t>::max() ? 0 : 1; }
+  bool full() const { return true; }
+  bool addPoint(double dist_sq, uint32_t i) {
+    if (dist_sq < radius_sq) {
+      radius_sq = dist_sq;
+      index = i;
+    }
+    return true;
+  }
+  double worstDist() const { return radius_sq; }
+};
+
+constexpr int32_t kBallPoints = 16;  // the most points a leaf ball holds
+// Added to every ball's radius: covers the rounding of the centre's distance and of the radius
+// itself (both ~1e-15 m at crane scale), so skipping a ball is never wrong.
+constexpr double kRadiusSlack = 1e-9;  // m
+
+struct Ball {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // object frame, m
+  double radius = 0;            // m, ≥ the distance from the centre to every point in it
+  int32_t begin = 0, end = 0;   // its points: order[begin, end)
+  int32_t left = -1;            // children left and left + 1; −1 for a leaf
+};
+
+class NanoflannExactBackend final : public DistanceBackend {
+ public:
+  std::string name() const override { return "nanoflann_exact"; }
+  void Configure(const BackendConfig& config) override { config.CheckOnlyKeys({}); }
+
+  ObjectId AddObject(const ObjectGeometry& object) override {
+    objects_.push_back(Make(object));
+    return static_cast<ObjectId>(objects_.size() - 1);
+  }
+  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
+    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
+    objects_[static_cast<std::size_t>(id)] = Make(object);
+    for (Pair& p : pairs_)
+      if (p.a == id || p.b == id) Prepare(&p);
+  }
+  PairId AddPair(ObjectId a, ObjectId b) override {
+    CheckPairIds(a, b, objects_.size());
+    pairs_.push_back({a, b});
+    Prepare(&pairs_.back());
+    return static_cast<PairId>(pairs_.size() - 1);
+  }
+
+ protected:
+  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
+
+  void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
+                         PairResult* result) noexcept override {
+    Pair& pair = pairs_[static_cast<std::size_t>(id)];
+    const Object& a = *objects_[static_cast<std::size_t>(pair.a)];
+    const Object& b = *objects_[static_cast<std::size_t>(pair.b)];
+    const Object& q = pair.q_is_a ? a : b;
+    const Object& t = pair.q_is_a ? b : a;
+    const Eigen::Isometry3d X_TQ = pair.q_is_a ? X_WB.inverse() * X_WA : X_WA.inverse() * X_WB;
+    Search s{q, t, X_TQ, std::nextafter(margin * margin, std::numeric_limits<double>::infinity()), -1, -1};
+    if (pair.warm_q >= 0) s.Offer(pair.warm_q, pair.warm_t);
+    s.Descend(0);
+    result->examined_a = s.searches;
+    if (s.best_q < 0) return;
+    pair.warm_q = s.best_q;
+    pair.warm_t = s.best_t;
+    const int32_t ia = pair.q_is_a ? s.best_q : s.best_t, ib = pair.q_is_a ? s.best_t : s.best_q;
+    FillPointResult(X_WA, X_WB, a.points.col(ia).cast<double>(), b.points.col(ib).cast<double>(), ia, ib, margin, result);
+  }
+
+ private:
+  struct Object {
+    Eigen::Matrix3Xf points;
+    DoubleAdaptor adaptor;
+    std::unique_ptr<Tree> tree;
+    std::vector<Ball> balls;      // empty until the object is a pair's query side
+    std::vector<int32_t> order;   // point indices grouped by leaf ball
+  };
+  struct Pair {
+    ObjectId a, b;
+    bool q_is_a = true;
+    int32_t warm_q = -1, warm_t = -1;
+  };
+
+  // One query's state: the best squared distance so far (strict bound) and its pair.
+  struct Search {
+    const Object& q;
+    const Object& t;
+    const Eigen::Isometry3d& X_TQ;
+    double best_sq;
+    int32_t best_q, best_t;
+    int32_t searches = 0;  // nanoflann searches made (reported as examined_a)
+
+    // The nearest T point to x_T strictly within radius_sq, or none.
+    BoundedNearest Nearest(const Eigen::Vector3d& x_T, double radius_sq) {
+      ++searches;
+      BoundedNearest found{radius_sq};
+      t.tree->findNeighbors(found, x_T.data(), nanoflann::SearchParams(0, 0.0, false));
+      return found;
+    }
+    void Offer(int32_t iq, int32_t it) {
+      const Eigen::Vector3d x = X_TQ * q.points.col(iq).cast<double>();
+      const double d = (x - t.points.col(it).cast<double>()).squaredNorm();
+      if (d < best_sq) {
+        best_sq = d;
+        best_q = iq;
+        best_t = it;
+      }
+    }
+    void Descend(int32_t node) {
+      const Ball& ball = q.balls[static_cast<std::size_t>(node)];
+      // Nothing in the ball beats the best unless some T point lies within best + radius of its centre.
+      const double reach = std::sqrt(best_sq) + ball.radius;
+      const BoundedNearest near = Nearest(X_TQ * ball.centre, reach * reach);
+      if (near.size() == 0) return;
+      if (ball.left < 0) {
+        for (int32_t k = ball.begin; k < ball.end; ++k) {
+          const int32_t iq = q.order[static_cast<std::size_t>(k)];
+          const BoundedNearest p = Nearest(X_TQ * q.points.col(iq).cast<double>(), best_sq);
+          if (p.size() == 0) continue;
+          best_sq = p.radius_sq;
+          best_q = iq;
+          best_t = static_cast<int32_t>(p.index);
+        }
+        return;
+      }
+      // The child whose centre is nearer T first: it tightens the bound for the other.
+      const Ball& l = q.balls[static_cast<std::size_t>(ball.left)];
+      const Ball& r = q.balls[static_cast<std::size_t>(ball.left + 1)];
+      const Eigen::Vector3d p_near = t.points.col(static_cast<Eigen::Index>(near.index)).cast<double>();
+      const bool left_first = (X_TQ * l.centre - p_near).squaredNorm() <= (X_TQ * r.centre - p_near).squaredNorm();
+      Descend(left_first ? ball.left : ball.left + 1);
+      Descend(left_first ? ball.left + 1 : ball.left);
+    }
+  };
+
+  // The smaller cloud is searched against the larger one's tree; the searched one needs its balls.
+  void Prepare(Pair* p) {
+    Object& a = *objects_[static_cast<std::size_t>(p->a)];
+    Object& b = *objects_[static_cast<std::size_t>(p->b)];
+    p->q_is_a = a.points.cols() <= b.points.cols();
+    p->warm_q = p->warm_t = -1;
+    Object& q = p->q_is_a ? a : b;
+    if (q.balls.empty()) BuildBalls(&q);
+  }
+
+  static std::unique_ptr<Object> Make(const ObjectGeometry& g) {
+    CheckPoints(g);
+    auto o = std::make_unique<Object>();
+    o->points = g.points.points;
+    o->adaptor.points = &o->points;
+    o->tree = std::make_unique<Tree>(3, o->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    o->tree->buildIndex();
+    return o;
+  }
+
+  // Median splits on the widest axis down to kBallPoints a leaf; each ball centred on its points'
+  // box, its radius the farthest of them (rounded up by kRadiusSlack). The recursion is about
+  // log2(n / kBallPoints) deep: halving by count always terminates, whatever the layout.
+  static void BuildBalls(Object* o) {
+    const int32_t n = static_cast<int32_t>(o->points.cols());
+    o->order.resize(static_cast<std::size_t>(n));
+    std::iota(o->order.begin(), o->order.end(), 0);
+    o->balls.clear();
+    o->balls.reserve(static_cast<std::size_t>(4 * (n / kBallPoints + 1)));
+    o->balls.push_back({});
+    Split(o, 0, 0, n);
+  }
+  static void Split(Object* o, int32_t node, int32_t begin, int32_t end) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (int32_t k = begin; k < end; ++k) {
+      const Eigen::Vector3d p = o->points.col(o->order[static_cast<std::size_t>(k)]).cast<double>();
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    Ball ball{0.5 * (lo + hi), 0.0, begin, end, -1};
+    for (int32_t k = begin; k < end; ++k)
+      ball.radius = std::max(ball.radius, (o->points.col(o->order[static_cast<std::size_t>(k)]).cast<double>() - ball.centre).norm());
+    ball.radius += kRadiusSlack;
+    if (end - begin > kBallPoints) {
+      int axis = 0;
+      (hi - lo).maxCoeff(&axis);
+      const int32_t mid = begin + (end - begin) / 2;
+      const Eigen::Matrix3Xf& pts = o->points;
+      std::nth_element(o->order.begin() + begin, o->order.begin() + mid, o->order.begin() + end,
+                       [&](int32_t i, int32_t j) { return pts(axis, i) < pts(axis, j); });
+      ball.left = static_cast<int32_t>(o->balls.size());
+      o->balls.push_back({});
+      o->balls.push_back({});
+      Split(o, ball.left, begin, mid);
+      Split(o, ball.left + 1, mid, end);
+    }
+    o->balls[static_cast<std::size_t>(node)] = ball;
+  }
+
+  std::vector<std::unique_ptr<Object>> objects_;
+  std::vector<Pair> pairs_;
+};
+
+}  // namespace
+}  // namespace craneguard
+
+CRANEGUARD_PLUGIN_ABI()
+
+extern "C" void craneguard_register_backends(craneguard::BackendRegistry* registry) {
+  registry->Register("nanoflann_exact",
+                     "exact: nanoflann k-d tree in double, nearest point per point, the smaller cloud's balls culled "
+                     "(a second method for the monitor)",
+                     [] { return std::make_unique<craneguard::NanoflannExactBackend>(); });
+}
