@@ -87,4 +87,7 @@ install(FILES scripts/plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguar
 install(DIRECTORY viewer DESTINATION ${CMAKE_INSTALL_DATADIR}/craneguard)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY docs DESTINATION ${CMAKE_INSTALL_DOCDIR})  # README.md links to docs/
+# The C++ quick start and the C example, with a CMake project that builds them against the install.
+install(FILES examples/quick_start.cc examples/c_api_example.c DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
+install(FILES examples/installed/CMakeLists.txt DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 include(cmake/packaging.cmake)
