@@ -200,3 +200,5 @@ foreach(t no_alloc_test backend_conformance_test collision_service_test udp_test
 endforeach()
 craneguard_test(nanoflann_exact_test distance/nanoflann_exact_test.cc)
 add_dependencies(nanoflann_exact_test craneguard_backend_nanoflann_exact)
+craneguard_test(bench_command_test tools/bench_command_test.cc)
+add_dependencies(bench_command_test craneguard_cli craneguard_backend_dualtree)

@@ -14,6 +14,7 @@ add_executable(craneguard_cli
   hydraulics_sweep.cc
   bench_command.cc
   bench_clouds.cc
+  bench_update.cc
   nanoflann_baseline.cc
   serve_command.cc
   client_commands.cc

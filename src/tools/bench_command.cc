@@ -6,6 +6,8 @@
 //   them starting close (0.02–0.3 m) and half far (0.3–1.5 m); plus the environment's build time;
 // - per cycle: all pairs of one control cycle, cycle by cycle along the paper's path.
 // - the monitor's share (--modes monitor): every Nth pair a cycle, as the server's monitor runs;
+// - per environment update (--modes update): a batch of 30 000 raw returns through the live map
+//   to a world answering from the new environment;
 // - per merge (--modes merge, a scenario with lidars): the live map's time from a batch of returns
 //   to query-ready, and beams merged per second.
 // Median, p99 and max, and each method's ratio to the first method (the production backend).
@@ -19,6 +21,7 @@
 #include <type_traits>
 
 #include "bench_clouds.h"
+#include "bench_update.h"
 #include "commands.h"
 #include "data_paths.h"
 #include "option_ranges.h"
@@ -47,6 +50,8 @@ struct BenchArgs {
   int queries = 1000;
   int warmup = 20;
   int monitor_every = 13;  // the shipped server configuration's monitor period
+  int batch_points = 30000;
+  int batches = 40;
   double budget = 4.0;
   uint64_t seed = 1;
   bool json = false;
@@ -256,13 +261,14 @@ void Run(const BenchArgs& args) {
   if (args.cycles < 1 || args.warmup < 0) throw ArgumentError("--cycles must be ≥ 1 and --warmup ≥ 0");
   if (args.queries < 1) throw ArgumentError("--queries must be ≥ 1");
   if (!(args.budget > 0)) throw ArgumentError("--budget must be > 0 s");
-  bool do_query = false, do_cycle = false, do_merge = false, do_monitor = false;
+  bool do_query = false, do_cycle = false, do_merge = false, do_monitor = false, do_update = false;
   for (const auto& m : SplitList<std::string>(args.modes)) {
     if (m == "query") do_query = true;
     else if (m == "cycle") do_cycle = true;
     else if (m == "merge") do_merge = true;
     else if (m == "monitor") do_monitor = true;
-    else throw ArgumentError("--modes takes query, cycle, monitor and/or merge, got '" + m + "'");
+    else if (m == "update") do_update = true;
+    else throw ArgumentError("--modes takes query, cycle, monitor, update and/or merge, got '" + m + "'");
   }
   if (SplitList<std::string>(args.backends).empty()) throw ArgumentError("--backends is empty");
   if (args.layout != "scan" && args.layout != "faces") throw ArgumentError("--layout takes scan or faces, got '" + args.layout + "'");
@@ -270,7 +276,7 @@ void Run(const BenchArgs& args) {
   const Scenario scenario = Scenario::Load(args.scenario);
   nlohmann::json merge_results = nlohmann::json::array();
   if (do_merge) merge_results = RunMerges(args, scenario);
-  if (!do_query && !do_cycle && !do_monitor) {
+  if (!do_query && !do_cycle && !do_monitor && !do_update) {
     if (args.json) std::cout << nlohmann::json{{"scenario", scenario.name}, {"merge_results", merge_results}}.dump(2) << "\n";
     return;
   }
@@ -400,9 +406,20 @@ void Run(const BenchArgs& args) {
                   << std::setw(9) << Ratio(t.p99, ref_p99) << "\n";
     }
   }
+  nlohmann::json update_results = nlohmann::json::array();
+  if (do_update) {
+    UpdateBenchOptions o;
+    for (const auto& name : SplitList<std::string>(cycle_list)) o.backends.emplace_back(name, MethodConfig(scenario.distance, name));
+    o.batch_points = static_cast<std::size_t>(args.batch_points);
+    o.batches = args.batches;
+    o.budget = args.budget;
+    o.json = args.json;
+    update_results = RunEnvironmentUpdates(scenario, model, reference.environment, path.front(), o);
+  }
   if (args.json)
     std::cout << nlohmann::json{{"scenario", scenario.name}, {"query_results", query_results}, {"results", results},
-                                {"monitor_results", monitor_results}, {"merge_results", merge_results}}.dump(2)
+                                {"monitor_results", monitor_results}, {"update_results", update_results},
+                                {"merge_results", merge_results}}.dump(2)
               << "\n";
   else std::cout << "\n(the paper: 1.0 ms mean, 1.7 ms std per cycle on a 2017 laptop i7; the fcl backend uses the OctoMap, "
                     "whose voxels do not change with the point density)\n";
@@ -421,7 +438,8 @@ void AddBenchCommand(CLI::App* app) {
   cmd->add_option("--cycle-backends", args->cycle_backends, "Methods for the per-cycle table (default: --backends)");
   cmd->add_option("--modes", args->modes,
                   "query (grabber vs environment), cycle (all pairs), monitor (the server monitor's share of the pairs "
-                  "a cycle, --cycle-backends) and/or merge (the live map, a scenario with lidars)")
+                  "a cycle, --cycle-backends), update (a batch of raw returns through the live map to a query-ready world, "
+                  "--cycle-backends) and/or merge (the live map's merges in a scenario with lidars)")
       ->capture_default_str();
   cmd->add_option("--queries", args->queries, "Poses per density in the per-query table")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the per-query poses")->capture_default_str();
@@ -433,6 +451,9 @@ void AddBenchCommand(CLI::App* app) {
   cmd->add_option("--cycles", args->cycles, "Cycles along the path")->capture_default_str()->check(Within(1, 10'000'000));
   cmd->add_option("--monitor-every", args->monitor_every, "--modes monitor: cycles per monitor period (the server's monitor.every)")
       ->capture_default_str()->check(Within(1, 1'000'000));
+  cmd->add_option("--batch-points", args->batch_points, "--modes update: raw returns a batch")
+      ->capture_default_str()->check(Within(1, 10'000'000));
+  cmd->add_option("--batches", args->batches, "--modes update: timed batches per backend")->capture_default_str()->check(Within(1, 100'000));
   cmd->add_option("--warmup", args->warmup, "Untimed cycles first")->capture_default_str()->check(Within(0, 1'000'000));
   cmd->add_option("--budget", args->budget, "Seconds at most per method, density and table (slow methods stop early)")
       ->capture_default_str()->check(Within(0.001, 3600));
