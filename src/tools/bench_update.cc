@@ -44,20 +44,30 @@ nlohmann::json RunEnvironmentUpdates(const Scenario& scenario, const RobotModel&
   const RangeNoise noise = PerceptionRangeNoise(scenario.perception, scene);
   // A batch carries no no-return beams (see Slice), so this only matches what the map would do.
   const double no_return = map_options.no_return_as_free ? map_options.map_max_range : 0.0;
-  // The sweeps: the scene's scanner with a new seed each, cut into batches.
-  std::vector<Scan> sweeps;
-  std::vector<std::pair<std::size_t, std::size_t>> cuts;  // per batch: sweep, first return
-  for (uint64_t s = 0; static_cast<int>(cuts.size()) < o.batches + 1; ++s) {
-    ScannerConfig config = scene.scanner;
-    config.seed = scene.scanner.seed + 1 + s;
-    sweeps.push_back(SimulateScan(scene_W, config));
-    const std::size_t n = sweeps.back().points.size();
-    if (n < o.batch_points)
-      throw LoadError(scenario.scene, "its scanner's sweep has " + std::to_string(n) + " returns, fewer than a batch of " +
-                                          std::to_string(o.batch_points) + " (--batch-points)");
-    for (std::size_t b = 0; b + o.batch_points <= n && static_cast<int>(cuts.size()) < o.batches + 1; b += o.batch_points)
-      cuts.emplace_back(sweeps.size() - 1, b);
-  }
+  // The batches: sweeps of the scene's scanner, a new seed each, cut into batches; made again for
+  // each backend from the same seeds (the same batches), one sweep held at a time.
+  struct Batches {
+    const Scene& scene;
+    const TriangleMesh& scene_W;
+    std::size_t size;
+    const std::string& where;
+    uint64_t seed = 0;
+    Scan sweep;
+    std::size_t next = 0;
+    Scan Next() {
+      if (sweep.points.size() < next + size) {
+        ScannerConfig config = scene.scanner;
+        config.seed = scene.scanner.seed + 1 + seed++;
+        sweep = SimulateScan(scene_W, config);
+        next = 0;
+        if (sweep.points.size() < size)
+          throw LoadError(where, "its scanner's sweep has " + std::to_string(sweep.points.size()) + " returns, fewer than a batch of " +
+                                     std::to_string(size) + " (--batch-points)");
+      }
+      next += size;
+      return Slice(sweep, next - size, next);
+    }
+  };
   nlohmann::json rows = nlohmann::json::array();
   if (!o.json)
     std::cout << "\nper environment update: the live map of " << scene.name << " (cell " << map_options.resolution << " m), batches of "
@@ -83,15 +93,20 @@ nlohmann::json RunEnvironmentUpdates(const Scenario& scenario, const RobotModel&
     for (const Aabb& box : scene.declared_free) map.space().DeclareFree(box);
     map.PoseCrane(world.kinematics().X_WL);
     map.DeclareFreeAroundCrane(watched, scenario.perception.start_free);
-    map.Merge(map.SelfFilter(sweeps.front()), 0.0);
+    Batches batches{scene, scene_W, o.batch_points, scenario.scene, 0, Scan{}, 0};
+    {
+      ScannerConfig config = scene.scanner;
+      config.seed = scene.scanner.seed;  // the first state: the scene's own sweep, whole
+      map.Merge(map.SelfFilter(SimulateScan(scene_W, config)), 0.0);
+    }
     world.ReplaceEnvironment(EnvironmentGeometry(map.environment()));
     std::vector<double> ready, filter, merge, rebuild, backend;
     std::size_t env_points = 0;
     const auto started = std::chrono::steady_clock::now();
     Progress progress("bench update " + name, static_cast<std::size_t>(o.batches), o.json);
-    for (std::size_t b = 1; b < cuts.size(); ++b) {
-      progress.Update(b - 1);
-      const Scan batch = Slice(sweeps[cuts[b].first], cuts[b].second, cuts[b].second + o.batch_points);
+    for (int b = 1; b <= o.batches; ++b) {
+      progress.Update(static_cast<std::size_t>(b - 1));
+      const Scan batch = batches.Next();
       const auto t0 = std::chrono::steady_clock::now();
       map.PoseCrane(world.kinematics().X_WL);
       const Scan filtered = map.SelfFilter(batch);
