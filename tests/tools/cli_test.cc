@@ -39,7 +39,8 @@ TEST(Cli, HelpNamesTheDataAndPluginFoldersInUse) {
   const Result version = RunCli("--version");
   EXPECT_EQ(version.exit_code, 0);
   EXPECT_THAT(version.out, HasSubstr("craneguard 0."));
-  EXPECT_THAT(RunCli("simulate --help").out, ::testing::Not(HasSubstr("Exit status")));
+  // A command's help has its own description and exit status, not the top-level folders list.
+  EXPECT_THAT(RunCli("simulate --help").out, ::testing::Not(HasSubstr("CRANEGUARD_PLUGIN_PATH")));
 }
 
 TEST(ModelInfoCommand, ListsTheCranesJointsAndLinksAsJson) {
