@@ -98,10 +98,10 @@ class NanoflannExactBackend final : public DistanceBackend {
     const Object& q = pair.q_is_a ? a : b;
     const Object& t = pair.q_is_a ? b : a;
     const Eigen::Isometry3d X_TQ = pair.q_is_a ? X_WB.inverse() * X_WA : X_WA.inverse() * X_WB;
-    Search s{q, t, X_TQ, std::nextafter(margin * margin, std::numeric_limits<double>::infinity()), -1, -1};
+    Search s{q, t, X_TQ, std::nextafter(margin * margin, std::numeric_limits<double>::infinity()), -1, -1, 0};
     if (pair.warm_q >= 0) s.Offer(pair.warm_q, pair.warm_t);
     s.Descend(0);
-    result->examined_a = s.searches;
+    (pair.q_is_a ? result->examined_a : result->examined_b) = s.points_searched;
     if (s.best_q < 0) return;
     pair.warm_q = s.best_q;
     pair.warm_t = s.best_t;
@@ -130,11 +130,10 @@ class NanoflannExactBackend final : public DistanceBackend {
     const Eigen::Isometry3d& X_TQ;
     double best_sq;
     int32_t best_q, best_t;
-    int32_t searches = 0;  // nanoflann searches made (reported as examined_a)
+    int32_t points_searched = 0;  // of Q, each one nanoflann search (the query side's examined_*)
 
     // The nearest T point to x_T strictly within radius_sq, or none.
     BoundedNearest Nearest(const Eigen::Vector3d& x_T, double radius_sq) {
-      ++searches;
       BoundedNearest found{radius_sq};
       t.tree->findNeighbors(found, x_T.data(), nanoflann::SearchParams(0, 0.0, false));
       return found;
@@ -157,6 +156,7 @@ class NanoflannExactBackend final : public DistanceBackend {
       if (ball.left < 0) {
         for (int32_t k = ball.begin; k < ball.end; ++k) {
           const int32_t iq = q.order[static_cast<std::size_t>(k)];
+          ++points_searched;
           const BoundedNearest p = Nearest(X_TQ * q.points.col(iq).cast<double>(), best_sq);
           if (p.size() == 0) continue;
           best_sq = p.radius_sq;
