@@ -21,7 +21,7 @@ add_test(NAME protocol_fuzzer
           -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/ ${CMAKE_CURRENT_BINARY_DIR}/corpus)
 set_tests_properties(protocol_fuzzer PROPERTIES TIMEOUT 600 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1")
 
-# The file readers' libFuzzer targets: PLY and PCD, URDF, OctoMap, scenario, scene-family and server YAML. The
+# The file readers' libFuzzer targets: PLY and PCD, URDF, OctoMap, meshes, scenario, scene-family and server YAML. The
 # parsing sources are compiled into each target with clang's coverage and ASan/UBSan; everything
 # else they call comes from the release libcraneguard (a sanitized build's library has gcc's ASan
 # runtime, which cannot meet clang's in one process, so they are built in unsanitized builds only;
@@ -43,6 +43,10 @@ string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_urdf_fuzzer ${PROJECT_SOURCE_DIR}/models/h
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/utf8_lead_at_end.urdf)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/yard.ot
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/free_root_leaf.ot ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.bt ${CMAKE_CURRENT_SOURCE_DIR}/seeds/deep.ot)
+string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_mesh_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/meshes/swing_link.stl
+       ${PROJECT_SOURCE_DIR}/models/hiab_xs033/meshes/jib.stl ${CMAKE_CURRENT_SOURCE_DIR}/seeds/triangle.dae
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/tetra.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/tetra.obj
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_without_end_header.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/collada_index_not_a_number.dae)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 
@@ -57,7 +61,7 @@ if(CRANEGUARD_SANITIZE)
   set(CRANEGUARD_FUZZ_REPLAY_CORPORA "${PROJECT_SOURCE_DIR}/build/release/fuzz" CACHE PATH
       "The fuzz folder of an unsanitized build whose grown corpora the sanitized build replays")
   set(CRANEGUARD_FUZZ_SEEDS_protocol_fuzzer "")
-  foreach(name cloud urdf octomap yaml protocol)
+  foreach(name cloud urdf octomap yaml protocol mesh)
     add_executable(${name}_fuzzer_replay ${name}_fuzzer.cc replay_main.cc)
     target_link_libraries(${name}_fuzzer_replay PRIVATE craneguard)
     target_include_directories(${name}_fuzzer_replay PRIVATE ${PROJECT_SOURCE_DIR}/src)
@@ -87,7 +91,7 @@ function(craneguard_parser_fuzzer name target_source defines)
             ${define_flags} -DEIGEN_MAX_ALIGN_BYTES=16 -DEIGEN_MALLOC_ALREADY_ALIGNED=0 -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}/src -I/usr/include/eigen3
             ${CMAKE_CURRENT_SOURCE_DIR}/${target_source} ${sources}
             $<TARGET_FILE:craneguard> -Wl,-rpath,$<TARGET_FILE_DIR:craneguard>
-            -llzf -lurdfdom_model -ltinyxml -ltinyxml2 -lexpat -lconsole_bridge -lyaml-cpp -loctomap -loctomath -o ${out}
+            -llzf -lurdfdom_model -ltinyxml -ltinyxml2 -lexpat -lconsole_bridge -lyaml-cpp -loctomap -loctomath -lassimp -o ${out}
     DEPENDS ${target_source} ${sources} craneguard
     COMMENT "Building the ${name} with clang" VERBATIM)
   add_custom_target(build_${name} ALL DEPENDS ${out})
@@ -105,5 +109,6 @@ craneguard_parser_fuzzer(cloud_fuzzer cloud_fuzzer.cc "" io/cloud_io.cc)
 craneguard_parser_fuzzer(urdf_fuzzer urdf_fuzzer.cc "" model/urdf_loader.cc model/urdf_xml_check.cc model/robot_model.cc)
 craneguard_parser_fuzzer(octomap_fuzzer octomap_fuzzer.cc "" environment/occupancy_map.cc environment/octomap_stream.cc environment/octree_keys.cc
     environment/unknown_space.cc)
+craneguard_parser_fuzzer(mesh_fuzzer mesh_fuzzer.cc "" io/mesh_io.cc io/mesh_prescan.cc io/mesh_file_gate.cc common/input_file.cc)
 craneguard_parser_fuzzer(yaml_fuzzer yaml_fuzzer.cc "" common/yaml_reader.cc sim/scenario.cc distance/backend_config.cc
     world/collision_world.cc control/apf_controller.cc sim/crane_sim.cc server/server_config.cc sim/scene_family.cc)

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "common/input_file.h"
 #include "craneguard/common/error.h"
 
 namespace fs = std::filesystem;
@@ -51,6 +52,10 @@ std::vector<std::string> BackendRegistry::DefaultSearchPath() {
   return dirs;
 }
 
+namespace {
+constexpr std::uintmax_t kMaxPluginBytes = std::uintmax_t{1} << 30;  // 1 GiB of shared module
+}  // namespace
+
 int BackendRegistry::LoadPluginsFrom(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return 0;
@@ -75,6 +80,16 @@ int BackendRegistry::LoadPluginsFrom(const std::string& dir) {
     // owner that could unload them.
     std::string error;
     void (*reg)(BackendRegistry*) = nullptr;
+    // Through the input gate first: dlopen of a FIFO named like a plugin blocks every command,
+    // and of /dev/zero reads without end. dlopen then opens it by name again; a plugin is code,
+    // and whoever can put a file in its place can run code anyway.
+    try {
+      internal::InputFile::Open(canonical, kMaxPluginBytes, "a backend plugin (.so)");
+    } catch (const LoadError& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      load_errors_.push_back(e.what());
+      continue;
+    }
     if (void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL); !handle) {
       error = dlerror();
     } else {
@@ -143,8 +158,11 @@ std::unique_ptr<DistanceBackend> BackendRegistry::Create(const std::string& name
     for (const auto& n : names()) found += (found.empty() ? "" : ", ") + n;
     std::string searched;
     for (const auto& d : DefaultSearchPath()) searched += (searched.empty() ? "" : ":") + d;
+    // A plugin that would not load may be the one asked for: say why each did not.
+    std::string failed;
+    for (const auto& e : load_errors()) failed += "; not loaded: " + e;
     throw LoadError(where, "unknown distance backend '" + name + "'; found: " + (found.empty() ? "none" : found) +
-                               " (plugin path " + searched + ")");
+                               " (plugin path " + searched + ")" + failed);
   }
   return factory();
 }

@@ -318,6 +318,12 @@ PointCloud internal::ParsePly(const std::vector<char>& data, const std::string& 
         if (is_vertex) sink.Add(xyz[0], xyz[1], xyz[2]);
       }
     }
+    // Values after the last element: its header's count is short of the rows the file holds
+    // (a cloud edited without its header), whose points would be left out in silence.
+    double extra;
+    if (vertex_end == elements.end() && NextNumber(path, data, &pos, &extra))
+      throw LoadError(path, "holds values after its last element: the header declares " + std::to_string(vertex_it->count) +
+                                " vertices and the file has more rows");
   } else {
     const bool big = format == "binary_big_endian";
     for (auto e = elements.begin(); e != vertex_end; ++e) {
@@ -481,6 +487,12 @@ PointCloud internal::ParsePcd(const std::vector<char>& data, const std::string& 
     }
     if (n < points)
       throw LoadError(path, "truncated PCD body: " + std::to_string(n) + " of " + std::to_string(points) + " points");
+    // More rows than the header's POINTS: they would be left out in silence.
+    while (NextLine(data, &pos, &line)) {
+      ++line_no;
+      if (!Split(line).empty())
+        throw LoadError(path + ":" + std::to_string(line_no), "a row after the header's " + std::to_string(points) + " points");
+    }
     return sink.Finish(report, format, points);
   }
 

@@ -260,6 +260,12 @@ SeparationTerms ScenarioSeparation(const Scenario& scenario) {
 Eigen::VectorXd ScenarioStartConfiguration(const Scenario& scenario, const RobotModel& model) {
   // The TCP at its start point with the grabber hanging still.
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model.num_positions());
+  // One value per actuated joint: a shorter seed left the others at 0 and a longer one was cut,
+  // a posture other than the one the file asks for.
+  if (!scenario.start_seed.empty() && scenario.start_seed.size() != static_cast<std::size_t>(model.num_actuated()))
+    throw LoadError(scenario.file + ": scenario.start.seed", "has " + std::to_string(scenario.start_seed.size()) +
+                                                                 " values; the crane has " + std::to_string(model.num_actuated()) +
+                                                                 " actuated joints, one value each");
   for (const Joint& j : model.joints())
     if (j.actuated_index >= 0 && j.actuated_index < static_cast<int>(scenario.start_seed.size()))
       q0[j.q_index] = scenario.start_seed[static_cast<std::size_t>(j.actuated_index)];

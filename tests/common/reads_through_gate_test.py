@@ -15,7 +15,7 @@ FOLDERS = ["src", "include", "plugins", "python"]
 GATE = "src/common/input_file.cc"
 OPENS_BY_NAME = re.compile(
     r"std::ifstream|\bifstream\b|\bfopen\s*\(|\bfreopen\s*\(|YAML::LoadFile|ReadFileFromMemory|\.ReadFile\s*\(|->ReadFile\s*\(|"
-    r"readBinary\s*\(|AbstractOcTree::read\s*\(|parseURDFFile|\bfile_size\s*\(|::open\s*\(|\bopenat\s*\(|\bmmap\s*\(")
+    r"readBinary\s*\(|AbstractOcTree::read\s*\(|parseURDFFile|\bfile_size\s*\(|::open\s*\(|\bopenat\s*\(|\bmmap\s*\(|\bdlopen\s*\(")
 # (file, the text of the line) allowed, and why.
 ALLOWED = {
     ("src/environment/occupancy_map.cc", "tree->readBinary(in)"): "reads the InputStream over the gate's descriptor",
@@ -23,6 +23,8 @@ ALLOWED = {
     ("src/io/mesh_io.cc", "importer.ReadFile(path"): "assimp opens files only through MeshFileGate, which hands it the gate's descriptor",
     ("src/io/atomic_output.cc", "O_WRONLY | O_CREAT | O_EXCL"): "creates an output's temporary",
     ("src/server/message_auth.cc", "O_WRONLY | O_CREAT | O_EXCL"): "creates a new key file",
+    ("src/distance/backend_registry.cc", "dlopen(canonical.c_str()"): "after the gate refused what is no regular file (a plugin is code: "
+                                                                       "whoever can swap it can run code anyway)",
 }
 
 

@@ -169,6 +169,23 @@ TEST(ReadPointCloud, ACoordinateWithoutOneValueIsAnErrorNotTheFirstOrAZero) {
   EXPECT_EQ(ReadPointCloud(dir + "/extra.pcd").size(), 1u);
 }
 
+TEST(ReadPointCloud, RowsBeyondTheHeadersCountAreAnErrorNotLeftOut) {
+  // A header whose count is short of the rows the file holds (edited without its header): the
+  // rows after it were left out in silence.
+  const std::string dir = test::TempDir("cloud_extra_rows");
+  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n";
+  WriteFile(dir + "/more.ply", ply + "4 5 6\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/more.ply"), AllOf(HasSubstr("more.ply"), HasSubstr("values after its last element"), HasSubstr("1 vertices")));
+  WriteFile(dir + "/exact.ply", ply + "\n  \n");
+  EXPECT_EQ(ReadPointCloud(dir + "/exact.ply").size(), 1u);
+  // Elements after the vertices (faces) are not read: what follows them is not checked.
+  const std::string pcd = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  WriteFile(dir + "/more.pcd", pcd + "\n4 5 6\n");
+  EXPECT_THAT(LoadErrorMessage(dir + "/more.pcd"), AllOf(HasSubstr("more.pcd:10"), HasSubstr("a row after the header's 1 points")));
+  WriteFile(dir + "/exact.pcd", pcd + "\n");
+  EXPECT_EQ(ReadPointCloud(dir + "/exact.pcd").size(), 1u);
+}
+
 TEST(ReadPointCloud, ErrorsNameTheFileAndTheProblem) {
   const std::string dir = test::TempDir("cloud_errors");
   EXPECT_THAT(LoadErrorMessage(dir + "/missing.pcd"), AllOf(HasSubstr("missing.pcd"), HasSubstr("no such file")));

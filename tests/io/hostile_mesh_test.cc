@@ -113,6 +113,15 @@ TEST(HostileMesh, ColladaUnitsAxesAndCountsThatCannotBeRightAreRefused) {
               AllOf(HasSubstr("axis.dae"), HasSubstr("<up_axis> is 'W_UP'"), HasSubstr("X_UP, Y_UP or Z_UP")));
   EXPECT_THAT(ErrorOfLoad(Write(dir + "/count.dae", Collada("1", "Z_UP", 1, "1 1 1", "4000000000"))),
               AllOf(HasSubstr("count.dae"), HasSubstr("<float_array> says count=\"4000000000\"")));
+  // An index that is not a whole number: assimp looped over "1x" and "1.5" growing its index list
+  // (gigabytes in seconds, found by mesh_fuzzer), and read "-1" as another index.
+  for (const std::string index : {"1x", "1.5", "-1"}) {
+    std::string text = Collada("1", "Z_UP");
+    text.replace(text.find("<p>0 1 2</p>"), 12, "<p>0 " + index + " 2</p>");
+    EXPECT_THAT(ErrorOfLoad(Write(dir + "/index.dae", text)), AllOf(HasSubstr("index.dae"), HasSubstr("its <p> holds '"),
+                                                                   HasSubstr("whole numbers ≥ 0 only")))
+        << index;
+  }
   for (const std::string axis : {"X_UP", "Y_UP", "Z_UP"})
     EXPECT_EQ(LoadMesh(Write(dir + "/ok.dae", Collada("0.001", axis))).num_triangles(), 1u) << axis;
 }
@@ -126,6 +135,10 @@ TEST(HostileMesh, PlyFacesNamingNoVertexAndCountsLargerThanTheFileAreRefused) {
   EXPECT_THAT(ErrorOfLoad(Write(dir + "/faces.ply", Ply({0, 1, 2}, "4000000000"))),
               AllOf(HasSubstr("faces.ply"), HasSubstr("4000000000 face"), HasSubstr("can hold")));
   EXPECT_EQ(LoadMesh(Write(dir + "/ok.ply", Ply({0, 1, 2}))).num_triangles(), 1u);
+  // A header without its end: assimp's reader looped without end (found by mesh_fuzzer).
+  for (const std::string header : {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n",
+                                   "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty$float y\nproperty float 0\n0 0 1\n3 0 1 2\n"})
+    EXPECT_THAT(ErrorOfLoad(Write(dir + "/noend.ply", header)), AllOf(HasSubstr("noend.ply"), HasSubstr("no end_header line")));
 }
 
 TEST(HostileMesh, AMeshWithoutSurfaceOrOfAnotherFormatIsRefusedNamingWhy) {
@@ -136,6 +149,59 @@ TEST(HostileMesh, AMeshWithoutSurfaceOrOfAnotherFormatIsRefusedNamingWhy) {
   for (const std::string name : {"part.off", "part.zae", "part.gltf"})
     EXPECT_THAT(ErrorOfLoad(Write(dir + "/" + name, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")),
                 AllOf(HasSubstr(name), HasSubstr("unsupported mesh format"), HasSubstr(".stl, .obj, .dae and .ply")));
+}
+
+// A COLLADA scene graph with <instance_node>s: `library` holds the nodes they name.
+std::string ColladaInstances(const std::string& library, const std::string& scene) {
+  std::string text = Collada("1", "Z_UP");
+  const std::string visual = "<library_visual_scenes>";
+  text.insert(text.find(visual), "<library_nodes>" + library + "</library_nodes>\n");
+  const std::string begin = "<visual_scene id=\"s\">", end = "</visual_scene>";
+  const auto at = text.find(begin) + begin.size();
+  return text.replace(at, text.find(end) - at, scene);
+}
+
+TEST(HostileMesh, ColladaInstanceCyclesAndExplosionsAreRefusedBeforeAssimpBuildsTheGraph) {
+  // A node instancing itself made assimp recurse until its stack overflowed (SIGSEGV).
+  const std::string dir = test::TempDir("hostile_mesh_instances");
+  const std::string geometry = "<instance_geometry url=\"#g\"/>";
+  const std::string self = Write(dir + "/self.dae", ColladaInstances("<node id=\"a\">" + geometry + "<instance_node url=\"#a\"/></node>",
+                                                                    "<node><instance_node url=\"#a\"/></node>"));
+  EXPECT_THAT(ErrorOfLoad(self), AllOf(HasSubstr(self), HasSubstr("<node id=\"a\"> is instanced (<instance_node>) within itself")));
+  // Through a nested node and a second node: a and b instance each other.
+  const std::string pair = Write(dir + "/pair.dae", ColladaInstances("<node id=\"a\"><node>" + geometry + "<instance_node url=\"#b\"/></node></node>"
+                                                                    "<node id=\"b\"><instance_node url=\"#a\"/></node>",
+                                                                    "<node><instance_node url=\"#b\"/></node>"));
+  EXPECT_THAT(ErrorOfLoad(pair), AllOf(HasSubstr(pair), HasSubstr("within itself: a cycle")));
+  // Each level instancing the next twice: 2^40 nodes from a file of 40 lines.
+  std::string doubling = "<node id=\"n0\">" + geometry + "</node>";
+  for (int i = 1; i <= 40; ++i)
+    doubling += "<node id=\"n" + std::to_string(i) + "\"><instance_node url=\"#n" + std::to_string(i - 1) + "\"/><instance_node url=\"#n" +
+                std::to_string(i - 1) + "\"/></node>";
+  const std::string twice = Write(dir + "/twice.dae", ColladaInstances(doubling, "<node><instance_node url=\"#n40\"/></node>"));
+  EXPECT_THAT(ErrorOfLoad(twice), AllOf(HasSubstr(twice), HasSubstr("expands (with the nodes it instances) to more than 1000000 nodes")));
+  // A chain of 300 distinct instances nests as deep as 300 nested nodes.
+  std::string chain = "<node id=\"c0\">" + geometry + "</node>";
+  for (int i = 1; i <= 300; ++i) chain += "<node id=\"c" + std::to_string(i) + "\"><instance_node url=\"#c" + std::to_string(i - 1) + "\"/></node>";
+  const std::string deep = Write(dir + "/chain.dae", ColladaInstances(chain, "<node><instance_node url=\"#c300\"/></node>"));
+  EXPECT_THAT(ErrorOfLoad(deep), AllOf(HasSubstr(deep), HasSubstr("nested deeper than 256 levels")));
+  // A node instanced twice is two copies of its mesh: legal, and both are loaded.
+  const std::string two = Write(dir + "/two.dae", ColladaInstances("<node id=\"a\">" + geometry + "</node>",
+                                                                  "<node><instance_node url=\"#a\"/></node><node><translate>0 0 5</translate>"
+                                                                  "<instance_node url=\"#a\"/></node>"));
+  EXPECT_EQ(LoadMesh(two).num_triangles(), 2u);
+}
+
+TEST(HostileMesh, APlyVertexCoordinateThatIsNotOneNumberIsRefusedNamingIt) {
+  // assimp dropped the vertices ("No meshes remaining") or took the first of two x.
+  const std::string dir = test::TempDir("hostile_mesh_ply_coordinates");
+  const std::string tail = "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string list = Write(dir + "/list.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty list uchar float x\n" + tail +
+                                                        "1 0 0 0\n1 1 0 0\n1 0 1 0\n3 0 1 2\n");
+  EXPECT_THAT(ErrorOfLoad(list), AllOf(HasSubstr(list), HasSubstr("vertex property x is a list")));
+  const std::string twice = Write(dir + "/twice.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float x\n" + tail +
+                                                          "0 5 0 0\n1 5 0 0\n0 5 1 0\n3 0 1 2\n");
+  EXPECT_THAT(ErrorOfLoad(twice), AllOf(HasSubstr(twice), HasSubstr("names the vertex property x twice")));
 }
 
 // The pre-scan and assimp read the descriptor the input gate opened, not the file's name again: a

@@ -112,6 +112,14 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/nested.dae", nested);
   Write(d + "/index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
                           "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -2147483648\n");
+  // A COLLADA node instancing itself (assimp recursed until its stack overflowed), bare and through a URDF.
+  Write(d + "/cycle.dae", "<?xml version=\"1.0\"?><COLLADA><library_nodes><node id=\"a\"><instance_node url=\"#a\"/></node></library_nodes>"
+                          "<library_visual_scenes><visual_scene id=\"s\"><node><instance_node url=\"#a\"/></node></visual_scene>"
+                          "</library_visual_scenes><scene><instance_visual_scene url=\"#s\"/></scene></COLLADA>");
+  Write(d + "/cycle.urdf", "<robot name='r'><link name='a'><collision><geometry><mesh filename='cycle.dae'/></geometry></collision></link></robot>");
+  // A FIFO named like a backend plugin (dlopen blocked on it, in every command).
+  std::filesystem::create_directories(d + "/plugins");
+  mkfifo((d + "/plugins/libcraneguard_backend_evil.so").c_str(), 0600);
   // Clouds whose coordinates have no one value, an empty cloud to send, a scene whose working area holds nothing.
   Write(d + "/list.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float y\nproperty float z\n"
                          "end_header\n1 5 0 0\n");
@@ -128,6 +136,8 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/step.yaml", Scenario("step: 0.001", "step: 1e-300"));
   Write(d + "/pairs.yaml", Scenario("allowed: [[rotator, extension]]", "allowed: [[{a: 1}, extension]]"));
   Write(d + "/malformed.yaml", "scenario: [unclosed\n");
+  Write(d + "/seed.yaml", Scenario("seed: [0.6, 0.5, -1.2, 0.3]", "seed: [0.6, 0.5]"));
+  Write(d + "/rows.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n4 5 6\n");
   Write(d + "/refused.yaml", Scenario("- {tcp: [4.4, -0.4, 1.6], time_limit: 60}", "- {tcp: [3.3, 0.0, 1.0], time_limit: 60}"));
   std::string scene = Read(test::SourcePath("models/scenes/paper.yaml"));
   Write(d + "/scene.yaml", scene + "\n");
@@ -177,6 +187,11 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"sample " + d + "/line.stl", "line.stl"},
       {"query " + d + "/nested.dae " + d + "/huge.stl", "nested.dae"},
       {"model-info " + d + "/index.urdf", "index.ply"},
+      {"sample " + d + "/cycle.dae", "cycle.dae: its <node id=\"a\"> is instanced (<instance_node>) within itself"},
+      {"model-info " + d + "/cycle.urdf", "cycle.dae"},
+      // A list of whole numbers: "1.5" and "1e9" were read as 1.
+      {"bench --densities 1.5", "--densities: cannot read '1.5'"},
+      {"bench --densities 1e9", "--densities: cannot read '1e9'"},
       {"scan --input " + d + "/list.ply", "list.ply"},
       {"scan --input " + d + "/twice.pcd", "twice.pcd"},
       {"scan --input " + d + "/none.ply --units 5000", "--units"},
@@ -189,6 +204,9 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"simulate " + d + "/step.yaml", "step"},
       {"simulate " + d + "/pairs.yaml", "collision.allowed"},
       {"simulate " + d + "/malformed.yaml", "malformed.yaml:"},
+      // A seed of two values for four actuated joints left the others at 0; rows beyond a header's count were left out.
+      {"simulate " + d + "/seed.yaml", "scenario.start.seed: has 2 values; the crane has 4 actuated joints"},
+      {"scan --input " + d + "/rows.ply", "rows.ply: holds values after its last element"},
       {"serve " + d + "/port.yaml", "server.port"},
       {"serve " + d + "/deadline.yaml", "limits.query_deadline"},
       {"validate --model " + d + "/radius.urdf --queries 1", "radius.urdf"},
@@ -205,6 +223,10 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"serve " + test::SourcePath("configs/paper_server.yaml") + " --port 99999", "--port"},
   };
   for (const Case& c : cases) ExpectOneErrorLine(c.args, c.names);
+  // The plugin FIFO is not opened; the backend asked for says why it is not there.
+  const std::string grabber = test::SourcePath("models/hiab_xs033/meshes/grabber.stl");
+  ExpectOneErrorLine("query " + grabber + " " + grabber + " --backend evil --repeat 1",
+                     "not loaded: " + d + "/plugins/libcraneguard_backend_evil.so: not a regular file", "CRANEGUARD_PLUGIN_PATH=" + d + "/plugins ");
 }
 
 TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
