@@ -46,7 +46,9 @@ string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_octomap_fuzzer ${CMAKE_CURRENT_SOURCE_DIR}
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_mesh_fuzzer ${PROJECT_SOURCE_DIR}/models/hiab_xs033/meshes/swing_link.stl
        ${PROJECT_SOURCE_DIR}/models/hiab_xs033/meshes/jib.stl ${CMAKE_CURRENT_SOURCE_DIR}/seeds/triangle.dae
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/tetra.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/tetra.obj
-       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_without_end_header.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/collada_index_not_a_number.dae)
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_without_end_header.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/collada_index_not_a_number.dae
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_two_vertex_elements.ply ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_faces_without_positions.ply
+       ${CMAKE_CURRENT_SOURCE_DIR}/seeds/ply_face_without_vertices.ply)
 string(JOIN "|" CRANEGUARD_FUZZ_SEEDS_yaml_fuzzer ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/configs
        ${CMAKE_CURRENT_SOURCE_DIR}/seeds/family.yaml)
 

@@ -133,7 +133,7 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
            "Adds an object (in its own frame): an ObjectGeometry, an Environment, a PointCloud or an (N, 3) array, optionally with a TriangleMesh and/or OcTree for mesh backends. Returns its id. A georeferenced cloud's points stay relative to its local origin: a query's pose places the file's own frame (identity: the cloud where its coordinates say), as `craneguard query` does.")
       .def("update_object", [](Backend& b, ObjectId id, const py::handle& points, std::optional<TriangleMesh> mesh,
                                std::shared_ptr<octomap::OcTree> octree, const std::string& name) {
-             CG_THROW_UNLESS(id >= 0 && id < b.num_objects, "object id ", id, " of ", b.num_objects);
+             CG_THROW_UNLESS(id >= 0 && id < b.num_objects, "object id ", id, ": the backend has objects 0 to ", b.num_objects - 1);
              const ObjectGeometry g = GeometryFromPython(points, std::move(mesh), std::move(octree), name);
              b.get().UpdateObject(id, g);
              b.bounds[static_cast<std::size_t>(id)] = g.bound;
@@ -147,7 +147,7 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
              return id;
            }, py::arg("a"), py::arg("b"), "Declares the pair (a, b) of object ids and returns its id. Raises ArgumentError for unknown ids.")
       .def("query", [](Backend& b, PairId pair, const py::handle& pose_a, const py::handle& pose_b, std::optional<double> margin) {
-             CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
+             CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, ": the backend has pairs 0 to ", b.num_pairs - 1);
              PairResult r;
              const double mg = margin.value_or(b.config.margin);
              const auto [a, o] = b.pair_objects[static_cast<std::size_t>(pair)];
@@ -160,7 +160,7 @@ pairs are declared once (add_pair), then queried at any poses (query).)doc")
            }, py::arg("pair"), py::arg("pose_a"), py::arg("pose_b"), py::arg("margin") = std::nullopt,
            "The shortest distance between the pair's objects at poses X_WA, X_WB (4×4, (xyz, rpy) or six numbers; each places its object's own frame, a georeferenced cloud's file frame, so UTM-sized poses keep their millimetres): a PairResult, with its clearance lower bound from both objects' bounds (ObjectGeometry.bound; as `craneguard query`). margin defaults to the config's.")
       .def("query_many", [](Backend& b, PairId pair, const py::handle& poses_a, const py::handle& poses_b, std::optional<double> margin) {
-             CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, " of ", b.num_pairs);
+             CG_THROW_UNLESS(pair >= 0 && pair < b.num_pairs, "pair id ", pair, ": the backend has pairs 0 to ", b.num_pairs - 1);
              const auto A = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(poses_a);
              if (!A || A.ndim() != 3 || A.shape(1) != 4 || A.shape(2) != 4) throw ArgumentError("poses_a: expected a (K, 4, 4) array of poses");
              const py::ssize_t k = A.shape(0);

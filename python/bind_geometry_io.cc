@@ -133,8 +133,13 @@ Raises LoadError naming the file (and line) when it is missing or malformed.)doc
   m.def("save_octomap", [](const octomap::OcTree& t, const std::string& path) { SaveOctoMap(t, path); }, py::arg("tree"), py::arg("path"),
         "Writes .bt or .ot, by extension (the same as OcTree.save).");
   m.def("octomap_from_points", [](const py::handle& cloud, double resolution) {
-          CG_THROW_UNLESS(resolution > 0, "resolution ", resolution, " m");
-          return OctoMapFromPoints(CloudFromPython(cloud, "cloud"), resolution);
+          const PointCloud points = CloudFromPython(cloud, "cloud");
+          // The tree holds the points' own coordinates: a georeferenced cloud's are relative to its
+          // local origin, and the map would be in that frame, not W's.
+          CG_THROW_UNLESS(points.X_W_local.translation().isZero() && points.X_W_local.linear().isIdentity(),
+                          "cloud: its points are relative to a local origin at (", points.X_W_local.translation().transpose(),
+                          ") in W (a georeferenced cloud): an OcTree from them would not be in W; build the environment instead");
+          return OctoMapFromPoints(points, resolution);
         }, py::arg("cloud"), py::arg("resolution"), "Marks every point occupied (no free-space carving) in a new map of the given leaf size (m).");
 
   py::class_<ClearanceBound>(m, "ClearanceBound", R"doc(

@@ -438,7 +438,7 @@ void BindControlAndSim(py::module_& m) {
              const Eigen::VectorXd u = VectorFromPython(u_object, "u");
              if (u.size() != s.model->num_actuated() || !u.allFinite())
                throw ArgumentError("u: expected " + std::to_string(s.model->num_actuated()) + " finite joint speeds (model.actuated_names)");
-             CG_THROW_UNLESS(duration >= 0 && duration <= 3600, "duration ", duration, " s");
+             CG_THROW_UNLESS(duration >= 0 && duration <= 3600, "duration: must be in [0, 3600] s, got ", duration);
              s.sim->Advance(u, duration);
            }, py::arg("u"), py::arg("duration"), "Advances by `duration` s with valve command u (actuated joint speeds, rad/s or m/s).")
       .def_property_readonly("q", [](const Sim& s) { return VectorToNumpy(s.sim->q()); }, "Sensor readings: all joints.")

@@ -103,7 +103,7 @@ std::vector<bool> HasNeighbours(const PointCloud& cloud, double radius, int min_
 }
 
 PointCloud SelectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
-  CG_THROW_UNLESS(keep.size() == cloud.size(), "mask of ", keep.size(), " for ", cloud.size(), " points");
+  CG_THROW_UNLESS(keep.size() == cloud.size(), "the keep mask has ", keep.size(), " entries for a cloud of ", cloud.size(), " points");
   PointCloud out;
   out.X_W_local = cloud.X_W_local;
   out.points.resize(3, static_cast<Eigen::Index>(std::count(keep.begin(), keep.end(), true)));

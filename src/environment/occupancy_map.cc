@@ -82,10 +82,20 @@ std::shared_ptr<octomap::OcTree> BuildOctoMap(const Scan& scan, double resolutio
 }
 
 std::shared_ptr<octomap::OcTree> OctoMapFromPoints(const PointCloud& cloud, double resolution) {
-  CG_THROW_UNLESS(resolution > 0, "the OctoMap resolution must be > 0 m, got ", resolution);
+  CG_THROW_UNLESS(resolution >= kMinOctoMapResolution_m && resolution <= kMaxOctoMapResolution_m, "the OctoMap resolution must be in [",
+                  kMinOctoMapResolution_m, ", ", kMaxOctoMapResolution_m, "] m, got ", resolution);
   auto tree = std::make_shared<octomap::OcTree>(resolution);
-  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i)
-    tree->updateNode(octomap::point3d(cloud.points(0, i), cloud.points(1, i), cloud.points(2, i)), true, true);
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+    const octomap::point3d p(cloud.points(0, i), cloud.points(1, i), cloud.points(2, i));
+    // A point the tree's 2^16 keys a side cannot hold was dropped in silence (at 5 mm the map
+    // reaches 164 m from its origin).
+    octomap::OcTreeKey key;
+    if (!tree->coordToKeyChecked(p, key))
+      throw ArgumentError("the point (" + internal::NumberText(p.x()) + ", " + internal::NumberText(p.y()) + ", " + internal::NumberText(p.z()) +
+                          ") m lies beyond the " + internal::NumberText(resolution * 32768) + " m an OctoMap of resolution " +
+                          internal::NumberText(resolution) + " m reaches from its origin: use a coarser resolution");
+    tree->updateNode(key, true, true);
+  }
   tree->updateInnerOccupancy();
   return tree;
 }

@@ -1,5 +1,7 @@
 #include "craneguard/geometry/triangle_mesh.h"
 
+#include "craneguard/common/error.h"
+
 #include <cmath>
 #include <limits>
 #include <map>
@@ -54,6 +56,9 @@ TriangleMesh FromLists(const std::vector<Eigen::Vector3d>& v, const std::vector<
 }  // namespace
 
 TriangleMesh MakeBoxMesh(const Eigen::Vector3d& size) {
+  // A side of 0, below 0 or NaN made a box without surface, or turned inside out.
+  CG_THROW_UNLESS(size.allFinite() && (size.array() > 0).all(), "size: every side of a box must be a finite length > 0 m, got ",
+                  size.transpose());
   const Eigen::Vector3d h = 0.5 * size;
   std::vector<Eigen::Vector3d> v;
   for (int i = 0; i < 8; ++i) {

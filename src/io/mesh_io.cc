@@ -98,9 +98,17 @@ TriangleMesh internal::LoadMeshFile(const InputFile& file) {
   // the descriptor opened above.
   auto* const gate = new internal::MeshFileGate(file, internal::kMaxMeshBytes);
   importer.SetIOHandler(gate);  // the importer owns it
-  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                                     aiProcess_SortByPType | aiProcess_FindDegenerates);
+  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   if (!gate->refused().empty()) throw LoadError(gate->refused(), gate->reason() + " (" + path + " names it)");
+  if (scene == nullptr || scene->mRootNode == nullptr)
+    throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
+  // A face without vertices passes assimp's validation, and its triangulation then asserts and
+  // aborts (a PLY face list of count 0, found by mesh_fuzzer): refused before the steps run.
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m)
+    for (unsigned f = 0; f < scene->mMeshes[m]->mNumFaces; ++f)
+      if (scene->mMeshes[m]->mFaces[f].mNumIndices == 0)
+        throw LoadError(path, "mesh face " + std::to_string(f) + " has no vertices");
+  scene = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_FindDegenerates);
   if (scene == nullptr || scene->mRootNode == nullptr)
     throw LoadError(path, std::string("cannot read mesh: ") + importer.GetErrorString());
   Eigen::Affine3d X_root = Eigen::Affine3d::Identity();

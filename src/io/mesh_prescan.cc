@@ -292,6 +292,9 @@ void PrescanPly(const InputFile& file) {
       Element e;
       std::string count;
       words >> e.name >> count;
+      // Two elements of one name (two vertex lists): assimp's reader freed one twice (found by mesh_fuzzer).
+      for (const Element& other : elements)
+        if (other.name == e.name) throw LoadError(path, "its PLY header declares the element '" + e.name + "' twice");
       char* end = nullptr;
       const double n = std::strtod(count.c_str(), &end);
       if (count.empty() || *end != '\0' || !(n >= 0) || n != std::floor(n))
@@ -324,6 +327,10 @@ void PrescanPly(const InputFile& file) {
   }
   // assimp's PLY reader loops without end over a header that has no end_header.
   if (!ended) throw LoadError(path, "its PLY header has no end_header line");
+  // Faces over vertices without positions: assimp's triangulation asserted and aborted (found by mesh_fuzzer).
+  for (const Element& e : elements)
+    if (e.name == "vertex" && e.coordinates.size() != 3)
+      throw LoadError(path, "its PLY vertex element lacks an x, y or z property");
   const std::uintmax_t body = file_bytes > header_bytes ? file_bytes - header_bytes : 0;
   long double needed = 0;
   for (const Element& e : elements) needed += static_cast<long double>(e.count) * static_cast<long double>(e.min_bytes);

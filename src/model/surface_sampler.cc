@@ -65,12 +65,13 @@ uint64_t Fnv1a(const std::string& s) {
 }  // namespace
 
 SampledSurface SampleSurface(const TriangleMesh& mesh, const SamplerOptions& options) {
-  CG_THROW_UNLESS(options.num_points >= 1 && options.num_points <= kMaxSamplePoints, "the sample count must be in [1, ",
+  CG_THROW_UNLESS(options.num_points >= 1 && options.num_points <= kMaxSamplePoints, "the sample count (num_points) must be in [1, ",
                   kMaxSamplePoints, "], got ", options.num_points);
-  CG_THROW_UNLESS(options.candidates_per_point <= 1000, "sampler options too large");
+  CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.candidates_per_point <= 1000,
+                  "candidates_per_point must be in [1, 1000], got ", options.candidates_per_point);
+  CG_THROW_UNLESS(options.covering_tolerance_m > 0, "covering_tolerance_m must be > 0 m, got ", options.covering_tolerance_m);
   CG_THROW_UNLESS(!mesh.empty(), "the mesh has no triangles");
   CheckMeshWithinReach(mesh);
-  CG_THROW_UNLESS(options.candidates_per_point >= 1 && options.covering_tolerance_m > 0, "sampler options must be positive");
   const SurfaceDrawer drawer(mesh);
   CG_THROW_UNLESS(drawer.area() > 0.0, "the mesh has zero surface area");
   Rng rng(options.seed);

@@ -10,7 +10,7 @@ namespace craneguard {
 CraneSim::CraneSim(const RobotModel& model, const Eigen::VectorXd& q0, ActuatorParams params)
     : model_(&model), params_(params), q_(q0), kin_(model), J_G_(3, model.num_actuated()) {
   params_.Validate("actuators");
-  CG_THROW_UNLESS(q0.size() == model.num_positions(), "q0 has ", q0.size(), " values, the model ", model.num_positions());
+  CG_THROW_UNLESS(q0.size() == model.num_positions(), "the start configuration has ", q0.size(), " values, the model ", model.num_positions(), " positions");
   const int n = model.num_actuated();
   v_ = Eigen::VectorXd::Zero(n);
   v_max_.resize(n);

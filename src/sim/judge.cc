@@ -205,12 +205,12 @@ double Judge::MovedSince(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X
 }
 
 void Judge::MeasureSeparation(double separation) {
-  CG_THROW_UNLESS(separation >= 0 && separation < kPersonExactWithin, "separation ", separation, " outside [0, ", kPersonExactWithin, ")");
+  CG_THROW_UNLESS(separation >= 0 && separation < kPersonExactWithin, "the people separation must be in [0, ", kPersonExactWithin, ") m, got ", separation);
   stats_.separation = separation;
 }
 
 void Judge::MeasureBelow(double d_safe) {
-  CG_THROW_UNLESS(d_safe >= 0 && d_safe < exact_within_, "d_safe ", d_safe, " outside [0, ", exact_within_, ")");
+  CG_THROW_UNLESS(d_safe >= 0 && d_safe < exact_within_, "d_safe must be in [0, ", exact_within_, ") m, got ", d_safe);
   stats_.d_safe = d_safe;
 }
 

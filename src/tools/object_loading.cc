@@ -14,6 +14,9 @@
 namespace craneguard::tools {
 
 ObjectGeometry LoadObjectFile(const std::string& path, int mesh_samples, uint64_t seed) {
+  // A caller's value, not the file's: said before the file is read, by its own name.
+  CG_THROW_UNLESS(mesh_samples >= 1 && mesh_samples <= kMaxSamplePoints, "mesh_samples: the sample count must be in [1, ",
+                  kMaxSamplePoints, "], got ", mesh_samples);
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   ObjectGeometry object;

@@ -206,7 +206,7 @@ ViewerOptions ViewerOptionsFromEnvironment() {
 }
 
 std::vector<std::size_t> FrameCycles(std::size_t cycles, std::size_t max_frames) {
-  CG_THROW_UNLESS(max_frames >= 2, "max_frames ", max_frames);
+  CG_THROW_UNLESS(max_frames >= 2, "max_frames must be at least 2, got ", max_frames);
   std::vector<std::size_t> out;
   if (cycles == 0) return out;
   const std::size_t stride = cycles > max_frames ? (cycles - 1 + max_frames - 2) / (max_frames - 1) : 1;

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <string>
 #include <utility>
@@ -165,6 +166,26 @@ TEST(OctoMapFile, TheMapReadIsTheFileTheGateOpenedWhateverIsPutInItsPlace) {
       std::filesystem::remove(path);
     }
   }
+}
+
+// The tree's keys reach 2^15 cells each way from its origin: a point beyond was dropped in silence
+// (a 400 m terrain at 5 mm lost its far ends from the map).
+TEST(OctoMapFromPoints, APointBeyondTheTreesReachIsAnErrorNotLeftOut) {
+  const auto error = [](const std::function<void()>& f) -> std::string {
+    try {
+      f();
+    } catch (const ArgumentError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  PointCloud cloud;
+  cloud.points.resize(3, 2);
+  cloud.points << 0, 170, 0, 0, 0, 0;
+  EXPECT_THAT(error([&] { OctoMapFromPoints(cloud, 0.005); }),
+              AllOf(HasSubstr("(170, 0, 0) m lies beyond the 163.84 m an OctoMap of resolution 0.005 m reaches"), HasSubstr("coarser")));
+  EXPECT_EQ(OctoMapFromPoints(cloud, 0.01)->getNumLeafNodes(), 2u);
+  EXPECT_THAT(error([&] { OctoMapFromPoints(cloud, 1e-9); }), HasSubstr("resolution must be in [0.001, 10] m"));
 }
 
 }  // namespace

@@ -135,6 +135,19 @@ TEST(HostileMesh, PlyFacesNamingNoVertexAndCountsLargerThanTheFileAreRefused) {
   EXPECT_THAT(ErrorOfLoad(Write(dir + "/faces.ply", Ply({0, 1, 2}, "4000000000"))),
               AllOf(HasSubstr("faces.ply"), HasSubstr("4000000000 face"), HasSubstr("can hold")));
   EXPECT_EQ(LoadMesh(Write(dir + "/ok.ply", Ply({0, 1, 2}))).num_triangles(), 1u);
+  // Two vertex elements: assimp's reader freed memory twice (found by mesh_fuzzer).
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/two.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nelement vertex 6\nproperty float x\n"
+                                                  "end_header\n0 0 1\n3 0 1 2\n4 0 1 3")),
+              AllOf(HasSubstr("two.ply"), HasSubstr("declares the element 'vertex' twice")));
+  // Faces over vertices without positions: assimp's triangulation asserted and aborted (found by mesh_fuzzer).
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/nopos.ply", "ply\nformat ascii \nelement vertex 3\nproperty char red\nelement face 2\n"
+                                                    "property list char int vertex_indices\nend_header\n" + std::string(10, '\xff'))),
+              AllOf(HasSubstr("nopos.ply"), HasSubstr("vertex element lacks an x, y or z property")));
+  // A face of no vertices passed assimp's validation and its triangulation aborted (found by mesh_fuzzer).
+  EXPECT_THAT(ErrorOfLoad(Write(dir + "/empty_face.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                                         "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+                                                         "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n")),
+              AllOf(HasSubstr("empty_face.ply"), HasSubstr("mesh face 1 has no vertices")));
   // A header without its end: assimp's reader looped without end (found by mesh_fuzzer).
   for (const std::string header : {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n",
                                    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty$float y\nproperty float 0\n0 0 1\n3 0 1 2\n"})

@@ -138,3 +138,32 @@ def test_a_mesh_sampled_beyond_the_reach_is_an_argument_error():
     far = cg.TriangleMesh(np.array([[0, 0, 0], [3e38, 0, 0], [0, 1, 0]], float), np.array([[0, 1, 2]], np.int32))
     with pytest.raises(cg.ArgumentError, match="vertex 1 lies 3e\\+38 m from the origin, beyond the 1e\\+07 m"):
         cg.sample_surface(far, 100)
+
+
+def test_argument_errors_say_what_is_wrong_in_the_callers_terms(tmp_path):
+    # The conditions' code text ("precondition failed: options.num_points >= 1 && ...") reached users.
+    mesh = cg.load_mesh(str(MESH))
+    for call, words in [(lambda: cg.sample_surface(mesh, 0, 1, 8, 0.01), "num_points"),
+                        (lambda: cg.sample_surface(mesh, 10, 1, 0, 0.01), "candidates_per_point"),
+                        (lambda: cg.sample_surface(mesh, 10, 1, 8, float("nan")), "covering_tolerance_m"),
+                        (lambda: cg.load_object_file(str(MESH), mesh_samples=0), "mesh_samples"),
+                        (lambda: cg.octomap_from_points(np.zeros((3, 3), np.float32), 0.0), "resolution"),
+                        (lambda: cg.octomap_from_points(np.zeros((3, 3), np.float32), 1e-9), "resolution must be in [0.001, 10]"),
+                        (lambda: cg.box_mesh([-1.0, 1.0, 1.0]), "size: every side"),
+                        (lambda: cg.box_mesh([float("nan"), 1.0, 1.0]), "size: every side"),
+                        (lambda: cg.box_mesh([0.0, 1.0, 1.0]), "size: every side")]:
+        with pytest.raises(cg.ArgumentError) as info:
+            call()
+        assert words in str(info.value) and "precondition" not in str(info.value), str(info.value)
+
+
+def test_octomap_from_points_refuses_what_the_tree_would_drop(tmp_path):
+    # A point beyond the tree's key space (±3276.8 m at 0.1 m) was left out in silence.
+    with pytest.raises(cg.ArgumentError, match="lies beyond the 3276.8 m an OctoMap of resolution 0.1 m reaches"):
+        cg.octomap_from_points(np.array([[0, 0, 0], [5000, 0, 0]], np.float32), 0.1)
+    # A georeferenced cloud's points are relative to its local origin: the tree would not be in W.
+    far = tmp_path / "utm.xyz"
+    far.write_text("500000 6700000 10\n500001 6700000 10\n500000 6700001 10\n")
+    with pytest.raises(cg.ArgumentError, match="relative to a local origin"):
+        cg.octomap_from_points(cg.read_cloud(str(far)), 0.1)
+    assert cg.octomap_from_points(np.array([[0, 0, 0], [3000, 0, 0]], np.float32), 0.1).num_leaf_nodes() == 2

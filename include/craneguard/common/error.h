@@ -39,12 +39,13 @@ std::string Concat(const Args&... args) {
 
 }  // namespace craneguard
 
-/// Throws craneguard::ArgumentError with the condition's text and the streamed values.
+/// Throws craneguard::ArgumentError with the streamed values as its message, which users read (the
+/// commands and the Python module pass it on): say what is wrong in their terms, not the condition.
 #define CG_THROW_UNLESS(cond, ...)                                                          \
   do {                                                                                      \
     if (!(cond))                                                                            \
       throw ::craneguard::ArgumentError(                                                    \
-          ::craneguard::internal::Concat("precondition failed: " #cond ": ", __VA_ARGS__)); \
+          ::craneguard::internal::Concat(__VA_ARGS__));                                    \
   } while (false)
 
 /// Always-on invariant check: aborts with file and line. For bugs, never for user input.
