@@ -9,7 +9,7 @@ scenario:
     tcp: [2.6, 1.9, 1.6]
     seed: [0.6, 0.5, -1.2, 0.3]    # slew, lift, fold, telescope: elbow up, as the crane works
   goals:
-    - {tcp: [4.4, -0.4, 1.6], time_limit: 60}
+    - {tcp: [4.4, -0.4, 1.6], time_limit: 90}   # the worker stands beside it for 32 s
     - {tcp: [2.6, 1.9, 1.6], time_limit: 60}
   control_period: 0.01             # the paper's 10 ms
 

@@ -42,10 +42,10 @@ scene:
   moving:
     - name: worker
       kind: person                  # 0.5 x 0.3 x 1.8 m
-      path:                         # in from beside the yard at 1.25 m/s, 2.2 m from the goal for 7 s, and out again
+      path:                         # in from beside the yard at 1.25 m/s, 2.2 m from the goal for 32 s, and out again
         - {t: 0, p: [4.6, -2.6, 0.0]}
         - {t: 2, p: [4.6, -2.6, 0.0]}
         - {t: 2.8, p: [4.6, -1.6, 0.0]}
-        - {t: 10, p: [4.6, -1.6, 0.0]}
-        - {t: 10.8, p: [4.6, -2.6, 0.0]}
-        - {t: 12, p: [4.6, -4.0, 0.0]}
+        - {t: 35, p: [4.6, -1.6, 0.0]}
+        - {t: 35.8, p: [4.6, -2.6, 0.0]}
+        - {t: 37, p: [4.6, -4.0, 0.0]}

@@ -41,6 +41,7 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
   flags_.assign(n, 0);
   stamp_.assign(n, 0);
   last_hit_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
+  last_crossed_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
   brick_seen_s_.assign(n >> (3 * kBrickBits), -std::numeric_limits<double>::infinity());
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
@@ -321,6 +322,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     // the clamps as they are (a surface's edge cells, crossed by grazing beams between hits, rarely get there).
     if ((flags_[c] & kObserved) && log_odds_[c] <= model_.clamp_min) flags_[c] |= kSeenFree;
     apply(idx, model_.log_odds_miss);
+    last_crossed_s_[c] = batch_time_s_;
     brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
   }
   for (Index idx : changed) {
@@ -384,6 +386,32 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
   return cloud;
 }
 
+bool ObservedSpace::Dismissed(Index idx, const Eigen::Vector3i& a) const {
+  // A ghost: an arrived cell not hit for kGhostAfter, while around it, within a body's half
+  // thickness, nothing but structure was hit for that long and at least kGhostCrossings cells that
+  // were hit with it (since kGhostAfter before its last hit) have been seen through since their
+  // own last hit: the body it was part of has gone from where the beams can tell. A body still
+  // there is hit by the beams beside it (a lidar's rows are 13 cm apart at 2.5 m, a person 0.3 m
+  // thick and 1.8 m tall); one hidden from every scanner (behind something, or the crane's own
+  // link) has nothing seen through beside it and stays. A cell between a standing sensor's rows,
+  // hit while it moved, is never crossed itself: without this it would hold the separation until
+  // the crane moves.
+  const float last = last_hit_s_[static_cast<std::size_t>(idx)];
+  if (!(batch_time_s_ - last > kGhostAfter)) return false;
+  const int r = std::max(1, static_cast<int>(std::ceil(kGhostRadius / resolution_ - 1e-9)));
+  int seen_through = 0;
+  for (int k = std::max(0, a.z() - r); k <= std::min(dims_.z() - 1, a.z() + r); ++k)
+    for (int j = std::max(0, a.y() - r); j <= std::min(dims_.y() - 1, a.y() + r); ++j)
+      for (int i = std::max(0, a.x() - r); i <= std::min(dims_.x() - 1, a.x() + r); ++i) {
+        const auto n = static_cast<std::size_t>(ToIndex(i, j, k));
+        if (flags_[n] & kStructure) continue;
+        const float hit = last_hit_s_[n];  // NaN: never hit, and no comparison holds
+        if (batch_time_s_ - hit <= kGhostAfter) return false;
+        seen_through += hit >= last - kGhostAfter && last_crossed_s_[n] > hit;
+      }
+  return seen_through >= kGhostCrossings;
+}
+
 std::vector<Eigen::Vector3f> ObservedSpace::ArrivedCentres() const {
   std::vector<Eigen::Vector3f> c;
   // Structure: seen occupied before it was ever seen free with confidence (it stays structure when
@@ -392,7 +420,9 @@ std::vector<Eigen::Vector3f> ObservedSpace::ArrivedCentres() const {
   // So is a cell beside never-observed space on the same level: the face of something whose
   // inside no beam has crossed, where it lies on a cell boundary and its hits fall in front of
   // it (what arrives in space seen free has its far side still seen free; above and below, the
-  // rows between a lidar's beams may be unobserved, so only the horizontal neighbours count).
+  // rows between a lidar's beams may be unobserved, so only the neighbours on its level count —
+  // the diagonal ones too: at a box's corner the cell beside both faces touches the box's
+  // never-observed inside only across its corner, and grazing beams see through it between hits).
   const auto structure = [this](int i, int j, int k, bool level) {
     if (i < 0 || j < 0 || k < 0 || i >= dims_.x() || j >= dims_.y() || k >= dims_.z()) return false;
     const Index n = ToIndex(i, j, k);
@@ -406,8 +436,8 @@ std::vector<Eigen::Vector3f> ObservedSpace::ArrivedCentres() const {
     for (int dk = -1; dk <= 1 && !beside; ++dk)
       for (int dj = -1; dj <= 1 && !beside; ++dj)
         for (int di = -1; di <= 1 && !beside; ++di)
-          beside = structure(a.x() + di, a.y() + dj, a.z() + dk, dk == 0 && std::abs(di) + std::abs(dj) == 1);
-    if (!beside) c.push_back(Centre(idx));
+          beside = structure(a.x() + di, a.y() + dj, a.z() + dk, dk == 0);
+    if (!beside && !Dismissed(idx, a)) c.push_back(Centre(idx));
   }
   return c;
 }

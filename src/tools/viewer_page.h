@@ -16,7 +16,7 @@ struct ViewerOptions {
   std::size_t max_frames = 2000;
   std::size_t max_cloud_points = 200000;  ///< environment points shown (evenly thinned above)
   std::size_t max_voxels = 100000;        ///< per voxel kind (occupied, unknown frontier)
-  std::size_t max_map_intervals = 300000;  ///< live-map rows shown (every k-th above)
+  std::size_t max_map_intervals = 600000;  ///< live-map rows shown (every k-th above; 24 bytes each before base64)
   /// Folder holding three.min.js and examples/js/controls/OrbitControls.js (Debian's libjs-three).
   std::string three_dir = "/usr/share/javascript/three";
 };

@@ -148,7 +148,7 @@ TEST(LiveMapServer, StreamedScansAreMergedIntoTheSameMapAsTheSimulatorKeeps) {
   EXPECT_TRUE(server_cells == local_cells) << "the server's map differs from the simulator's";
 }
 
-// The worker of paper_person walks in beside the first goal, stands, and leaves again. With the
+// The worker of paper_person walks in beside the first goal, stands 7 s, and leaves again. With the
 // crane standing at its start, a separation widened to reach them (intrusion 2 m: S = 3.95 m)
 // must be raised by the server exactly when the simulator's own separation check, on its own
 // copy of the map, finds a link within S; and it must clear by itself once they are gone.
@@ -158,9 +158,13 @@ TEST(LiveMapServer, ThePeopleSeparationIsKeptFromWhatArrivesAndClearsOnceItHasGo
   config.scenario.people.resume_after = 0.3;
   const Scenario& scenario = config.scenario;
   const RobotModel model = LoadUrdf(scenario.model);
-  const Scene scene = LoadScene(scenario.scene);
+  Scene scene = LoadScene(scenario.scene);
   const Eigen::VectorXd q0 = ScenarioStartConfiguration(scenario, model);
   ASSERT_FALSE(scene.moving.empty());
+  // A short walk (the scanners' scene only: the server sees nothing but scans): in at 2 s,
+  // standing 7 s, out of the area at 12 s.
+  scene.moving[0].path = {{0, {4.6, -2.6, 0.0}}, {2, {4.6, -2.6, 0.0}}, {2.8, {4.6, -1.6, 0.0}},
+                          {10, {4.6, -1.6, 0.0}}, {10.8, {4.6, -2.6, 0.0}}, {12, {4.6, -4.0, 0.0}}};
 
   Served served(config);
   ASSERT_NE(served.service.separation(), nullptr);

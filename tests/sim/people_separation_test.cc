@@ -146,5 +146,48 @@ TEST(PeopleSeparation, TheGroundsSurfaceLayerIsNotAnArrival) {
   }
 }
 
+// A sensor that moved while a person stood hits cells of their body that the rows of the same
+// sensor standing still never cross. Once they have gone those cells are never seen through: a
+// ghost that would hold the separation until the crane moves. Beams crossing beside such a cell,
+// within half a body's thickness, with nothing hit there any more, dismiss it as an arrival (the
+// map keeps it occupied: the crane still keeps clear of it). While the body is still there the
+// same sparse rows hit it, and the cell stays; so it does for a body no beam reaches any more.
+TEST(PeopleSeparation, AGhostAStandingSensorsRowsPassBesideIsDismissedOnceTheyPassWhereItWas) {
+  const Eigen::Vector3d o(0.05, 0.5, 0.5);
+  const double face = 1.5, far = 2.9;  // the body's face (x), the far wall's
+  for (const bool leaves : {true, false}) {
+    ObservedSpace m(Aabb{Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(3, 1, 1)}, 0.05);
+    double t = 0;
+    // Rows of beams at the given heights, each a fan across y, ending at x = end (or at the
+    // body's face for rows within its height while it stands, when body is true).
+    auto batch = [&](const std::vector<double>& rows, bool body) {
+      Scan sc;
+      for (double z : rows)
+        for (double y = 0.3; y <= 0.7; y += 0.02) {
+          const double end = body && y >= 0.4 && y <= 0.6 ? face : far;
+          sc.Append(Beam(o, Eigen::Vector3d(end, y, z)));
+        }
+      m.Insert(sc, 100, 0, t);
+      t += 0.1;
+    };
+    std::vector<double> dense, sparse = {0.3, 0.5, 0.7};
+    for (double z = 0.3; z <= 0.71; z += 0.05) dense.push_back(z);
+    for (int k = 0; k < 4; ++k) batch(dense, false);  // the space seen free with confidence
+    batch(dense, true);                               // the moving sensor sees the body arrive
+    const Eigen::Vector3f between(static_cast<float>(face + 0.025), 0.475f, 0.425f);  // a cell between the sparse rows
+    auto listed = [&] {
+      const auto a = m.ArrivedCentres();
+      return std::any_of(a.begin(), a.end(), [&](const Eigen::Vector3f& c) { return (c - between).norm() < 0.03f; });
+    };
+    ASSERT_TRUE(listed()) << "the body's cells arrive";
+    for (int k = 0; k < 10; ++k) batch(sparse, true);  // the sensor stands: its rows still hit the body
+    EXPECT_TRUE(listed()) << "a body still there keeps its cells, those between the rows too";
+    for (int k = 0; k < 10; ++k) batch(leaves ? sparse : std::vector<double>{}, false);
+    EXPECT_EQ(m.StateAt(between.cast<double>()), ObservedState::kOccupied) << "the map still holds it: the crane keeps clear";
+    if (leaves) EXPECT_FALSE(listed()) << "gone: the rows beside the cell see through where it was";
+    else EXPECT_TRUE(listed()) << "no beam reaches it: it could still be there";
+  }
+}
+
 }  // namespace
 }  // namespace craneguard

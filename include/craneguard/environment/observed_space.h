@@ -149,8 +149,14 @@ class ObservedSpace {
   /// free with confidence are structure, what was there when the scanners first looked, for good
   /// (a person standing exactly where a removed stack stood is counted only by their cells
   /// outside it); an arrived cell beside structure (26-neighbours) or beside unobserved space on
-  /// its own level (4 neighbours) is the range noise of a surface and is not listed either.
+  /// its own level (8 neighbours) is the range noise of a surface and is not listed either. Nor is
+  /// a ghost: a cell not hit for kGhostAfter around which, within kGhostRadius, nothing but
+  /// structure was hit for that long and kGhostCrossings cells hit with it have been seen through
+  /// since (what a standing sensor's rows pass beside but never through, once the body has gone).
   std::vector<Eigen::Vector3f> ArrivedCentres() const;
+  static constexpr float kGhostAfter = 0.3f;     ///< s without a hit, there or beside it
+  static constexpr double kGhostRadius = 0.15;   ///< m: half a person's thickness
+  static constexpr int kGhostCrossings = 4;      ///< cells beside it, hit with it, seen through since
   /// Centres of the frontier cells (unobserved, bordering free space) where a person could be
   /// unseen: a body `width` × `width` m across and spanning [band_lo, band_hi) m above the grid's
   /// floor fits there with every cell of it unobserved (the opening of the columns unobserved
@@ -200,6 +206,7 @@ class ObservedSpace {
   void NoteKind(Index idx);              // records a change of the cell's kind, when recording
   void ReclassifyAround(const std::vector<Index>& changed);  // the cells and their face neighbours
   void Commit(ObservedSpaceUpdate* u);   // applies the batch's hits and misses
+  bool Dismissed(Index idx, const Eigen::Vector3i& c) const;  // an arrived cell that is a ghost (ArrivedCentres)
   static void ListInsert(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
   static void ListErase(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
 
@@ -214,6 +221,7 @@ class ObservedSpace {
   // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
   std::vector<uint32_t> stamp_;
   std::vector<float> last_hit_s_;      // per cell: the time of the last batch that hit it (NaN: never)
+  std::vector<float> last_crossed_s_;  // per cell: the time of the last batch that crossed it (NaN: never)
   std::vector<double> brick_seen_s_;   // per brick: the time of the last batch that crossed or hit a cell of it
   float batch_time_s_ = 0;
   double batch_time_d_ = 0;
