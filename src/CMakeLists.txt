@@ -42,6 +42,7 @@ add_library(craneguard SHARED
   control/apf_controller.cc
   control/actuator_model.cc
   control/safety_filter.cc
+  control/swing_allowance.cc
   control/guidance.cc
   control/tcp_path_search.cc
   sim/crane_sim.cc

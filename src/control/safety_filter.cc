@@ -1,6 +1,7 @@
 #include "craneguard/control/safety_filter.h"
 
 #include <cmath>
+#include <Eigen/Geometry>
 
 #include "craneguard/common/error.h"
 #include "craneguard/kinematics/inverse_kinematics.h"
@@ -147,19 +148,12 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
   // The load's tilt from plumb as a horizontal vector β (rad; the displacement per metre below
   // the hinge) from every passive hinge, its rate, and the energy amplitude: with any damping ≥ 0
   // the free pendulum never swings beyond A, where (g/L)(1 − cos A) = ½|β̇|² + (g/L)(1 − cos|β|).
-  Eigen::Vector3d beta = Eigen::Vector3d::Zero();
-  Eigen::Vector3d p_W_hinge = Eigen::Vector3d::Zero();
+  const LoadSwing load = LoadSwingOf(model, kin, q);
+  const Eigen::Vector3d& beta = load.beta;
+  const Eigen::Vector3d& p_W_hinge = load.p_W_hinge;
+  const Eigen::Matrix3d& R_0 = load.R_0;
+  const SwingPlane& plane = load.plane;
   if (hinge_joint_ >= 0) {
-    p_W_hinge = kin.X_WJ[static_cast<std::size_t>(hinge_joint_)].translation();
-    for (int j = 0; j < model.num_joints(); ++j) {
-      const Joint& joint = model.joint(j);
-      if (!joint.passive || joint.type == JointType::kPrismatic) continue;
-      const Eigen::Isometry3d& X_WJ = kin.X_WJ[static_cast<std::size_t>(j)];
-      const double delta = std::remainder(q[joint.q_index] - PlumbAngle(joint, X_WJ), 2 * M_PI);
-      const Eigen::Vector3d axis = X_WJ.linear() * joint.axis_J;
-      beta -= delta * axis.cross(Eigen::Vector3d::UnitZ());
-    }
-    beta.z() = 0;
     const Eigen::Vector3d rate = has_beta_ ? Eigen::Vector3d((beta - beta_last_) / params_.control_period) : Eigen::Vector3d::Zero();
     beta_last_ = beta;
     has_beta_ = true;
@@ -197,21 +191,17 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
     }
     const FilterVector g = J_A.transpose() * r.nhat_BA_W;  // separation speed per joint speed
     if (g.squaredNorm() < 1e-12) continue;
-    // The swing: a point r below the hinge may move r(β·n̂ + A|n̂_h|) nearer freely, plus r·ΔA
-    // from what the braking itself excites (added per candidate).
-    double lever = 0, free_swing = 0;
-    const Eigen::Vector3d n = r.nhat_BA_W;
-    const Eigen::Vector3d n_h(n.x(), n.y(), 0);
-    if (swinging_[static_cast<std::size_t>(pair.link_a)]) {
-      lever = (r.p_WCa - p_W_hinge).norm();
-      free_swing = lever * (beta.dot(n_h) + swing_A_ * n_h.norm());
-    } else if (pair.link_b >= 0 && swinging_[static_cast<std::size_t>(pair.link_b)]) {
-      lever = (r.p_WCb - p_W_hinge).norm();
-      free_swing = lever * (-beta.dot(n_h) + swing_A_ * n_h.norm());
-    }
+    // The swing, in every direction the swinging body moves (control/swing_allowance.h), taken
+    // off in Violations with the swing the braking excites. The body on side b of a self pair
+    // approaches along −n̂.
+    SwingAllowance swing;
+    if (swinging_[static_cast<std::size_t>(pair.link_a)])
+      swing = SwingAllowanceOf(r.p_WCa - p_W_hinge, r.nhat_BA_W, R_0, plane);
+    else if (pair.link_b >= 0 && swinging_[static_cast<std::size_t>(pair.link_b)])
+      swing = SwingAllowanceOf(r.p_WCb - p_W_hinge, -r.nhat_BA_W, R_0, plane);
     g_[static_cast<std::size_t>(m_)] = g;
-    slack_[static_cast<std::size_t>(m_)] = FilterClearance(r) - params_.d_safe - std::max(0.0, free_swing);
-    swing_r_[static_cast<std::size_t>(m_)] = lever * n_h.norm();
+    slack_[static_cast<std::size_t>(m_)] = FilterClearance(r) - params_.d_safe;
+    swing_[static_cast<std::size_t>(m_)] = swing;
     ++m_;
   }
   // The joints' end stops, in the same form: the predicted travel to standstill of a joint
@@ -234,7 +224,7 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
       g[a] = -side;
       g_[static_cast<std::size_t>(m_)] = g;
       slack_[static_cast<std::size_t>(m_)] = left;
-      swing_r_[static_cast<std::size_t>(m_)] = 0;
+      swing_[static_cast<std::size_t>(m_)] = SwingAllowance{};
       ++m_;
       ++info->joint_limits;
     }
@@ -268,10 +258,15 @@ double SafetyFilter::Violations(const FilterVector& c, double ramp_time, std::ar
   double excited = speed / (omega_ * act_.pendulum_length);
   if (ramp_time > 0) excited = std::min(excited, 2.0 * params_.p_ddot_max / kGravity);
   const double S = params_.control_period + 0.5 * ramp_time;
+  // The most the load may turn from plumb over the stop: its energy amplitude and what the stop
+  // excites; each swinging point's approach for it (control/swing_allowance.h).
+  const double A = std::min(swing_A_ + excited, M_PI);
+  const double sin_A = std::sin(std::min(A, 0.5 * M_PI)), one_minus_cos_A = 1.0 - std::cos(A), quarter_A2 = 0.25 * A * A;
   double worst = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < m_; ++i) {
     const FilterVector& g = g_[static_cast<std::size_t>(i)];
-    const double allowed = slack_[static_cast<std::size_t>(i)] - swing_r_[static_cast<std::size_t>(i)] * excited;
+    const double swing = swing_[static_cast<std::size_t>(i)].Approach(sin_A, one_minus_cos_A, quarter_A2);
+    const double allowed = slack_[static_cast<std::size_t>(i)] - std::max(0.0, swing);
     double v;
     if (allowed >= 0) {
       double approach = 0;

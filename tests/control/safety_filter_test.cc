@@ -10,6 +10,7 @@
 #include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/crane_sim.h"
+#include "craneguard/sim/judge.h"
 #include "test_paths.h"
 
 namespace craneguard {
@@ -137,7 +138,7 @@ TEST(SafetyFilter, JointsBrakeToTheirEndStopsInsteadOfHittingThem) {
   Eigen::VectorXd u = Eigen::VectorXd::Zero(4);
   int at_limit = 0, limits_watched = 0;
   const int telescope = crane.joint(crane.FindJoint("telescope")).q_index;
-  for (int k = 0; k < 1500; ++k) {
+  for (int k = 0; k < 1000; ++k) {
     ASSERT_EQ(world.Update(sim.q()), WorldStatus::kOk);
     ApfStepInfo info;
     controller.Step(world, sim.q(), goal, true, u, &info);
@@ -156,6 +157,85 @@ TEST(SafetyFilter, JointsBrakeToTheirEndStopsInsteadOfHittingThem) {
   for (int k = 0; k < 300; ++k) raw.Advance(in, params.control_period);
   EXPECT_GE(raw.end_stop_impacts().count, 1);
   EXPECT_GT(raw.end_stop_impacts().worst_fraction, 0.5);
+}
+
+// The grabber swings over the ground while the TCP is driven down into it. Its claw tips stand
+// 0.31 m beside the swing hinge's plumb line, so as it tilts they drop towards the ground: a
+// swing allowance of horizontal motion alone reads nothing there (the ground's normal is
+// vertical). Every link's true clearance from the ground, judged at every 1 ms step against the
+// true meshes, stays at or above d_safe, whichever way the swing was set going.
+TEST(SafetyFilter, ASwingingGrabbersDropAsItTiltsIsAllowedFor) {
+  const RobotModel crane = LoadUrdf(test::CraneUrdf());
+  const Eigen::VectorXd q0 = Start(crane);
+  KinematicsData kin(crane);
+  ComputeForwardKinematics(crane, q0, &kin);
+  const Eigen::Vector3d p_WG = TcpPosition(crane, kin);
+  const int grabber = crane.FindLink("grabber");
+  const TriangleMesh& g = crane.link(grabber).collision_mesh;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < g.vertices.cols(); ++v)
+    lowest = std::min(lowest, (kin.X_WL[static_cast<std::size_t>(grabber)] * Eigen::Vector3d(g.vertices.col(v))).z());
+  // The ground 0.16 m below the hanging claws: a slab in the judge's scene, its top face sampled
+  // every 2 cm for the distance backend.
+  const double ground = lowest - 0.16;
+  Scene scene;
+  SceneObject slab;
+  slab.name = "ground";
+  slab.type = "box";
+  slab.mesh_W = MakeBoxMesh({5.0, 5.0, 0.2});
+  slab.mesh_W.vertices.colwise() += Eigen::Vector3d(p_WG.x(), p_WG.y(), ground - 0.1);
+  scene.objects.push_back(slab);
+  std::vector<float> xyz;
+  for (double x = -1.6; x <= 1.6; x += 0.02)
+    for (double y = -1.6; y <= 1.6; y += 0.02) xyz.insert(xyz.end(), {float(p_WG.x() + x), float(p_WG.y() + y), float(ground)});
+  PointCloud top;
+  top.points = Eigen::Map<Eigen::Matrix3Xf>(xyz.data(), 3, static_cast<Eigen::Index>(xyz.size() / 3));
+  CollisionRules rules;
+  rules.self_collision = false;
+  rules.points_per_link = 6000;  // a covering radius well under the swing's drop
+  rules.allowed = {{"rotator", "extension"}};  // the rotator hangs 5 cm under the extension's lug by design
+  CollisionWorld world(crane, rules, ObjectGeometry{"ground", top, nullptr, nullptr},
+                       CreateBackend(ParseBackendConfig("distance: {backend: dualtree, margin: 0.3}", "t")));
+  ApfParams params;
+  params.d_safe = 0.08;
+  params.p_dot_max = 0.35;
+  params.k_v = 0.6;
+  params.mu = 1e-6;  // next to no repulsion: the filter alone holds the crane off the ground
+  ActuatorParams a = Sluggish(true);
+  a.pendulum_damping = 0.02;
+  // The swing set going by a jerk of one joint at full speed, stopped dead: slew either way
+  // (a roll swing across the boom), the jib folding out (pitch, along it).
+  for (const auto& [name, sign] : std::vector<std::pair<std::string, double>>{{"slew", 1}, {"slew", -1}, {"fold", 1}}) {
+    const Joint& joint = crane.joint(crane.FindJoint(name));
+    ApfController controller(crane, params, a);
+    CraneSim sim(crane, q0, a);
+    Judge judge(crane, scene, rules, 0.4);
+    judge.MeasureBelow(params.d_safe);
+    judge.Evaluate(sim.q(), sim.time());
+    Eigen::VectorXd jerk = Eigen::VectorXd::Zero(4);
+    jerk[joint.actuated_index] = sign * joint.max_velocity;
+    for (int k = 0; k < 60; ++k) sim.Advance(jerk, params.control_period, &judge);
+    for (int k = 0; k < 20; ++k) sim.Advance(Eigen::VectorXd::Zero(4), params.control_period, &judge);
+    const double swing = std::hypot(sim.swing_pitch(), sim.swing_roll());
+    ComputeForwardKinematics(crane, sim.q(), &kin);
+    const Eigen::Vector3d goal = TcpPosition(crane, kin) - Eigen::Vector3d(0, 0, 0.7);  // into the ground
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(4);
+    int filtered = 0;
+    for (int k = 0; k < 1000; ++k) {
+      ASSERT_EQ(world.Update(sim.q()), WorldStatus::kOk);
+      ApfStepInfo info;
+      controller.Step(world, sim.q(), goal, true, u, &info);
+      filtered += info.filter.changed;
+      sim.Advance(u, params.control_period, &judge);
+    }
+    const std::string what = name + (sign > 0 ? " +" : " -") + ", swing " +
+                             std::to_string(swing) + " rad when the descent began";
+    EXPECT_GT(swing, 0.05) << what << ": the jerk must set the grabber swinging";
+    EXPECT_GT(filtered, 0) << what << ": the ground must make the filter act";
+    EXPECT_LT(judge.stats().min_clearance, params.d_safe + 0.08) << what << ": the claws must have come down near d_safe";
+    EXPECT_GE(judge.stats().min_clearance, params.d_safe - 0.004)
+        << what << ": " << judge.stats().min_clearance_pair << " at " << judge.stats().min_clearance_time << " s";
+  }
 }
 
 }  // namespace

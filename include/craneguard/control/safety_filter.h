@@ -26,6 +26,7 @@
 #include <Eigen/Core>
 
 #include "craneguard/control/actuator_model.h"
+#include "craneguard/control/swing_allowance.h"
 #include "craneguard/world/collision_world.h"
 
 namespace craneguard {
@@ -134,8 +135,8 @@ class SafetyFilter {
   // This cycle's constraints: separation gradient g, allowed approach m, swing lever r and its
   // direction terms.
   std::array<FilterVector, kMaxConstraints> g_;
-  std::array<double, kMaxConstraints> slack_;    // d − d_safe − static swing allowance
-  std::array<double, kMaxConstraints> swing_r_;  // lever × |v̂·n̂| for the braking-excited swing
+  std::array<double, kMaxConstraints> slack_;    // d − d_safe (the swing is taken off per candidate)
+  std::array<SwingAllowance, kMaxConstraints> swing_;  // each point's swing terms (zero: not swinging)
   int m_ = 0;
   // Links beyond their margin: corner Jacobians and the distance they may travel.
   struct Corner {
