@@ -41,7 +41,8 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
   flags_.assign(n, 0);
   stamp_.assign(n, 0);
   last_hit_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
-  last_crossed_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
+  last_hit_batch_.assign(n, 0);
+  last_crossed_batch_.assign(n, 0);
   brick_seen_s_.assign(n >> (3 * kBrickBits), -std::numeric_limits<double>::infinity());
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
@@ -243,6 +244,8 @@ ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, do
   batch_time_d_ = time_s;
   if (++batch_ >= (1u << 31)) {  // the stamps would wrap: clear them so no old batch matches
     std::fill(stamp_.begin(), stamp_.end(), 0u);
+    std::fill(last_hit_batch_.begin(), last_hit_batch_.end(), 0u);
+    std::fill(last_crossed_batch_.begin(), last_crossed_batch_.end(), 0u);
     batch_ = 1;
   }
   batch_hits_.clear();
@@ -314,6 +317,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     const auto c = static_cast<std::size_t>(idx);
     if (State(idx) == ObservedState::kOccupied && !(flags_[c] & kSeenFree)) flags_[c] |= kStructure;
     last_hit_s_[static_cast<std::size_t>(idx)] = batch_time_s_;
+    last_hit_batch_[static_cast<std::size_t>(idx)] = batch_;
     brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
   }
   for (Index idx : batch_misses_) {
@@ -322,7 +326,7 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     // the clamps as they are (a surface's edge cells, crossed by grazing beams between hits, rarely get there).
     if ((flags_[c] & kObserved) && log_odds_[c] <= model_.clamp_min) flags_[c] |= kSeenFree;
     apply(idx, model_.log_odds_miss);
-    last_crossed_s_[c] = batch_time_s_;
+    last_crossed_batch_[c] = batch_;
     brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
   }
   for (Index idx : changed) {
@@ -387,17 +391,18 @@ PointCloud ObservedSpace::EnvironmentCloud(std::size_t* occupied_count) const {
 }
 
 bool ObservedSpace::Dismissed(Index idx, const Eigen::Vector3i& a) const {
-  // A ghost: an arrived cell not hit for kGhostAfter, while around it, within a body's half
-  // thickness, nothing but structure was hit for that long and at least kGhostCrossings cells that
-  // were hit with it (since kGhostAfter before its last hit) have been seen through since their
-  // own last hit: the body it was part of has gone from where the beams can tell. A body still
-  // there is hit by the beams beside it (a lidar's rows are 13 cm apart at 2.5 m, a person 0.3 m
-  // thick and 1.8 m tall); one hidden from every scanner (behind something, or the crane's own
-  // link) has nothing seen through beside it and stays. A cell between a standing sensor's rows,
-  // hit while it moved, is never crossed itself: without this it would hold the separation until
-  // the crane moves.
-  const float last = last_hit_s_[static_cast<std::size_t>(idx)];
-  if (!(batch_time_s_ - last > kGhostAfter)) return false;
+  // A ghost: an arrived cell not hit in the last kGhostAfter batches, while around it, within a
+  // body's half thickness, nothing but structure was hit in them either and at least
+  // kGhostCrossings cells that were hit with it (within kGhostAfter batches of its last hit)
+  // have been seen through since their own last hit: the body it was part of has gone from where
+  // the beams can tell. A body still there is hit by the beams beside it (a lidar's rows are
+  // 13 cm apart at 2.5 m, a person 0.3 m thick and 1.8 m tall); one hidden from every scanner
+  // (behind something, or the crane's own link) has nothing seen through beside it and stays. A
+  // cell between a standing sensor's rows, hit while it moved, is never crossed itself: without
+  // this it would hold the separation until the crane moves. Counted in batches, not seconds:
+  // the collision server's map, dated by the scans' ages, decides as the simulator's does.
+  const uint32_t last = last_hit_batch_[static_cast<std::size_t>(idx)];
+  if (last == 0 || batch_ - last <= kGhostAfter) return false;
   const int r = std::max(1, static_cast<int>(std::ceil(kGhostRadius / resolution_ - 1e-9)));
   int seen_through = 0;
   for (int k = std::max(0, a.z() - r); k <= std::min(dims_.z() - 1, a.z() + r); ++k)
@@ -405,9 +410,10 @@ bool ObservedSpace::Dismissed(Index idx, const Eigen::Vector3i& a) const {
       for (int i = std::max(0, a.x() - r); i <= std::min(dims_.x() - 1, a.x() + r); ++i) {
         const auto n = static_cast<std::size_t>(ToIndex(i, j, k));
         if (flags_[n] & kStructure) continue;
-        const float hit = last_hit_s_[n];  // NaN: never hit, and no comparison holds
-        if (batch_time_s_ - hit <= kGhostAfter) return false;
-        seen_through += hit >= last - kGhostAfter && last_crossed_s_[n] > hit;
+        const uint32_t hit = last_hit_batch_[n];  // 0: never hit
+        if (hit == 0) continue;
+        if (batch_ - hit <= kGhostAfter) return false;
+        seen_through += hit + kGhostAfter >= last && last_crossed_batch_[n] > hit;
       }
   return seen_through >= kGhostCrossings;
 }

@@ -150,11 +150,11 @@ class ObservedSpace {
   /// (a person standing exactly where a removed stack stood is counted only by their cells
   /// outside it); an arrived cell beside structure (26-neighbours) or beside unobserved space on
   /// its own level (8 neighbours) is the range noise of a surface and is not listed either. Nor is
-  /// a ghost: a cell not hit for kGhostAfter around which, within kGhostRadius, nothing but
-  /// structure was hit for that long and kGhostCrossings cells hit with it have been seen through
-  /// since (what a standing sensor's rows pass beside but never through, once the body has gone).
+  /// a ghost: a cell not hit in kGhostAfter batches around which, within kGhostRadius, nothing but
+  /// structure was hit in them and kGhostCrossings cells hit with it have been seen through since
+  /// (what a standing sensor's rows pass beside but never through, once the body has gone).
   std::vector<Eigen::Vector3f> ArrivedCentres() const;
-  static constexpr float kGhostAfter = 0.3f;     ///< s without a hit, there or beside it
+  static constexpr uint32_t kGhostAfter = 3;     ///< batches (merges) without a hit, there or beside it
   static constexpr double kGhostRadius = 0.15;   ///< m: half a person's thickness
   static constexpr int kGhostCrossings = 4;      ///< cells beside it, hit with it, seen through since
   /// Centres of the frontier cells (unobserved, bordering free space) where a person could be
@@ -221,7 +221,7 @@ class ObservedSpace {
   // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
   std::vector<uint32_t> stamp_;
   std::vector<float> last_hit_s_;      // per cell: the time of the last batch that hit it (NaN: never)
-  std::vector<float> last_crossed_s_;  // per cell: the time of the last batch that crossed it (NaN: never)
+  std::vector<uint32_t> last_hit_batch_, last_crossed_batch_;  // per cell: the last batch that hit / crossed it (0: none)
   std::vector<double> brick_seen_s_;   // per brick: the time of the last batch that crossed or hit a cell of it
   float batch_time_s_ = 0;
   double batch_time_d_ = 0;
