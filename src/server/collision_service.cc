@@ -136,7 +136,10 @@ CollisionService::CollisionService(const ServerConfig& config, const Scene* scen
   }
   std::random_device rd;
   session_ = static_cast<uint32_t>(rd()) | 1u;
-  builder_ = std::thread([this] { BuilderLoop(); });
+  // The builder's kinematics are made here, not on its thread: a thread that starts late (a busy
+  // machine) would otherwise allocate them while the service already answers its first cycles.
+  auto kinematics = std::make_unique<KinematicsData>(*model_);
+  builder_ = std::thread([this, k = std::move(kinematics)] { BuilderLoop(k.get()); });
 }
 
 CollisionService::~CollisionService() {
@@ -667,8 +670,8 @@ std::size_t CollisionService::HandleStatus(const protocol::Header& h, const uint
   return protocol::EncodeStatusReply(out, status_, reply, capacity);
 }
 
-void CollisionService::BuilderLoop() {
-  KinematicsData kinematics(*model_);
+void CollisionService::BuilderLoop(KinematicsData* kinematics_data) {
+  KinematicsData& kinematics = *kinematics_data;
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(builder_mutex_);

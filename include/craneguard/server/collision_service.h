@@ -113,7 +113,7 @@ class CollisionService {
   void Log(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));     // request path: queued
   void LogNow(const char* format, ...) noexcept __attribute__((format(printf, 2, 3)));  // other threads: written
   void Emit(const char* line) noexcept;
-  void BuilderLoop();
+  void BuilderLoop(KinematicsData* kinematics);  // the thread's own, made before it starts
   std::unique_ptr<WorldSet> BuildWorldSet(std::shared_ptr<const EnvironmentModel> environment) const;
   /// The update being built as a scan: its returns, and (with `free_beams`) the ends of its
   /// free-beam chunks as no-return beams known free up to them.
