@@ -5,21 +5,15 @@
 #include <memory>
 #include <vector>
 
-#include <nanoflann.hpp>
-
 #include "craneguard/common/error.h"
+#include "geometry/cloud_kd_tree.h"
 
 namespace craneguard::tools {
 namespace {
 
-struct CloudAdaptor {
-  const Eigen::Matrix3Xf* points;
-  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->cols()); }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i)); }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
-};
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, uint32_t>;
+// The library's adaptor and tree over a cloud's float columns (geometry/cloud_kd_tree.h).
+using CloudAdaptor = internal::CloudAdaptor;
+using Tree = internal::CloudKdTree;
 
 // The nearest point strictly inside a squared radius that shrinks as points are found.
 struct BoundedNearest {
