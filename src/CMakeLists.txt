@@ -37,6 +37,7 @@ add_library(craneguard SHARED
   environment/ray_caster.cc
   environment/spinning_lidar.cc
   environment/octree_keys.cc
+  environment/finest_leaf_index.cc
   world/collision_world.cc
   world/mapped_volume.cc
   control/apf_controller.cc

@@ -35,9 +35,14 @@ octomap::point3d ToOcto(const Eigen::Vector3d& p) {
 
 }  // namespace
 
-void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb* limit, double no_return_range) {
-  const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
-  const Aabb& box = limit && !limit->empty() ? *limit : everywhere;
+namespace {
+
+// The scan line by line as the map takes it: free(ray) for the cells each beam crosses inside the
+// box (returns, and no-return beams up to no_return_range), hit(key) for each return inside it,
+// then end_line(). Returns false as soon as a callback does.
+template <class Free, class Hit, class EndLine>
+bool ForEachLine(const Scan& scan, const octomap::OcTree& tree, double max_range, const Aabb& box, double no_return_range, Free&& free,
+                 Hit&& hit, EndLine&& end_line) {
   std::vector<std::vector<Eigen::Index>> lines(scan.origins_W.size());
   for (std::size_t i = 0; i < scan.line.size(); ++i) lines[static_cast<std::size_t>(scan.line[i])].push_back(static_cast<Eigen::Index>(i));
   std::vector<std::vector<std::size_t>> open_beams(scan.origins_W.size());
@@ -46,30 +51,171 @@ void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const
   octomap::KeyRay ray;
   for (std::size_t l = 0; l < lines.size(); ++l) {
     const Eigen::Vector3d& o = scan.origins_W[l];
-    octomap::KeySet free_cells, occupied_cells;
     for (Eigen::Index i : lines[l]) {
       Eigen::Vector3d p = scan.points.points.col(i).cast<double>();
-      bool hit = true;
+      bool is_hit = true;
       if (max_range > 0 && (p - o).norm() > max_range) {
         p = o + max_range * (p - o).normalized();
-        hit = false;
+        is_hit = false;
       }
-      hit = hit && box.Contains(p);
+      is_hit = is_hit && box.Contains(p);
       Eigen::Vector3d a, b;
-      if (ClipSegment(o, p, box, &a, &b) && tree->computeRayKeys(ToOcto(a), ToOcto(b), ray))
-        free_cells.insert(ray.begin(), ray.end());
-      if (hit) occupied_cells.insert(tree->coordToKey(ToOcto(p)));
+      if (ClipSegment(o, p, box, &a, &b) && tree.computeRayKeys(ToOcto(a), ToOcto(b), ray) && !free(ray)) return false;
+      if (is_hit && !hit(tree.coordToKey(ToOcto(p)))) return false;
     }
     for (std::size_t k : open_beams[l]) {
       const Eigen::Vector3d end = o + no_return_range * scan.no_return_dir_W[k].cast<double>();
       Eigen::Vector3d a, b;
-      if (ClipSegment(o, end, box, &a, &b) && tree->computeRayKeys(ToOcto(a), ToOcto(b), ray))
-        free_cells.insert(ray.begin(), ray.end());
+      if (ClipSegment(o, end, box, &a, &b) && tree.computeRayKeys(ToOcto(a), ToOcto(b), ray) && !free(ray)) return false;
     }
-    for (const auto& k : free_cells)
-      if (!occupied_cells.count(k)) tree->updateNode(k, false, true);
-    for (const auto& k : occupied_cells) tree->updateNode(k, true, true);
+    end_line();
   }
+  return true;
+}
+
+// Every update through the tree: per line, its crossed cells that it does not hit free, then its
+// hit cells occupied (octomap::OcTree::insertPointCloud's rule).
+void InsertScanThroughTree(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb& box, double no_return_range) {
+  octomap::KeySet free_cells, occupied_cells;
+  ForEachLine(
+      scan, *tree, max_range, box, no_return_range,
+      [&](const octomap::KeyRay& ray) {
+        free_cells.insert(ray.begin(), ray.end());
+        return true;
+      },
+      [&](const octomap::OcTreeKey& key) {
+        occupied_cells.insert(key);
+        return true;
+      },
+      [&] {
+        for (const auto& k : free_cells)
+          if (!occupied_cells.count(k)) tree->updateNode(k, false, true);
+        for (const auto& k : occupied_cells) tree->updateNode(k, true, true);
+        free_cells.clear();
+        occupied_cells.clear();
+      });
+}
+
+// Spreads the 16 bits of v to every third bit: a key's Morton code orders the cells as the tree
+// nests them (x the lowest bit of each level's child index, z the highest).
+uint64_t Spread3(uint64_t v) {
+  v &= 0xffff;
+  v = (v | v << 16) & 0x0000ff0000ffULL;
+  v = (v | v << 8) & 0x00f00f00f00fULL;
+  v = (v | v << 4) & 0x0c30c30c30c3ULL;
+  v = (v | v << 2) & 0x249249249249ULL;
+  return v;
+}
+
+// The same updates into a flat grid over the box's keys, then each touched cell made a leaf once
+// with its final log-odds, in the tree's own nesting order. A leaf's value is the clamped sum of
+// its updates in line order either way (OctoMap's early return at a clamp changes nothing), and
+// the tree holds a leaf for exactly the cells some update touched: the same tree, without the
+// two 16-level descents per update. False, with the tree untouched, when the tree is not empty,
+// the box is too large for the grid or a key falls outside it.
+bool InsertScanIntoEmptyTree(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb& box, double no_return_range) {
+  constexpr int64_t kMaxCells = int64_t{1} << 24;
+  if (tree->size() != 0 || tree->getTreeDepth() != 16 || scan.origins_W.size() >= (std::size_t{1} << 30)) return false;
+  octomap::OcTreeKey key_min, key_max;
+  if (!tree->coordToKeyChecked(ToOcto(box.min), key_min) || !tree->coordToKeyChecked(ToOcto(box.max), key_max)) return false;
+  int64_t lo[3], n[3];
+  int64_t count = 1;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max<int64_t>(0, int64_t{key_min[a]} - 2);  // slack for the clipped ends' rounding
+    n[a] = std::min<int64_t>(65535, int64_t{key_max[a]} + 2) - lo[a] + 1;
+    count *= n[a];
+  }
+  if (count > kMaxCells) return false;
+  const float hit_log = tree->getProbHitLog(), miss_log = tree->getProbMissLog();
+  const float clamp_min = tree->getClampingThresMinLog(), clamp_max = tree->getClampingThresMaxLog();
+  std::vector<float> value(static_cast<std::size_t>(count), 0.0f);
+  // 2(l + 1) when line l crossed the cell, 2(l + 1) + 1 when it hit it; 0: never touched.
+  std::vector<uint32_t> stamp(static_cast<std::size_t>(count), 0);
+  std::vector<uint32_t> touched, line_free, line_hit;
+  uint32_t crossed = 2;
+  auto index = [&](const octomap::OcTreeKey& k, uint32_t* idx) {
+    const int64_t x = k[0] - lo[0], y = k[1] - lo[1], z = k[2] - lo[2];
+    if (x < 0 || y < 0 || z < 0 || x >= n[0] || y >= n[1] || z >= n[2]) return false;
+    *idx = static_cast<uint32_t>((z * n[1] + y) * n[0] + x);
+    return true;
+  };
+  auto update = [&](uint32_t idx, float delta) {  // OccupancyOcTreeBase::updateNodeLogOdds
+    float v = value[idx] + delta;
+    if (v < clamp_min) v = clamp_min;
+    else if (v > clamp_max) v = clamp_max;
+    value[idx] = v;
+  };
+  const bool complete = ForEachLine(
+      scan, *tree, max_range, box, no_return_range,
+      [&](const octomap::KeyRay& ray) {
+        for (const octomap::OcTreeKey& k : ray) {
+          uint32_t idx;
+          if (!index(k, &idx)) return false;
+          if (stamp[idx] >= crossed) continue;  // crossed or hit by this line already
+          if (stamp[idx] == 0) touched.push_back(idx);
+          stamp[idx] = crossed;
+          line_free.push_back(idx);
+        }
+        return true;
+      },
+      [&](const octomap::OcTreeKey& k) {
+        uint32_t idx;
+        if (!index(k, &idx)) return false;
+        if (stamp[idx] == crossed + 1) return true;
+        if (stamp[idx] == 0) touched.push_back(idx);
+        stamp[idx] = crossed + 1;
+        line_hit.push_back(idx);
+        return true;
+      },
+      [&] {
+        for (uint32_t idx : line_free)
+          if (stamp[idx] == crossed) update(idx, miss_log);
+        for (uint32_t idx : line_hit) update(idx, hit_log);
+        line_free.clear();
+        line_hit.clear();
+        crossed += 2;
+      });
+  if (!complete) return false;
+  if (touched.empty()) return true;
+  std::vector<std::pair<uint64_t, uint32_t>> leaves;  // Morton code of the key, cell
+  leaves.reserve(touched.size());
+  for (uint32_t idx : touched) {
+    const uint64_t x = lo[0] + idx % n[0], y = lo[1] + (idx / n[0]) % n[1], z = lo[2] + idx / (n[0] * n[1]);
+    leaves.emplace_back(Spread3(x) | Spread3(y) << 1 | Spread3(z) << 2, idx);
+  }
+  std::sort(leaves.begin(), leaves.end());
+  auto key_of = [](uint64_t m) {
+    octomap::OcTreeKey k;
+    for (int a = 0; a < 3; ++a) {
+      uint64_t v = 0;
+      for (int b = 0; b < 16; ++b) v |= ((m >> (3 * b + a)) & 1) << b;
+      k[a] = static_cast<octomap::key_type>(v);
+    }
+    return k;
+  };
+  tree->setNodeValue(key_of(leaves.front().first), value[leaves.front().second], true);  // makes the root
+  octomap::OcTreeNode* path[17];
+  path[0] = tree->getRoot();
+  uint64_t previous = leaves.front().first;
+  int from = 0;  // the depth of the deepest node the previous leaf shares with this one
+  for (const auto& [m, idx] : leaves) {
+    if (m != previous) from = 15 - (63 - __builtin_clzll(m ^ previous)) / 3;
+    for (int d = from; d < 16; ++d) {
+      const unsigned pos = static_cast<unsigned>((m >> (3 * (15 - d))) & 7);
+      path[d + 1] = tree->nodeChildExists(path[d], pos) ? tree->getNodeChild(path[d], pos) : tree->createNodeChild(path[d], pos);
+    }
+    path[16]->setLogOdds(value[idx]);
+    previous = m;
+  }
+  return true;
+}
+
+}  // namespace
+
+void InsertScan(const Scan& scan, octomap::OcTree* tree, double max_range, const Aabb* limit, double no_return_range) {
+  const Aabb everywhere{Eigen::Vector3d::Constant(-1e6), Eigen::Vector3d::Constant(1e6)};
+  const Aabb& box = limit && !limit->empty() ? *limit : everywhere;
+  if (!InsertScanIntoEmptyTree(scan, tree, max_range, box, no_return_range)) InsertScanThroughTree(scan, tree, max_range, box, no_return_range);
   tree->updateInnerOccupancy();
 }
 
@@ -177,8 +323,11 @@ PointCloud OccupiedVoxelCentres(const octomap::OcTree& tree, const Aabb& area, b
                                   " cells at its resolution of " + internal::NumberText(tree.getResolution()) +
                                   " m (crop the area or coarsen the map)");
   }
-  const internal::KeySet unknown =
-      conservative_unknown ? internal::FrontierKeys(tree, *window, budget - cells, source) : internal::KeySet{};
+  internal::SortedKeys unknown;
+  if (conservative_unknown) {
+    const internal::FinestLeafIndex index(tree);
+    unknown = internal::FrontierKeys(tree, *window, budget - cells, source, &index);
+  }
   std::vector<float> xyz;
   xyz.reserve(3 * (static_cast<std::size_t>(cells) + unknown.size()));
   auto add = [&](const octomap::point3d& c) {

@@ -76,7 +76,55 @@ std::array<KeyBox, 2> OuterFaces(const KeyBox& leaf, int axis, const KeyBox& win
 
 }  // namespace
 
-KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source) {
+namespace {
+
+[[noreturn]] void FrontierTooLarge(const octomap::OcTree& tree, int64_t budget, const std::string& source) {
+  throw LoadError(source, "the unknown frontier of its free voxels inside the area has more than " + std::to_string(budget) +
+                              " cells at its resolution of " + NumberText(tree.getResolution()) +
+                              " m (crop the area or coarsen the map)");
+}
+
+// The same keys from the index: the leaves the window's bounding-box walk visits are the free
+// cells of the index inside the window's key range (every leaf is one finest cell).
+SortedKeys IndexedFrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source,
+                               const FinestLeafIndex& index) {
+  SortedKeys frontier;
+  octomap::OcTreeKey min_key, max_key;
+  if (!tree.coordToKeyChecked(window.lo, min_key) || !tree.coordToKeyChecked(window.hi, max_key)) return frontier;
+  int64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max<int64_t>(min_key[a], index.lo()[a]);
+    hi[a] = std::min<int64_t>(max_key[a], index.hi()[a]);
+  }
+  const KeyBox& w = window.keys;
+  auto inside = [&w](int64_t x, int64_t y, int64_t z) {
+    return x >= w.lo[0] && x <= w.hi[0] && y >= w.lo[1] && y <= w.hi[1] && z >= w.lo[2] && z <= w.hi[2];
+  };
+  int64_t cells = 0;
+  for (int64_t z = lo[2]; z <= hi[2]; ++z)
+    for (int64_t y = lo[1]; y <= hi[1]; ++y) {
+      const uint8_t* row = index.cells().data() + index.Offset(index.lo()[0], y, z);
+      for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+        if (row[x - index.lo()[0]] != FinestLeafIndex::kFree) continue;
+        const int64_t n[6][3] = {{x - 1, y, z}, {x + 1, y, z}, {x, y - 1, z}, {x, y + 1, z}, {x, y, z - 1}, {x, y, z + 1}};
+        for (const auto& c : n) {
+          if (!inside(c[0], c[1], c[2])) continue;
+          ++cells;
+          if (index.At(c[0], c[1], c[2]) == FinestLeafIndex::kUnknown) frontier.push_back(MakeKey(c[0], c[1], c[2]));
+        }
+        if (cells > budget) FrontierTooLarge(tree, budget, source);
+      }
+    }
+  std::sort(frontier.begin(), frontier.end(), KeyLess{});
+  frontier.erase(std::unique(frontier.begin(), frontier.end()), frontier.end());
+  return frontier;
+}
+
+}  // namespace
+
+SortedKeys FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source,
+                        const FinestLeafIndex* index) {
+  if (index && index->valid()) return IndexedFrontierKeys(tree, window, budget, source, *index);
   // Count first: a coarse free leaf's faces hold up to 2^30 cells each.
   int64_t cells = 0;
   for (auto it = tree.begin_leafs_bbx(window.lo, window.hi), end = tree.end_leafs_bbx(); it != end; ++it) {
@@ -84,10 +132,7 @@ KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_
     const KeyBox leaf = LeafKeys(tree, it);
     for (int axis = 0; axis < 3; ++axis)
       for (const KeyBox& face : OuterFaces(leaf, axis, window.keys)) cells += face.Count();
-    if (cells > budget)
-      throw LoadError(source, "the unknown frontier of its free voxels inside the area has more than " + std::to_string(budget) +
-                                  " cells at its resolution of " + NumberText(tree.getResolution()) +
-                                  " m (crop the area or coarsen the map)");
+    if (cells > budget) FrontierTooLarge(tree, budget, source);
   }
   KeySet frontier;
   for (auto it = tree.begin_leafs_bbx(window.lo, window.hi), end = tree.end_leafs_bbx(); it != end; ++it) {
@@ -99,7 +144,7 @@ KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_
           if (tree.search(key) == nullptr) frontier.insert(key);
         });
   }
-  return frontier;
+  return SortedKeys(frontier.begin(), frontier.end());
 }
 
 }  // namespace craneguard::internal

@@ -10,10 +10,12 @@
 #include <set>
 #include <string>
 #include <tuple>
+#include <vector>
 
 #include <octomap/OcTree.h>
 
 #include "craneguard/geometry/box.h"
+#include "environment/finest_leaf_index.h"
 
 namespace craneguard::internal {
 
@@ -32,6 +34,8 @@ struct KeyLess {
   }
 };
 using KeySet = std::set<octomap::OcTreeKey, KeyLess>;
+/// Keys sorted by KeyLess, each once.
+using SortedKeys = std::vector<octomap::OcTreeKey>;
 
 /// The part of the map's leaves a query over `area` visits, as metric bounds for OctoMap's
 /// bounding-box iterator and as keys; nullopt when nothing of the map is in the area. The
@@ -60,7 +64,9 @@ void ForEachKey(const KeyBox& box, F&& f) {
 }
 
 /// The unknown cells inside the window that share a face with a free leaf: the frontier of what
-/// the scanner saw. `budget` cells at most, else LoadError naming `source`.
-KeySet FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source);
+/// the scanner saw. `budget` cells at most, else LoadError naming `source`. With a valid `index` of
+/// the tree, one pass over its cells instead of a tree search per neighbour (the same keys).
+SortedKeys FrontierKeys(const octomap::OcTree& tree, const MapWindow& window, int64_t budget, const std::string& source,
+                        const FinestLeafIndex* index = nullptr);
 
 }  // namespace craneguard::internal

@@ -1,11 +1,13 @@
 #include "craneguard/environment/unknown_space.h"
 
+#include <algorithm>
 #include <iterator>
 #include <optional>
 
 #include "craneguard/common/error.h"
 #include "craneguard/io/cloud_io.h"
 #include "common/number_text.h"
+#include "environment/finest_leaf_index.h"
 #include "environment/octree_keys.h"
 
 namespace craneguard {
@@ -47,12 +49,15 @@ PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, co
   const std::optional<internal::MapWindow> window = internal::WindowOf(tree, area);
   if (!window) return cloud;
   if (max_cells == 0 || max_cells > kMaxCloudPoints) max_cells = kMaxCloudPoints;
-  internal::KeySet frontier = internal::FrontierKeys(tree, *window, static_cast<int64_t>(max_cells), source);
+  const internal::FinestLeafIndex index(tree);
+  internal::SortedKeys frontier = internal::FrontierKeys(tree, *window, static_cast<int64_t>(max_cells), source, &index);
   // The working area's boundary is no frontier: only cells inside it count.
-  for (auto k = frontier.begin(); k != frontier.end();) {
-    const octomap::point3d c = tree.keyToCoord(*k);
-    k = area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z())) ? std::next(k) : frontier.erase(k);
-  }
+  frontier.erase(std::remove_if(frontier.begin(), frontier.end(),
+                                [&](const octomap::OcTreeKey& k) {
+                                  const octomap::point3d c = tree.keyToCoord(k);
+                                  return !area.Contains(Eigen::Vector3d(c.x(), c.y(), c.z()));
+                                }),
+                 frontier.end());
   r.frontier_cells = frontier.size();
   // Each frontier cell casts a ray to each sensor origin: bound the cells they cross before
   // casting (a fine map over a wide area is minutes of work, which must be an error, not a hang).
@@ -79,8 +84,14 @@ PointCloud UnknownSpaceCentres(const octomap::OcTree& tree, const Aabb& area, co
                                     static_cast<float>(origins_W[o].z()));
       if (!tree.computeRayKeys(origin, c, ray)) continue;
       for (const auto& cell : ray) {
-        const octomap::OcTreeNode* node = tree.search(cell);
-        if (node && tree.isNodeOccupied(node)) {
+        bool occupied;
+        if (index.valid()) {
+          occupied = index.At(cell) == internal::FinestLeafIndex::kOccupied;
+        } else {
+          const octomap::OcTreeNode* node = tree.search(cell);
+          occupied = node && tree.isNodeOccupied(node);
+        }
+        if (occupied) {
           shadow = true;
           break;
         }
