@@ -18,10 +18,10 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <vector>
 
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/distance/pairwise_backend.h"
 #include "dual_tree_query.h"
 #include "kd_tree.h"
 
@@ -32,7 +32,12 @@ using internal::DualTreeAnswer;
 using internal::DualTreeOutcome;
 using internal::KdTree;
 
-class DualTreeBackend final : public DistanceBackend {
+struct DualTreePair {
+  bool s_is_a = true;  // A's tree is the one moved into the other's frame (the smaller one)
+  internal::DualTreeWorkspace ws;
+};
+
+class DualTreeBackend final : public PairwiseBackend<KdTree, DualTreePair> {
  public:
   std::string name() const override { return "dualtree"; }
 
@@ -58,37 +63,13 @@ class DualTreeBackend final : public DistanceBackend {
     warm_start_ = warm == "true";
   }
 
-  ObjectId AddObject(const ObjectGeometry& object) override {
-    CheckPoints(object);
-    objects_.push_back(std::make_unique<KdTree>(object.points.points, leaf_size_));
-    return static_cast<ObjectId>(objects_.size() - 1);
-  }
-
-  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
-    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
-    CheckPoints(object);
-    // Build first, then swap in: a bad cloud leaves the old tree in place.
-    auto tree = std::make_unique<KdTree>(object.points.points, leaf_size_);
-    objects_[static_cast<std::size_t>(id)] = std::move(tree);
-    for (auto& p : pairs_)
-      if (p.a == id || p.b == id) SizeWorkspace(&p);
-  }
-
-  PairId AddPair(ObjectId a, ObjectId b) override {
-    CheckPairIds(a, b, objects_.size());
-    pairs_.push_back(Pair{a, b, true, {}});
-    SizeWorkspace(&pairs_.back());
-    return static_cast<PairId>(pairs_.size() - 1);
-  }
-
  protected:
-  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
-
   void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
-    Pair& pair = pairs_[static_cast<std::size_t>(id)];
-    const KdTree& a = *objects_[static_cast<std::size_t>(pair.a)];
-    const KdTree& b = *objects_[static_cast<std::size_t>(pair.b)];
+    PairEntry& entry = this->pair(id);
+    const KdTree& a = object(entry.a);
+    const KdTree& b = object(entry.b);
+    DualTreePair& pair = entry.ws;
     // The same expression brute force uses, so the double re-evaluation matches it bit for bit.
     const Eigen::Isometry3d X_AB = X_WA.inverse() * X_WB;
     // A hair above the margin: a pair at the margin itself must not be lost to the last bit of
@@ -112,32 +93,27 @@ class DualTreeBackend final : public DistanceBackend {
     result->examined_b = saturate(pair.s_is_a ? ans.points_l : ans.points_s);
   }
 
- private:
-  struct Pair {
-    ObjectId a, b;
-    bool s_is_a;  // A's tree is the one moved into the other's frame (the smaller one)
-    internal::DualTreeWorkspace ws;
-  };
+  std::unique_ptr<KdTree> BuildObject(const ObjectGeometry& object) const override {
+    CheckPoints(object);
+    return std::make_unique<KdTree>(object.points.points, leaf_size_);
+  }
 
+  void PreparePair(KdTree& a, KdTree& b, DualTreePair* p) override {
+    p->s_is_a = a.nodes().size() <= b.nodes().size();
+    p->ws.Resize(p->s_is_a ? a : b, max_open_);
+  }
+
+ private:
   static std::string Format(double v) {
     std::ostringstream s;
     s << v;
     return s.str();
   }
 
-  void SizeWorkspace(Pair* p) const {
-    const KdTree& a = *objects_[static_cast<std::size_t>(p->a)];
-    const KdTree& b = *objects_[static_cast<std::size_t>(p->b)];
-    p->s_is_a = a.nodes().size() <= b.nodes().size();
-    p->ws.Resize(p->s_is_a ? a : b, max_open_);
-  }
-
   int leaf_size_ = internal::kLeafSlots;
   internal::DualTreeLimits limits_;
   int32_t max_open_ = 16384;
   bool warm_start_ = true;
-  std::vector<std::unique_ptr<KdTree>> objects_;
-  std::vector<Pair> pairs_;
 };
 
 }  // namespace

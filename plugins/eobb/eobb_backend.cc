@@ -15,11 +15,13 @@
 
 #include <algorithm>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
 #include "craneguard/distance/closest_pair.h"
+#include "craneguard/distance/pairwise_backend.h"
 #include "craneguard/geometry/box.h"
 #include "craneguard/geometry/point_octree.h"
 
@@ -37,7 +39,16 @@ Aabb BoundsOf(const Eigen::Matrix3Xf& points, const int32_t* index, int32_t n) n
   return {lo.cast<double>(), hi.cast<double>()};
 }
 
-class EobbBackend final : public DistanceBackend {
+struct EobbObject {
+  PointOctree octree;
+  Aabb tight;  // tight bounds in the object's frame; extended by δ per query
+};
+struct EobbPair {
+  std::vector<int32_t> index_a, index_b;  // scratch, sized to each whole cloud
+  PointsSoA a_sub, b_sub;
+};
+
+class EobbBackend final : public PairwiseBackend<EobbObject, EobbPair> {
  public:
   EobbBackend(std::string name, int default_refine) : name_(std::move(name)), refine_(default_refine) {}
   std::string name() const override { return name_; }
@@ -55,32 +66,13 @@ class EobbBackend final : public DistanceBackend {
     if (leaf_size_ < 1) throw LoadError(config.source + ".leaf_size", "must be ≥ 1, got " + std::to_string(leaf_size_));
   }
 
-  ObjectId AddObject(const ObjectGeometry& object) override {
-    objects_.push_back(MakeObject(object));
-    return static_cast<ObjectId>(objects_.size() - 1);
-  }
-
-  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
-    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
-    objects_[static_cast<std::size_t>(id)] = MakeObject(object);
-    for (auto& p : pairs_) SizeWorkspace(&p);
-  }
-
-  PairId AddPair(ObjectId a, ObjectId b) override {
-    CheckPairIds(a, b, objects_.size());
-    pairs_.push_back(Pair{a, b, {}, {}, {}, {}});
-    SizeWorkspace(&pairs_.back());
-    return static_cast<PairId>(pairs_.size() - 1);
-  }
-
  protected:
-  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
-
   void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
-    Pair& pair = pairs_[static_cast<std::size_t>(id)];
-    const Object& a = objects_[static_cast<std::size_t>(pair.a)];
-    const Object& b = objects_[static_cast<std::size_t>(pair.b)];
+    PairEntry& entry = this->pair(id);
+    const EobbObject& a = object(entry.a);
+    const EobbObject& b = object(entry.b);
+    EobbPair& pair = entry.ws;
     const double delta = std::max(delta_x_, margin);
     // Step 5: extended OBBs from the tight AABBs and the poses.
     const Obb eobb_a{X_WA, a.tight.Inflated(delta)};
@@ -120,38 +112,24 @@ class EobbBackend final : public DistanceBackend {
     result->examined_b = nb;
   }
 
- private:
-  struct Object {
-    PointOctree octree;
-    Aabb tight;  // tight bounds in the object's frame; extended by δ per query
-  };
-  struct Pair {
-    ObjectId a, b;
-    std::vector<int32_t> index_a, index_b;  // scratch, sized to each whole cloud
-    PointsSoA a_sub, b_sub;
-  };
-
-  Object MakeObject(const ObjectGeometry& object) const {
+  std::unique_ptr<EobbObject> BuildObject(const ObjectGeometry& object) const override {
     CheckPoints(object);
-    Object o{PointOctree(object.points, leaf_size_), Aabb::Of(object.points.points)};
-    return o;
+    return std::make_unique<EobbObject>(EobbObject{PointOctree(object.points, leaf_size_), Aabb::Of(object.points.points)});
   }
 
-  void SizeWorkspace(Pair* p) const {
-    const std::size_t na = objects_[static_cast<std::size_t>(p->a)].octree.size();
-    const std::size_t nb = objects_[static_cast<std::size_t>(p->b)].octree.size();
+  void PreparePair(EobbObject& a, EobbObject& b, EobbPair* p) override {
+    const std::size_t na = a.octree.size(), nb = b.octree.size();
     p->index_a.assign(na, 0);
     p->index_b.assign(nb, 0);
     p->a_sub.resize(na);
     p->b_sub.resize(nb);
   }
 
+ private:
   std::string name_;
   int refine_ = 0;
   double delta_x_ = 0.3;
   int leaf_size_ = 16;
-  std::vector<Object> objects_;
-  std::vector<Pair> pairs_;
 };
 
 }  // namespace

@@ -11,6 +11,7 @@
 // order; this backend swaps them back. FCL allocates inside its queries, so this backend is a
 // reference for validation, not for the real-time loop.
 
+#include <memory>
 #include <vector>
 
 #include <fcl/fcl.h>
@@ -18,6 +19,7 @@
 
 #include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/distance/pairwise_backend.h"
 
 namespace craneguard {
 namespace {
@@ -53,7 +55,17 @@ std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> PointModel(const PointCloud& cloud)
   return model;
 }
 
-class FclBackend final : public DistanceBackend {
+struct FclObject {
+  Kind kind = Kind::kPoints;
+  std::shared_ptr<fcl::CollisionGeometryd> geometry;
+};
+// Each pair owns its own poseable objects over the shared geometry, so pairs can be queried from
+// different threads.
+struct FclPair {
+  std::unique_ptr<fcl::CollisionObjectd> object_a, object_b;
+};
+
+class FclBackend final : public PairwiseBackend<FclObject, FclPair> {
  public:
   std::string name() const override { return "fcl"; }
 
@@ -65,39 +77,13 @@ class FclBackend final : public DistanceBackend {
     points_only_ = mode == "points";
   }
 
-  ObjectId AddObject(const ObjectGeometry& object) override {
-    objects_.push_back(MakeObject(object));
-    return static_cast<ObjectId>(objects_.size() - 1);
-  }
-
-  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
-    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
-    objects_[static_cast<std::size_t>(id)] = MakeObject(object);
-    for (auto& p : pairs_) {
-      if (p.a == id) p.object_a = std::make_unique<fcl::CollisionObjectd>(objects_[static_cast<std::size_t>(id)].geometry);
-      if (p.b == id) p.object_b = std::make_unique<fcl::CollisionObjectd>(objects_[static_cast<std::size_t>(id)].geometry);
-    }
-  }
-
-  PairId AddPair(ObjectId a, ObjectId b) override {
-    CheckPairIds(a, b, objects_.size());
-    Pair p;
-    p.a = a;
-    p.b = b;
-    p.object_a = std::make_unique<fcl::CollisionObjectd>(objects_[static_cast<std::size_t>(a)].geometry);
-    p.object_b = std::make_unique<fcl::CollisionObjectd>(objects_[static_cast<std::size_t>(b)].geometry);
-    pairs_.push_back(std::move(p));
-    return static_cast<PairId>(pairs_.size() - 1);
-  }
-
  protected:
-  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
-
   void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
-    Pair& pair = pairs_[static_cast<std::size_t>(id)];
-    const Kind kind_a = objects_[static_cast<std::size_t>(pair.a)].kind;
-    const Kind kind_b = objects_[static_cast<std::size_t>(pair.b)].kind;
+    PairEntry& entry = this->pair(id);
+    const Kind kind_a = object(entry.a).kind;
+    const Kind kind_b = object(entry.b).kind;
+    FclPair& pair = entry.ws;
     try {
       pair.object_a->setTransform(fcl::Transform3d(X_WA.matrix()));
       pair.object_b->setTransform(fcl::Transform3d(X_WB.matrix()));
@@ -124,37 +110,29 @@ class FclBackend final : public DistanceBackend {
     }
   }
 
- private:
-  struct Object {
-    Kind kind = Kind::kPoints;
-    std::shared_ptr<fcl::CollisionGeometryd> geometry;
-  };
-  struct Pair {
-    ObjectId a = -1, b = -1;
-    // Each pair owns its own poseable objects over the shared geometry, so pairs can be queried
-    // from different threads.
-    std::unique_ptr<fcl::CollisionObjectd> object_a, object_b;
-  };
-
-  Object MakeObject(const ObjectGeometry& object) const {
-    Object o;
+  std::unique_ptr<FclObject> BuildObject(const ObjectGeometry& object) const override {
+    auto o = std::make_unique<FclObject>();
     if (!points_only_ && object.octree) {
-      o.kind = Kind::kOcTree;
-      o.geometry = std::make_shared<fcl::OcTreed>(object.octree);
+      o->kind = Kind::kOcTree;
+      o->geometry = std::make_shared<fcl::OcTreed>(object.octree);
     } else if (!points_only_ && object.mesh && !object.mesh->empty()) {
-      o.kind = Kind::kMesh;
-      o.geometry = MeshModel(*object.mesh);
+      o->kind = Kind::kMesh;
+      o->geometry = MeshModel(*object.mesh);
     } else {
       CheckPoints(object);
-      o.kind = Kind::kPoints;
-      o.geometry = PointModel(object.points);
+      o->kind = Kind::kPoints;
+      o->geometry = PointModel(object.points);
     }
     return o;
   }
 
+  void PreparePair(FclObject& a, FclObject& b, FclPair* p) override {
+    p->object_a = std::make_unique<fcl::CollisionObjectd>(a.geometry);
+    p->object_b = std::make_unique<fcl::CollisionObjectd>(b.geometry);
+  }
+
+ private:
   bool points_only_ = false;
-  std::vector<Object> objects_;
-  std::vector<Pair> pairs_;
 };
 
 }  // namespace

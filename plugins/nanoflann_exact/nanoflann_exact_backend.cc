@@ -7,9 +7,10 @@
 // distance so far is skipped whole, and the points of the balls that remain are searched one by
 // one. The previous query's closest pair, at the new poses, is the first bound (a warm start).
 //
-// Shared with dualtree: only the input points and FillPointResult. Not shared: the tree (nanoflann's
-// own build and search), the bounding volumes (balls, not boxes), the arithmetic (double
-// throughout, no float leaves), the traversal (single tree per ball, not dual tree).
+// Shared with dualtree: only the input points, the object and pair tables (PairwiseBackend) and
+// FillPointResult. Not shared: the tree (nanoflann's own build and search), the bounding volumes
+// (balls, not boxes), the arithmetic (double throughout, no float leaves), the traversal (single
+// tree per ball, not dual tree).
 
 #include <algorithm>
 #include <cmath>
@@ -20,8 +21,8 @@
 
 #include <nanoflann.hpp>
 
-#include "craneguard/common/error.h"
 #include "craneguard/distance/backend_registry.h"
+#include "craneguard/distance/pairwise_backend.h"
 
 namespace craneguard {
 namespace {
@@ -65,36 +66,32 @@ struct Ball {
   int32_t left = -1;            // children left and left + 1; −1 for a leaf
 };
 
-class NanoflannExactBackend final : public DistanceBackend {
+struct NanoflannObject {
+  Eigen::Matrix3Xf points;
+  DoubleAdaptor adaptor;  // points at `points`
+  std::unique_ptr<Tree> tree;
+  std::vector<Ball> balls;     // empty until the object is a pair's query side
+  std::vector<int32_t> order;  // point indices grouped by leaf ball
+};
+struct NanoflannPair {
+  bool q_is_a = true;
+  int32_t warm_q = -1, warm_t = -1;
+};
+
+class NanoflannExactBackend final : public PairwiseBackend<NanoflannObject, NanoflannPair> {
  public:
   std::string name() const override { return "nanoflann_exact"; }
   void Configure(const BackendConfig& config) override { config.CheckOnlyKeys({}); }
 
-  ObjectId AddObject(const ObjectGeometry& object) override {
-    objects_.push_back(Make(object));
-    return static_cast<ObjectId>(objects_.size() - 1);
-  }
-  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
-    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
-    objects_[static_cast<std::size_t>(id)] = Make(object);
-    for (Pair& p : pairs_)
-      if (p.a == id || p.b == id) Prepare(&p);
-  }
-  PairId AddPair(ObjectId a, ObjectId b) override {
-    CheckPairIds(a, b, objects_.size());
-    pairs_.push_back({a, b});
-    Prepare(&pairs_.back());
-    return static_cast<PairId>(pairs_.size() - 1);
-  }
-
  protected:
-  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
+  using Object = NanoflannObject;
 
   void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
-    Pair& pair = pairs_[static_cast<std::size_t>(id)];
-    const Object& a = *objects_[static_cast<std::size_t>(pair.a)];
-    const Object& b = *objects_[static_cast<std::size_t>(pair.b)];
+    PairEntry& entry = this->pair(id);
+    const Object& a = object(entry.a);
+    const Object& b = object(entry.b);
+    NanoflannPair& pair = entry.ws;
     const Object& q = pair.q_is_a ? a : b;
     const Object& t = pair.q_is_a ? b : a;
     const Eigen::Isometry3d X_TQ = pair.q_is_a ? X_WB.inverse() * X_WA : X_WA.inverse() * X_WB;
@@ -109,20 +106,25 @@ class NanoflannExactBackend final : public DistanceBackend {
     FillPointResult(X_WA, X_WB, a.points.col(ia).cast<double>(), b.points.col(ib).cast<double>(), ia, ib, margin, result);
   }
 
- private:
-  struct Object {
-    Eigen::Matrix3Xf points;
-    DoubleAdaptor adaptor;
-    std::unique_ptr<Tree> tree;
-    std::vector<Ball> balls;      // empty until the object is a pair's query side
-    std::vector<int32_t> order;   // point indices grouped by leaf ball
-  };
-  struct Pair {
-    ObjectId a, b;
-    bool q_is_a = true;
-    int32_t warm_q = -1, warm_t = -1;
-  };
+  // The smaller cloud is searched against the larger one's tree; the searched one needs its balls.
+  void PreparePair(Object& a, Object& b, NanoflannPair* p) override {
+    p->q_is_a = a.points.cols() <= b.points.cols();
+    p->warm_q = p->warm_t = -1;
+    Object& q = p->q_is_a ? a : b;
+    if (q.balls.empty()) BuildBalls(&q);
+  }
 
+  std::unique_ptr<Object> BuildObject(const ObjectGeometry& g) const override {
+    CheckPoints(g);
+    auto o = std::make_unique<Object>();
+    o->points = g.points.points;
+    o->adaptor.points = &o->points;
+    o->tree = std::make_unique<Tree>(3, o->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    o->tree->buildIndex();
+    return o;
+  }
+
+ private:
   // One query's state: the best squared distance so far (strict bound) and its pair.
   struct Search {
     const Object& q;
@@ -175,26 +177,6 @@ class NanoflannExactBackend final : public DistanceBackend {
     }
   };
 
-  // The smaller cloud is searched against the larger one's tree; the searched one needs its balls.
-  void Prepare(Pair* p) {
-    Object& a = *objects_[static_cast<std::size_t>(p->a)];
-    Object& b = *objects_[static_cast<std::size_t>(p->b)];
-    p->q_is_a = a.points.cols() <= b.points.cols();
-    p->warm_q = p->warm_t = -1;
-    Object& q = p->q_is_a ? a : b;
-    if (q.balls.empty()) BuildBalls(&q);
-  }
-
-  static std::unique_ptr<Object> Make(const ObjectGeometry& g) {
-    CheckPoints(g);
-    auto o = std::make_unique<Object>();
-    o->points = g.points.points;
-    o->adaptor.points = &o->points;
-    o->tree = std::make_unique<Tree>(3, o->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-    o->tree->buildIndex();
-    return o;
-  }
-
   // Median splits on the widest axis down to kBallPoints a leaf; each ball centred on its points'
   // box, its radius the farthest of them (rounded up by kRadiusSlack). The recursion is about
   // log2(n / kBallPoints) deep: halving by count always terminates, whatever the layout.
@@ -233,9 +215,6 @@ class NanoflannExactBackend final : public DistanceBackend {
     }
     o->balls[static_cast<std::size_t>(node)] = ball;
   }
-
-  std::vector<std::unique_ptr<Object>> objects_;
-  std::vector<Pair> pairs_;
 };
 
 }  // namespace

@@ -5,7 +5,7 @@
 #include <memory>
 #include <vector>
 
-#include "craneguard/common/error.h"
+#include "craneguard/distance/pairwise_backend.h"
 #include "geometry/cloud_kd_tree.h"
 
 namespace craneguard::tools {
@@ -31,35 +31,30 @@ struct BoundedNearest {
   float worstDist() const { return radius_sq; }
 };
 
-class NanoflannBaseline final : public DistanceBackend {
+struct BaselineObject {
+  Eigen::Matrix3Xf points;
+  Eigen::Vector3f lo, hi;
+  CloudAdaptor adaptor;  // points at `points`
+  std::unique_ptr<Tree> tree;
+};
+struct BaselinePair {
+  int32_t warm_q = -1, warm_t = -1;
+};
+
+class NanoflannBaseline final : public PairwiseBackend<BaselineObject, BaselinePair> {
  public:
   std::string name() const override { return "nanoflann"; }
   void Configure(const BackendConfig& config) override { config.CheckOnlyKeys({}); }
 
-  ObjectId AddObject(const ObjectGeometry& object) override {
-    objects_.push_back(Make(object));
-    return static_cast<ObjectId>(objects_.size() - 1);
-  }
-  void UpdateObject(ObjectId id, const ObjectGeometry& object) override {
-    CG_THROW_UNLESS(id >= 0 && id < static_cast<ObjectId>(objects_.size()), "unknown object id ", id);
-    objects_[static_cast<std::size_t>(id)] = Make(object);
-    for (auto& p : pairs_)
-      if (p.a == id || p.b == id) p.warm_q = p.warm_t = -1;
-  }
-  PairId AddPair(ObjectId a, ObjectId b) override {
-    CheckPairIds(a, b, objects_.size());
-    pairs_.push_back({a, b, -1, -1});
-    return static_cast<PairId>(pairs_.size() - 1);
-  }
-
  protected:
-  int32_t num_pairs() const override { return static_cast<int32_t>(pairs_.size()); }
+  using Object = BaselineObject;
 
   void DoComputeDistance(PairId id, const Eigen::Isometry3d& X_WA, const Eigen::Isometry3d& X_WB, double margin,
                          PairResult* result) noexcept override {
-    Pair& pair = pairs_[static_cast<std::size_t>(id)];
-    const Object& a = *objects_[static_cast<std::size_t>(pair.a)];
-    const Object& b = *objects_[static_cast<std::size_t>(pair.b)];
+    PairEntry& entry = this->pair(id);
+    const Object& a = object(entry.a);
+    const Object& b = object(entry.b);
+    BaselinePair& pair = entry.ws;
     // Query with the smaller cloud Q against the larger one's tree T.
     const bool q_is_a = a.points.cols() <= b.points.cols();
     const Object& q = q_is_a ? a : b;
@@ -97,18 +92,9 @@ class NanoflannBaseline final : public DistanceBackend {
     FillPointResult(X_WA, X_WB, a.points.col(ia).cast<double>(), b.points.col(ib).cast<double>(), ia, ib, margin, result);
   }
 
- private:
-  struct Object {
-    Eigen::Matrix3Xf points;
-    Eigen::Vector3f lo, hi;
-    CloudAdaptor adaptor;
-    std::unique_ptr<Tree> tree;
-  };
-  struct Pair {
-    ObjectId a, b;
-    int32_t warm_q, warm_t;
-  };
-  static std::unique_ptr<Object> Make(const ObjectGeometry& g) {
+  void PreparePair(Object&, Object&, BaselinePair* p) override { p->warm_q = p->warm_t = -1; }
+
+  std::unique_ptr<Object> BuildObject(const ObjectGeometry& g) const override {
     CheckPoints(g);
     auto o = std::make_unique<Object>();
     o->points = g.points.points;
@@ -119,8 +105,6 @@ class NanoflannBaseline final : public DistanceBackend {
     o->tree->buildIndex();
     return o;
   }
-  std::vector<std::unique_ptr<Object>> objects_;
-  std::vector<Pair> pairs_;
 };
 
 }  // namespace

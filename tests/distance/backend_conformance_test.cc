@@ -4,6 +4,8 @@
 
 #include <fstream>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -152,6 +154,61 @@ TEST_P(PointBackendTest, RejectsBadInputWithAStatusOrAnError) {
   }
   backend->ComputeDistance(3, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), 0.3, &r);
   EXPECT_EQ(r.status, DistanceStatus::kInvalidInput);
+}
+
+// The one update rule (PairwiseBackend): a replaced object is used by every pair that names it,
+// on either side, with a workspace for its new size (here it grows 8× and becomes the larger
+// side of its pairs, which switches the side a tree backend searches from); an unusable
+// replacement throws and leaves every answer as it was, bit for bit.
+TEST_P(PointBackendTest, ReplacedObjectsAreUsedByEveryPairAndUnusableOnesChangeNothing) {
+  const double margin = 0.4;
+  auto backend = Make(GetParam(), margin);
+  auto brute = Make("backend: brute", margin);
+  for (DistanceBackend* be : {backend.get(), brute.get()}) {
+    be->AddObject({"a", SampleBox({0.4, 0.3, 0.2}, 300, 1), nullptr, nullptr});
+    be->AddObject({"b", SampleBox({0.3, 0.3, 0.3}, 100, 2), nullptr, nullptr});
+    be->AddObject({"c", SampleBox({0.2, 0.5, 0.2}, 200, 3), nullptr, nullptr});
+    for (auto [a, b] : {std::pair{0, 1}, {1, 0}, {2, 1}, {0, 2}}) be->AddPair(a, b);
+  }
+  std::mt19937 rng(5);
+  std::vector<Eigen::Isometry3d> X_WO(3);
+  const auto answers = [&](DistanceBackend* be) {
+    std::vector<PairResult> out(4);
+    const int pairs[4][2] = {{0, 1}, {1, 0}, {2, 1}, {0, 2}};
+    for (int p = 0; p < 4; ++p) be->ComputeDistance(p, X_WO[pairs[p][0]], X_WO[pairs[p][1]], margin, &out[p]);
+    return out;
+  };
+  const auto expect_as_brute = [&](const std::string& when) {
+    const std::vector<PairResult> r = answers(backend.get()), truth = answers(brute.get());
+    for (int p = 0; p < 4; ++p) {
+      ASSERT_EQ(r[p].status, truth[p].status) << when << ", pair " << p;
+      if (truth[p].within_margin()) EXPECT_NEAR(r[p].distance, truth[p].distance, 1e-6) << when << ", pair " << p;
+    }
+  };
+  int within = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (auto& X : X_WO) X = RandomPose(&rng, {-0.6, -0.6, -0.6}, {0.6, 0.6, 0.6});
+    if (trial == 5) {
+      const PointCloud grown = SampleBox({0.5, 0.4, 0.3}, 800, 4);
+      for (DistanceBackend* be : {backend.get(), brute.get()}) be->UpdateObject(1, {"b", grown, nullptr, nullptr});
+    }
+    if (trial == 10) {
+      const std::vector<PairResult> before = answers(backend.get());
+      EXPECT_THROW(backend->UpdateObject(1, {"b", PointCloud{}, nullptr, nullptr}), ArgumentError);
+      EXPECT_THROW(backend->UpdateObject(3, {"d", SampleBox({1, 1, 1}, 10, 5), nullptr, nullptr}), ArgumentError);
+      const std::vector<PairResult> after = answers(backend.get());
+      for (int p = 0; p < 4; ++p) {
+        EXPECT_EQ(after[p].status, before[p].status) << p;
+        EXPECT_EQ(after[p].distance, before[p].distance) << p;
+        EXPECT_EQ(after[p].index_a, before[p].index_a) << p;
+        EXPECT_EQ(after[p].index_b, before[p].index_b) << p;
+      }
+    }
+    expect_as_brute("trial " + std::to_string(trial));
+    for (const PairResult& r : answers(brute.get())) within += r.within_margin();
+  }
+  EXPECT_GT(within, 20);  // the poses put pairs on both sides of the margin
+  EXPECT_LT(within, 80);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, PointBackendTest,

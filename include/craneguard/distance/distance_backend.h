@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// The backend contract: an initialization phase per object and per pair, then a
-/// real-time calculation phase per pair. Backends are plugins chosen by name (BackendRegistry).
+/// real-time calculation phase per pair. Backends are plugins chosen by name (BackendRegistry);
+/// PairwiseBackend (pairwise_backend.h) keeps their objects and pairs with one update rule.
 
 #include <cstdint>
 #include <memory>
