@@ -134,6 +134,8 @@ craneguard_test(scenario_reference_test docs/scenario_reference_test.cc)
 add_dependencies(scenario_reference_test craneguard_backend_brute craneguard_backend_eobb craneguard_backend_fcl craneguard_backend_dualtree)
 # The product speaks of itself only (tests/docs/product_wording_test.py lists what it refuses).
 add_test(NAME docs.product_wording COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/product_wording_test.py ${PROJECT_SOURCE_DIR})
+# The library's floors (docs/architecture.md): no include from a floor to a higher one.
+add_test(NAME architecture.layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/layering_test.py ${PROJECT_SOURCE_DIR})
 # The README's C++ quick start, on a scan from a file (the bundled scene's cloud, written by scan).
 add_test(NAME examples.quick_start COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/quick_start_test.sh
   $<TARGET_FILE:quick_start> $<TARGET_FILE:craneguard_cli> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/quick_start)
