@@ -42,6 +42,7 @@ add_library(craneguard SHARED
   world/mapped_volume.cc
   control/apf_controller.cc
   control/actuator_model.cc
+  control/actuator_uncertainty.cc
   control/safety_filter.cc
   control/swing_allowance.cc
   control/guidance.cc

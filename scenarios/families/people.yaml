@@ -19,3 +19,5 @@ family:
     - {kind: box, count: [1, 2], size_x: [0.4, 1.2], size_y: [0.4, 1.2], height: [0.5, 1.4], yaw_deg: [-90, 90]}
   goals: {count: [1, 2], placement: behind, distance: [0.6, 1.3], time_limit: 90}
   people: {count: [1, 2], speed: [0.8, 1.6], appear: [0, 20], stand: [0, 8], beyond: [1.0, 2.0]}
+  hydraulics:
+    plant_spread: {time_constant: 0.03, command_delay: 0.01, deadband: 0.03, max_acceleration_factor: 0.3, pendulum_damping: 0.1}   # the crane within these of the filter's model

@@ -22,3 +22,4 @@ family:
     pendulum_damping: [0.15, 0.6]
     max_acceleration_factor: [1.5, 3.0]
     command_delay: [0.0, 0.03]
+    plant_spread: {time_constant: 0.03, command_delay: 0.01, deadband: 0.03, max_acceleration_factor: 0.3, pendulum_damping: 0.1}   # the crane within these of the filter's model

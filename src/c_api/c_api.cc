@@ -191,7 +191,7 @@ cg_result cg_world_create(const char* scenario_yaml, cg_world** world) {
                                                 EnvironmentGeometry(w->environment),
                                                 CreateBackend(w->scenario.distance));
     w->world->SetMappedVolume(w->environment.mapped_volume_W);
-    w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller, w->scenario.actuators);
+    w->controller = std::make_unique<ApfController>(w->model, w->scenario.controller, w->scenario.actuators, w->scenario.actuator_uncertainty);
     w->q_start = ScenarioStartConfiguration(w->scenario, w->model);
     w->u = Eigen::VectorXd::Zero(w->model.num_actuated());
     w->backend = w->world->backend().name();

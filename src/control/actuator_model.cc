@@ -1,5 +1,7 @@
 #include "craneguard/control/actuator_model.h"
 
+#include <cmath>
+
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 
@@ -16,11 +18,16 @@ void ActuatorParams::Validate(const std::string& where) const {
   check(step >= 1e-5 && step <= 0.01, "step", step, "[1e-5, 0.01] s");
   check(pendulum_length > 0 && pendulum_length <= 100, "pendulum_length", pendulum_length, "(0, 100] m");
   check(pendulum_damping >= 0 && pendulum_damping <= 1000, "pendulum_damping", pendulum_damping, "[0, 1000]");
+  check(std::isnan(driver_deadband) || (driver_deadband >= 0 && driver_deadband < 0.5), "driver_deadband", driver_deadband, "[0, 0.5)");
 }
 
 ActuatorParams LoadActuatorParams(const std::string& yaml_file, const std::string& section) {
+  return LoadActuatorParams(yaml_file, section, ActuatorParams{});
+}
+
+ActuatorParams LoadActuatorParams(const std::string& yaml_file, const std::string& section, const ActuatorParams& defaults) {
   const auto root = internal::YamlReader::LoadFile(yaml_file);
-  ActuatorParams p;
+  ActuatorParams p = defaults;
   if (!root.Has(section)) return p;
   const auto r = root.Child(section);
   r.CheckKeys({"time_constant", "deadband", "deadband_compensation", "max_acceleration_factor", "command_delay", "step",

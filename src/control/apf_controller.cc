@@ -85,8 +85,9 @@ SafetyFilterParams FilterParams(const ApfParams& p) {
 }
 }  // namespace
 
-ApfController::ApfController(const RobotModel& model, ApfParams params, const ActuatorParams& actuators)
-    : model_(&model), params_(params), filter_(model, actuators, FilterParams(params)) {
+ApfController::ApfController(const RobotModel& model, ApfParams params, const ActuatorParams& actuators,
+                             const ActuatorUncertainty& uncertainty)
+    : model_(&model), params_(params), filter_(model, actuators, FilterParams(params), uncertainty) {
   CG_THROW_UNLESS(model.num_actuated() <= kMaxControlledJoints, "at most ", kMaxControlledJoints, " actuated joints");
   // Links whose chain from the root passes the TCP link are end-effector links.
   end_effector_.assign(static_cast<std::size_t>(model.num_links()), false);

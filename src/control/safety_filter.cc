@@ -16,9 +16,20 @@ constexpr double kTolerance = 1e-4;  // m of predicted approach counted as met
 constexpr double kEndStopMargin = 1e-3;
 }  // namespace
 
-SafetyFilter::SafetyFilter(const RobotModel& model, const ActuatorParams& actuators, const SafetyFilterParams& params)
+SafetyFilter::SafetyFilter(const RobotModel& model, const ActuatorParams& actuators, const SafetyFilterParams& params,
+                           const ActuatorUncertainty& uncertainty)
     : model_(&model), act_(actuators), params_(params) {
   act_.Validate("actuators");
+  uncertainty.Validate("actuator_uncertainty", act_);
+  models_[0] = act_;
+  if (uncertainty.stated()) {
+    const std::array<ActuatorParams, 2> extremes = uncertainty.Extremes(act_);
+    models_[1] = extremes[0];
+    models_[2] = extremes[1];
+    num_models_ = 3;
+  }
+  max_delay_ = uncertainty.MaxCommandDelay(act_);
+  max_time_constant_ = uncertainty.MaxTimeConstant(act_);
   CG_THROW_UNLESS(params.p_ddot_max > 0 && std::isfinite(params.p_ddot_max), "the filter's p_ddot_max must be > 0 m/s², got ",
                   params.p_ddot_max);
   CG_THROW_UNLESS(params.control_period > 0, "the control period must be > 0 s");
@@ -57,16 +68,19 @@ SafetyFilter::SafetyFilter(const RobotModel& model, const ActuatorParams& actuat
     const Eigen::Vector3d lo = mesh.BoundsMin(), hi = mesh.BoundsMax();
     for (int i = 0; i < 8; ++i) c[static_cast<std::size_t>(i)] = Eigen::Vector3d(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
   }
-  omega_ = std::sqrt(kGravity / act_.pendulum_length);
+  const double longest = uncertainty.pendulum_length.stated() ? uncertainty.pendulum_length.hi : act_.pendulum_length;
+  const double shortest = uncertainty.pendulum_length.stated() ? uncertainty.pendulum_length.lo : act_.pendulum_length;
+  omega_ = std::sqrt(kGravity / longest);
+  omega_L_ = std::sqrt(kGravity / shortest) * shortest;
   for (auto& g : g_) g = FilterVector::Zero(n_);
   for (auto& s : sent_) s = FilterVector::Zero(n_);
   for (auto& s : scratch_) s = FilterVector::Zero(n_);
   for (auto& c : corners_) c.J = FilterJacobian::Zero(3, n_);
-  v_ = FilterVector::Zero(n_);
+  for (auto& v : v_) v = FilterVector::Zero(n_);
 }
 
 void SafetyFilter::Reset() noexcept {
-  v_.setZero();
+  for (auto& v : v_) v.setZero();
   sent_count_ = 0;
   has_beta_ = false;
 }
@@ -79,33 +93,39 @@ void SafetyFilter::Commit(const Eigen::Ref<const Eigen::VectorXd>& u) noexcept {
   // The period that starts now, integrated as the simulator does: sent_[m] was issued m periods
   // ago and reaches the valves command_delay after it was issued.
   const double T = params_.control_period;
-  const int steps = std::max(1, static_cast<int>(std::lround(T / act_.step)));
-  const double h = T / steps;
-  for (int s = 0; s < steps; ++s) {
-    const double tau = s * h;
-    const int issued = static_cast<int>(std::floor((tau - act_.command_delay) / T + 1e-9));  // ≤ 0
-    const int m = -std::min(issued, 0);
-    for (int j = 0; j < n_; ++j) {
-      const double cmd = m < sent_count_ ? sent_[static_cast<std::size_t>(m)][j] : 0.0;
-      v_[j] = LagStep(v_[j], ValveFlow(cmd, v_max_[j], act_), v_max_[j], h, act_);
+  for (int k = 0; k < num_models_; ++k) {
+    const ActuatorParams& a = models_[static_cast<std::size_t>(k)];
+    FilterVector& v = v_[static_cast<std::size_t>(k)];
+    const int steps = std::max(1, static_cast<int>(std::lround(T / a.step)));
+    const double h = T / steps;
+    for (int s = 0; s < steps; ++s) {
+      const double tau = s * h;
+      const int issued = static_cast<int>(std::floor((tau - a.command_delay) / T + 1e-9));  // ≤ 0
+      const int m = -std::min(issued, 0);
+      for (int j = 0; j < n_; ++j) {
+        const double cmd = m < sent_count_ ? sent_[static_cast<std::size_t>(m)][j] : 0.0;
+        v[j] = LagStep(v[j], ValveFlow(cmd, v_max_[j], a), v_max_[j], h, a);
+      }
     }
   }
 }
 
-int SafetyFilter::PredictStop(const FilterVector& c, double ramp_time, std::array<FilterVector, kMaxCheckpoints>* out) const noexcept {
+int SafetyFilter::PredictStop(const FilterVector& c, double ramp_time, std::array<FilterVector, kMaxCheckpoints>* out, int model) const noexcept {
+  model = std::clamp(model, 0, num_models_ - 1);
+  const ActuatorParams& act = models_[static_cast<std::size_t>(model)];
   const double T = params_.control_period;
-  const double h = act_.step;
+  const double h = act.step;
   constexpr int kStride = 20;
   const int max_steps = (kMaxCheckpoints - 2) * kStride;
-  FilterVector v = v_, dq = FilterVector::Zero(n_);
+  FilterVector v = v_[static_cast<std::size_t>(model)], dq = FilterVector::Zero(n_);
   const int last_command = ramp_time > 0 ? static_cast<int>(std::ceil(ramp_time / T)) : 0;  // after this only zeros
-  const double commands_end = (last_command + 1) * T + act_.command_delay;
+  const double commands_end = (last_command + 1) * T + act.command_delay;
   int count = 0;
   for (int s = 0; s < max_steps; ++s) {
     const double tau = s * h;
     // The command at the valves: the latest issued at least command_delay ago. Issue index i ≥ 0
     // is the future (0: c now, then the backup ramp); i < 0 the commands already sent.
-    const int i = static_cast<int>(std::floor((tau - act_.command_delay) / T + 1e-9));
+    const int i = static_cast<int>(std::floor((tau - act.command_delay) / T + 1e-9));
     double scale = 0;
     const FilterVector* src = &c;
     if (i >= 0) {
@@ -119,14 +139,14 @@ int SafetyFilter::PredictStop(const FilterVector& c, double ramp_time, std::arra
     }
     bool saturated = false;
     for (int j = 0; j < n_; ++j) {
-      v[j] = LagStep(v[j], ValveFlow(scale * (*src)[j], v_max_[j], act_), v_max_[j], h, act_);
+      v[j] = LagStep(v[j], ValveFlow(scale * (*src)[j], v_max_[j], act), v_max_[j], h, act);
       dq[j] += v[j] * h;
-      saturated = saturated || std::abs(v[j]) > act_.max_acceleration_factor * v_max_[j] * act_.time_constant;
+      saturated = saturated || std::abs(v[j]) > act.max_acceleration_factor * v_max_[j] * act.time_constant;
     }
     if (s % kStride == 0) (*out)[static_cast<std::size_t>(count++)] = dq;
     if (tau > commands_end && !saturated) {
       // Zero command, lag unsaturated: the rest is the first-order tail, v·τ in all, monotone.
-      dq += v * act_.time_constant;
+      dq += v * act.time_constant;
       break;
     }
   }
@@ -144,7 +164,9 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
                            const Eigen::Ref<const Eigen::VectorXd>& q, const FilterJacobian& J_G, SafetyFilterInfo* info) noexcept {
   const RobotModel& model = *model_;
   *info = SafetyFilterInfo{};
-  tcp_speed_ = (J_G * v_).norm();
+  // The TCP's speed now: the fastest the plants may be moving.
+  tcp_speed_ = 0;
+  for (int k = 0; k < num_models_; ++k) tcp_speed_ = std::max(tcp_speed_, (J_G * v_[static_cast<std::size_t>(k)]).norm());
   // The load's tilt from plumb as a horizontal vector β (rad; the displacement per metre below
   // the hinge) from every passive hinge, its rate, and the energy amplitude: with any damping ≥ 0
   // the free pendulum never swings beyond A, where (g/L)(1 − cos A) = ½|β̇|² + (g/L)(1 − cos|β|).
@@ -209,7 +231,7 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
   // the joint's own displacement), so each joint brakes to its limit within its deceleration
   // instead of hitting it. Only joints whose stop could reach the limit: at top speed, the
   // command delay, the backup ramp's length and four lag time constants.
-  const double reach_time = act_.command_delay + 4 * act_.time_constant + v_max_.maxCoeff() / params_.p_ddot_max + 2 * params_.control_period;
+  const double reach_time = max_delay_ + 4 * max_time_constant_ + v_max_.maxCoeff() / params_.p_ddot_max + 2 * params_.control_period;
   for (const Joint& joint : model.joints()) {
     const int a = joint.actuated_index;
     if (a < 0 || m_ >= kMaxConstraints) continue;
@@ -251,42 +273,50 @@ void SafetyFilter::Prepare(const KinematicsData& kin, const std::vector<WatchedP
 }
 
 double SafetyFilter::Violations(const FilterVector& c, double ramp_time, std::array<double, kMaxConstraints>* e, double* corner_excess) noexcept {
-  const int k = PredictStop(c, ramp_time, &scratch_);
   // Swing the stop itself excites: the pendulum's amplitude grows at most at |a|/(ωL), so by
   // ∫|a|dt/(ωL) ≤ |Δv|/(ωL); with the ramp's deceleration a ≤ p_ddot_max it is also ≤ 2a/g.
   const double speed = std::max(tcp_speed_, last_tcp_command_speed_);
-  double excited = speed / (omega_ * act_.pendulum_length);
+  double excited = speed / omega_L_;
   if (ramp_time > 0) excited = std::min(excited, 2.0 * params_.p_ddot_max / kGravity);
   const double S = params_.control_period + 0.5 * ramp_time;
   // The most the load may turn from plumb over the stop: its energy amplitude and what the stop
   // excites; each swinging point's approach for it (control/swing_allowance.h).
   const double A = std::min(swing_A_ + excited, M_PI);
   const double sin_A = std::sin(std::min(A, 0.5 * M_PI)), one_minus_cos_A = 1.0 - std::cos(A), quarter_A2 = 0.25 * A * A;
-  double worst = -std::numeric_limits<double>::infinity();
+  std::array<double, kMaxConstraints> allowed{};
   for (int i = 0; i < m_; ++i) {
-    const FilterVector& g = g_[static_cast<std::size_t>(i)];
     const double swing = swing_[static_cast<std::size_t>(i)].Approach(sin_A, one_minus_cos_A, quarter_A2);
-    const double allowed = slack_[static_cast<std::size_t>(i)] - std::max(0.0, swing);
-    double v;
-    if (allowed >= 0) {
-      double approach = 0;
-      for (int t = 0; t < k; ++t) approach = std::max(approach, -g.dot(scratch_[static_cast<std::size_t>(t)]));
-      v = approach - allowed;
-    } else {
-      // Already too close: the stop must end farther out, by what a recovery at
-      // max_recovery_speed gains in the time the command acts.
-      v = -g.dot(scratch_[static_cast<std::size_t>(k - 1)]) - std::max(allowed, -params_.max_recovery_speed * S);
-    }
-    (*e)[static_cast<std::size_t>(i)] = v;
-    worst = std::max(worst, v);
+    allowed[static_cast<std::size_t>(i)] = slack_[static_cast<std::size_t>(i)] - std::max(0.0, swing);
+    (*e)[static_cast<std::size_t>(i)] = -std::numeric_limits<double>::infinity();
   }
   double excess = -std::numeric_limits<double>::infinity();
-  for (int i = 0; i < num_corners_; ++i) {
-    const Corner& corner = corners_[static_cast<std::size_t>(i)];
-    double travel = 0;
-    for (int t = 0; t < k; ++t) travel = std::max(travel, (corner.J * scratch_[static_cast<std::size_t>(t)]).norm());
-    excess = std::max(excess, travel - (corner.allowed - corner.lever * excited));
+  // Each plant's own stop from its own state; every constraint takes the worst of them.
+  for (int model = 0; model < num_models_; ++model) {
+    const int k = PredictStop(c, ramp_time, &scratch_, model);
+    for (int i = 0; i < m_; ++i) {
+      const FilterVector& g = g_[static_cast<std::size_t>(i)];
+      const double room = allowed[static_cast<std::size_t>(i)];
+      double v;
+      if (room >= 0) {
+        double approach = 0;
+        for (int t = 0; t < k; ++t) approach = std::max(approach, -g.dot(scratch_[static_cast<std::size_t>(t)]));
+        v = approach - room;
+      } else {
+        // Already too close: the stop must end farther out, by what a recovery at
+        // max_recovery_speed gains in the time the command acts.
+        v = -g.dot(scratch_[static_cast<std::size_t>(k - 1)]) - std::max(room, -params_.max_recovery_speed * S);
+      }
+      (*e)[static_cast<std::size_t>(i)] = std::max((*e)[static_cast<std::size_t>(i)], v);
+    }
+    for (int i = 0; i < num_corners_; ++i) {
+      const Corner& corner = corners_[static_cast<std::size_t>(i)];
+      double travel = 0;
+      for (int t = 0; t < k; ++t) travel = std::max(travel, (corner.J * scratch_[static_cast<std::size_t>(t)]).norm());
+      excess = std::max(excess, travel - (corner.allowed - corner.lever * excited));
+    }
   }
+  double worst = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < m_; ++i) worst = std::max(worst, (*e)[static_cast<std::size_t>(i)]);
   *corner_excess = excess;
   return worst;
 }

@@ -21,7 +21,7 @@ namespace craneguard {
 
 Scenario Scenario::Load(const std::string& path) {
   const auto root = internal::YamlReader::LoadFile(path);
-  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "guidance", "perception", "people"});
+  root.CheckKeys({"scenario", "distance", "collision", "controller", "actuators", "actuator_uncertainty", "plant", "guidance", "perception", "people"});
   const auto r = root.Child("scenario");
   r.CheckKeys({"name", "model", "scene", "environment", "start", "goals", "control_period"});
   Scenario s;
@@ -81,6 +81,11 @@ Scenario Scenario::Load(const std::string& path) {
   s.controller = LoadApfParams(path);
   s.controller.control_period = s.control_period;
   s.actuators = LoadActuatorParams(path);
+  s.actuator_uncertainty = LoadActuatorUncertainty(path, s.actuators);
+  s.has_plant = root.Has("plant");
+  s.plant = s.has_plant ? LoadActuatorParams(path, "plant", s.actuators) : s.actuators;
+  // The valve driver is set up for the model's deadband; the plant's valves have their own.
+  if (s.has_plant) s.plant.driver_deadband = s.actuators.deadband;
   s.guidance = LoadGuidanceParams(path);
   s.perception = LoadPerceptionParams(path);
   s.people = LoadPeopleParams(path);
@@ -253,7 +258,8 @@ SeparationTerms ScenarioSeparation(const Scenario& scenario) {
   double slowest_revolution = 0;
   for (const MountedLidar& m : scenario.perception.scanners) slowest_revolution = std::max(slowest_revolution, 1.0 / m.lidar.rotation_rate_hz);
   return ResolveSeparation(scenario.people, scenario.perception.merge_period, slowest_revolution, scenario.control_period,
-                           scenario.controller.stop_ramp_time, scenario.actuators.command_delay, scenario.actuators.time_constant,
+                           scenario.controller.stop_ramp_time, scenario.actuator_uncertainty.MaxCommandDelay(scenario.actuators),
+                           scenario.actuator_uncertainty.MaxTimeConstant(scenario.actuators),
                            scenario.controller.p_dot_max);
 }
 
@@ -402,7 +408,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   bool protective_stop = false;
   double clear_since = 0;  // s, when every link was last found clear of the separation
   int cycles_below_d_safe = 0;
-  const double deadband_speed_fraction = scenario.actuators.deadband_compensation ? 0.0 : scenario.actuators.deadband;  // 0: no deadband to be held by
+  const ActuatorParams& plant = scenario.Plant();
+  const double deadband_speed_fraction = plant.deadband_compensation ? 0.0 : plant.deadband;  // 0: no deadband to be held by
   std::vector<double> v_max;
   Eigen::Matrix3Xd J_tcp(3, model.num_actuated());
   Eigen::VectorXd flow = Eigen::VectorXd::Zero(model.num_actuated());
@@ -419,8 +426,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     CheckStartInsideMappedVolume(scenario, scene, q0, world.get());
     CheckStartClear(scenario, q0, run.environment, world.get());
   }
-  CraneSim sim(model, q0, scenario.actuators);
-  ApfController controller(model, scenario.controller, scenario.actuators);
+  CraneSim sim(model, q0, plant);
+  ApfController controller(model, scenario.controller, scenario.actuators, scenario.actuator_uncertainty);
   // Guidance above the APF: in process only, since it reads the environment cloud.
   std::unique_ptr<Guidance> guidance;
   if (world && options.avoidance && options.guidance && scenario.guidance.enabled) {
@@ -556,7 +563,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (deadband_speed_fraction > 0) {
         // Held by the deadband: the valves turn most of the commanded TCP motion into nothing.
         ComputeTcpJacobian(model, judge_kin, J_tcp);
-        for (int j = 0; j < u.size(); ++j) flow[j] = ValveFlow(u[j], v_max[static_cast<std::size_t>(j)], scenario.actuators);
+        for (int j = 0; j < u.size(); ++j) flow[j] = ValveFlow(u[j], v_max[static_cast<std::size_t>(j)], plant);
         const double asked = (J_tcp * u).norm(), got = (J_tcp * flow).norm();
         sample.in_deadband = asked > 0.005 && got < 0.5 * asked;
       }

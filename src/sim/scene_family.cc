@@ -297,7 +297,7 @@ SceneFamily SceneFamily::Load(const std::string& path) {
   }
   if (r.Has("hydraulics")) {
     const auto h = r.Child("hydraulics");
-    h.CheckKeys({"time_constant", "deadband", "pendulum_damping", "max_acceleration_factor", "command_delay"});
+    h.CheckKeys({"time_constant", "deadband", "pendulum_damping", "max_acceleration_factor", "command_delay", "plant_spread"});
     const ActuatorParams& a = f.base.actuators;
     // From the plant's 1 ms step: every value a member may draw must be one the actuator model
     // takes (its time constant is (0, 5] s; a lag shorter than the step is not resolved).
@@ -306,6 +306,15 @@ SceneFamily SceneFamily::Load(const std::string& path) {
     f.pendulum_damping = ReadRange(h, "pendulum_damping", {a.pendulum_damping, a.pendulum_damping}, 0.0, 2.0);
     f.max_acceleration_factor = ReadRange(h, "max_acceleration_factor", {a.max_acceleration_factor, a.max_acceleration_factor}, 0.5, 20);
     f.command_delay = ReadRange(h, "command_delay", {a.command_delay, a.command_delay}, 0.0, 0.2);
+    if (h.Has("plant_spread")) {
+      const auto w = h.Child("plant_spread");
+      w.CheckKeys({"time_constant", "command_delay", "deadband", "max_acceleration_factor", "pendulum_damping"});
+      f.plant_spread.time_constant = w.Double("time_constant", 0, 0, 0.5, "s");
+      f.plant_spread.command_delay = w.Double("command_delay", 0, 0, 0.1, "s");
+      f.plant_spread.deadband = w.Double("deadband", 0, 0, 0.2);
+      f.plant_spread.max_acceleration_factor = w.Double("max_acceleration_factor", 0, 0, 10, "1/s");
+      f.plant_spread.pendulum_damping = w.Double("pendulum_damping", 0, 0, 1);
+    }
   } else {
     const ActuatorParams& a = f.base.actuators;
     f.time_constant = {a.time_constant, a.time_constant};
@@ -316,6 +325,37 @@ SceneFamily SceneFamily::Load(const std::string& path) {
   }
   return f;
 }
+
+namespace {
+
+// The filter's uncertainty around the member's model (the half-widths, within the values the
+// family may draw) and the plant inside it, from the member's own plant stream.
+void DrawPlant(const SceneFamily& f, int index, Scenario* s) {
+  uint32_t name_hash = 2166136261u;
+  for (const char c : f.name) name_hash = (name_hash ^ static_cast<uint8_t>(c)) * 16777619u;
+  std::seed_seq seq{static_cast<uint32_t>(f.seed), static_cast<uint32_t>(f.seed >> 32), static_cast<uint32_t>(index), name_hash, 0x706c616eu};
+  std::mt19937_64 rng(seq);
+  const ActuatorParams& a = s->actuators;
+  ActuatorUncertainty& u = s->actuator_uncertainty;
+  u = ActuatorUncertainty{};
+  ActuatorParams plant = a;
+  auto spread = [&rng](double model, double half_width, double lo, double hi, ParamRange* range, double* value) {
+    if (!(half_width > 0)) return;
+    *range = ParamRange{std::max(lo, model - half_width), std::min(hi, model + half_width)};
+    *value = DrawRange{range->lo, range->hi}.Draw(rng);
+  };
+  const SceneFamily::PlantSpread& w = f.plant_spread;
+  spread(a.time_constant, w.time_constant, 0.001, 1.0, &u.time_constant, &plant.time_constant);
+  spread(a.command_delay, w.command_delay, 0.0, 0.2, &u.command_delay, &plant.command_delay);
+  spread(a.deadband, w.deadband, 0.0, 0.3, &u.deadband, &plant.deadband);
+  spread(a.max_acceleration_factor, w.max_acceleration_factor, 0.5, 20, &u.max_acceleration_factor, &plant.max_acceleration_factor);
+  spread(a.pendulum_damping, w.pendulum_damping, 0.0, 2.0, &u.pendulum_damping, &plant.pendulum_damping);
+  plant.driver_deadband = a.deadband;  // the valve driver is set up for the model's deadband
+  s->plant = plant;
+  s->has_plant = true;
+}
+
+}  // namespace
 
 FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int index) {
   // Member i's own stream: the same wherever and in whatever order members are drawn.
@@ -486,6 +526,7 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     s.actuators.pendulum_damping = f.pendulum_damping.Draw(rng);
     s.actuators.max_acceleration_factor = f.max_acceleration_factor.Draw(rng);
     s.actuators.command_delay = f.command_delay.Draw(rng);
+    if (f.plant_spread.stated()) DrawPlant(f, index, &s);
 
     // The start's links clear of every obstacle (surface points against the obstacles' boxes:
     // cheap, and the judge below checks the surfaces). kin still holds the start's poses.
@@ -643,7 +684,11 @@ FamilyMember DrawFamilyMember(const SceneFamily& f, const RobotModel& model, int
     d << f.name << " #" << index << ":" << what.str() << who.str() << "; start " << p_start.transpose() << "; goals";
     for (const auto& g : s.goals) d << " (" << g.p_WG.transpose() << ")";
     d << "; lag " << s.actuators.time_constant << " s, deadband " << s.actuators.deadband << ", delay " << s.actuators.command_delay
-      << " s, damping " << s.actuators.pendulum_damping << ", accel x" << s.actuators.max_acceleration_factor << "; dropout "
+      << " s, damping " << s.actuators.pendulum_damping << ", accel x" << s.actuators.max_acceleration_factor;
+    if (s.has_plant)
+      d << "; plant lag " << s.plant.time_constant << " s, deadband " << s.plant.deadband << ", delay " << s.plant.command_delay
+        << " s, damping " << s.plant.pendulum_damping << ", accel x" << s.plant.max_acceleration_factor;
+    d << "; dropout "
       << scene.scanner.dropout_probability << ", outliers " << scene.scanner.outlier_probability;
     m.scene = std::move(scene);
     m.scenario = std::move(s);

@@ -78,6 +78,35 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   }
   j["below_d_safe"] = run.judge.BelowDSafe();
   {
+    // The filter's actuator model, the simulated crane's, and the box the filter was told the
+    // crane's lie in (null: the crane is taken to be the model).
+    auto params = [](const ActuatorParams& a) {
+      return nlohmann::json{{"time_constant_s", a.time_constant},         {"command_delay_s", a.command_delay},
+                            {"deadband", a.deadband},                     {"deadband_compensation", a.deadband_compensation},
+                            {"max_acceleration_factor", a.max_acceleration_factor}, {"pendulum_length_m", a.pendulum_length},
+                            {"pendulum_damping", a.pendulum_damping}};
+    };
+    const ActuatorUncertainty& u = s.actuator_uncertainty;
+    nlohmann::json box = nullptr;
+    if (u.stated()) {
+      box = nlohmann::json::object();
+      auto range = [&box](const char* key, const ParamRange& r) {
+        if (r.stated()) box[key] = {r.lo, r.hi};
+      };
+      range("time_constant_s", u.time_constant);
+      range("command_delay_s", u.command_delay);
+      range("deadband", u.deadband);
+      range("max_acceleration_factor", u.max_acceleration_factor);
+      range("pendulum_damping", u.pendulum_damping);
+      range("pendulum_length_m", u.pendulum_length);
+    }
+    j["hydraulics"] = {{"model", params(s.actuators)},
+                       {"plant", params(s.Plant())},
+                       {"plant_is_model", !s.has_plant},
+                       {"uncertainty", box},
+                       {"plant_within_uncertainty", u.Contains(s.actuators, s.Plant())}};
+  }
+  {
     const CraneSim::EndStopImpacts& e = run.end_stops;
     nlohmann::json impacts = {{"count", e.count}, {"threshold_speed_fraction", CraneSim::kEndStopImpactFraction}};
     if (e.count > 0)

@@ -124,6 +124,8 @@ TEST_F(ScenarioReference, EveryTableListsExactlyTheKeysItsLoaderTakes) {
       {{"Scenario file", "`collision`"}, [&] { return ScenarioKeys(ScenarioText("", "collision: {zz: 1}\n")); }},
       {{"Scenario file", "`controller`"}, [&] { return ScenarioKeys(ScenarioText("", "controller: {zz: 1}\n")); }},
       {{"Scenario file", "`actuators`"}, [&] { return ScenarioKeys(ScenarioText("", "actuators: {zz: 1}\n")); }},
+      {{"Scenario file", "`actuator_uncertainty`"}, [&] { return ScenarioKeys(ScenarioText("", "actuator_uncertainty: {zz: [0, 1]}\n")); }},
+      {{"Scenario file", "`plant`"}, [&] { return ScenarioKeys(ScenarioText("", "plant: {zz: 1}\n")); }},
       {{"Scenario file", "`guidance`"}, [&] { return ScenarioKeys(ScenarioText("", "guidance: {zz: 1}\n")); }},
       {{"Scenario file", "`perception`"}, [&] { return ScenarioKeys(ScenarioText("", "perception: {zz: 1}\n")); }},
       {{"Scenario file", "`perception.scanners[]`"}, [&] { return ScenarioKeys(ScenarioText("", "perception: {scanners: [{link: boom, zz: 1}]}\n")); }},

@@ -217,7 +217,17 @@ TEST(Scenario, BadFilesNameTheKey) {
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\ndistance: {backend: eobb, margin: -1}\n", "distance.margin"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\ncollision: {self_margin: 0}\n", "collision.self_margin"},
                         Case{good + "  goals: [{tcp: [1, 2, 3]}]\n  environment: {unknown_space: maybe}\n", "scenario.environment.unknown_space"},
-                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuators: {command_delay: 0.5}\n", "actuators.command_delay"}}) {
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuators: {command_delay: 0.5}\n", "actuators.command_delay"},
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nplant: {time_constant: 0}\n", "plant.time_constant"},
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nplant: {stiffness: 1}\n", "plant"},
+                        // The range must hold the model's own value (0.12 s by default) ...
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuator_uncertainty: {time_constant: [0.15, 0.3]}\n", "actuator_uncertainty.time_constant"},
+                        // ... be a range ...
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuator_uncertainty: {command_delay: [0.02, 0.0]}\n", "actuator_uncertainty.command_delay"},
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuator_uncertainty: {deadband: 0.1}\n", "actuator_uncertainty.deadband"},
+                        // ... of values the actuator model takes.
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuator_uncertainty: {command_delay: [0, 0.5]}\n", "actuator_uncertainty.command_delay"},
+                        Case{good + "  goals: [{tcp: [1, 2, 3]}]\nactuator_uncertainty: {viscosity: [0, 1]}\n", "actuator_uncertainty"}}) {
     std::ofstream(dir + "/s.yaml") << c.body;
     try {
       Scenario::Load(dir + "/s.yaml");
@@ -226,6 +236,37 @@ TEST(Scenario, BadFilesNameTheKey) {
       EXPECT_THAT(e.what(), ::testing::AllOf(::testing::HasSubstr("s.yaml"), ::testing::HasSubstr(c.key))) << c.body;
     }
   }
+}
+
+// `plant:` changes only the simulated crane: each key it gives, the rest the model's; the filter
+// keeps `actuators:` and is told `actuator_uncertainty:`. Without `plant:` the crane is the model.
+TEST(Scenario, APlantSectionChangesOnlyTheSimulatedCrane) {
+  const std::string dir = test::TempDir("plant_scenarios");
+  const std::string base = "scenario:\n  model: " + test::CraneUrdf() + "\n  scene: " + test::SourcePath("models/scenes/paper.yaml") +
+                           "\n  start: {tcp: [2.6, 1.9, 1.6]}\n  goals: [{tcp: [1, 2, 3]}]\nactuators: {time_constant: 0.1, deadband: 0.08}\n";
+  std::ofstream(dir + "/model.yaml") << base;
+  const Scenario model = Scenario::Load(dir + "/model.yaml");
+  EXPECT_FALSE(model.has_plant);
+  EXPECT_FALSE(model.actuator_uncertainty.stated());
+  EXPECT_EQ(&model.Plant(), &model.actuators);
+
+  std::ofstream(dir + "/plant.yaml") << base << "plant: {time_constant: 0.2, deadband: 0.06}\n"
+                                     << "actuator_uncertainty: {time_constant: [0.08, 0.25], deadband: [0.04, 0.1], pendulum_length: [0.5, 0.7]}\n";
+  const Scenario s = Scenario::Load(dir + "/plant.yaml");
+  ASSERT_TRUE(s.has_plant);
+  EXPECT_EQ(s.actuators.time_constant, 0.1);
+  EXPECT_EQ(s.Plant().time_constant, 0.2);
+  EXPECT_EQ(s.Plant().deadband, 0.06);
+  EXPECT_EQ(s.Plant().driver_deadband, 0.08) << "the valve driver is set up for the model's deadband";
+  EXPECT_EQ(s.Plant().command_delay, s.actuators.command_delay) << "a key plant: does not give is the model's";
+  EXPECT_EQ(s.Plant().max_acceleration_factor, s.actuators.max_acceleration_factor);
+  EXPECT_EQ(s.actuator_uncertainty.time_constant.lo, 0.08);
+  EXPECT_EQ(s.actuator_uncertainty.pendulum_length.hi, 0.7);
+  EXPECT_FALSE(s.actuator_uncertainty.command_delay.stated());
+  EXPECT_TRUE(s.actuator_uncertainty.Contains(s.actuators, s.Plant()));
+  ActuatorParams outside = s.Plant();
+  outside.command_delay = 0.03;  // a range not stated holds only the model's value
+  EXPECT_FALSE(s.actuator_uncertainty.Contains(s.actuators, outside));
 }
 
 }  // namespace

@@ -111,6 +111,45 @@ std::string WriteFamily(const std::string& dir, const std::string& body) {
   return path;
 }
 
+// hydraulics.plant_spread: each member's drawn hydraulics are its filter's model, its filter is
+// told the box model ± the half-widths, and its simulated crane is drawn inside that box from a
+// stream of its own, so the layout and the model are those drawn without it.
+TEST(SceneFamily, APlantSpreadDrawsTheCraneInsideTheFiltersUncertainty) {
+  const std::string dir = test::TempDir("scene_family_plant");
+  const std::string body =
+      "  obstacles:\n    - {kind: box}\n  hydraulics:\n    time_constant: [0.05, 0.2]\n    command_delay: [0, 0.03]\n"
+      "    deadband: [0.05, 0.15]\n";
+  const std::string spread = "    plant_spread: {time_constant: 0.03, command_delay: 0.01, deadband: 0.03, max_acceleration_factor: 0.3}\n";
+  const std::string plain_path = WriteFamily(dir, body);
+  const SceneFamily plain = SceneFamily::Load(plain_path);
+  std::ofstream(dir + "/spread.yaml") << "family:\n  name: t\n  base: " << test::SourcePath("scenarios/paper.yaml") << "\n" << body << spread;
+  const SceneFamily spread_family = SceneFamily::Load(dir + "/spread.yaml");
+  const RobotModel model = LoadUrdf(plain.base.model);
+  int differs = 0;
+  for (int i = 0; i < 6; ++i) {
+    const FamilyMember a = DrawFamilyMember(plain, model, i), b = DrawFamilyMember(spread_family, model, i);
+    EXPECT_FALSE(a.scenario.has_plant);
+    ASSERT_TRUE(b.scenario.has_plant) << i;
+    EXPECT_EQ(a.scenario.start_tcp, b.scenario.start_tcp) << "member " << i << ": the layout must not change";
+    EXPECT_EQ(a.scenario.actuators.time_constant, b.scenario.actuators.time_constant) << i;
+    EXPECT_EQ(a.scenario.actuators.command_delay, b.scenario.actuators.command_delay) << i;
+    const ActuatorUncertainty& u = b.scenario.actuator_uncertainty;
+    const ActuatorParams& m = b.scenario.actuators;
+    EXPECT_NO_THROW(u.Validate("t", m)) << i;
+    EXPECT_TRUE(u.Contains(m, b.scenario.Plant())) << b.description;
+    EXPECT_NEAR(u.time_constant.hi, m.time_constant + 0.03, 1e-12);
+    EXPECT_EQ(u.command_delay.lo, std::max(0.0, m.command_delay - 0.01));
+    EXPECT_FALSE(u.pendulum_damping.stated()) << "a half-width not given leaves the value known";
+    EXPECT_EQ(b.scenario.Plant().pendulum_damping, m.pendulum_damping);
+    EXPECT_EQ(b.scenario.Plant().driver_deadband, m.deadband) << "the driver is set up for the model's deadband";
+    EXPECT_NE(b.description.find("; plant lag "), std::string::npos) << b.description;
+    differs += b.scenario.Plant().time_constant != m.time_constant;
+  }
+  EXPECT_GT(differs, 3) << "the plants must be drawn off the model";
+  const std::string bad = WriteFamily(dir, body + "    plant_spread: {time_constant: 2}\n");
+  EXPECT_NE(test::ErrorOf([&] { SceneFamily::Load(bad); }).find("hydraulics.plant_spread.time_constant"), std::string::npos);
+}
+
 TEST(SceneFamily, BadValuesAreErrorsNamingTheKey) {
   const std::string dir = test::TempDir("scene_family_bad");
   const std::string obstacles = "  obstacles:\n    - {kind: box}\n";

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace craneguard {
@@ -22,6 +23,10 @@ struct ActuatorParams {
   /// Pendulum: length to the grabber's centre of mass and damping ratio of the swing.
   double pendulum_length = 0.6;
   double pendulum_damping = 0.15;
+  /// The deadband the valve driver adds to non-zero commands (with deadband_compensation), when it
+  /// is not the valve's own: a plant whose valves differ from the model the driver was set up with
+  /// (a scenario's `plant:`, the safety filter's uncertain plants). NaN: `deadband` itself.
+  double driver_deadband = std::numeric_limits<double>::quiet_NaN();
 
   /// @throws LoadError naming `where` and the key.
   void Validate(const std::string& where) const;
@@ -29,14 +34,20 @@ struct ActuatorParams {
 
 /// @throws LoadError naming file and key.
 ActuatorParams LoadActuatorParams(const std::string& yaml_file, const std::string& section = "actuators");
+/// The same with `defaults` for the keys the section does not give (a scenario's `plant:` starts
+/// from its `actuators:`). @throws LoadError naming file and key.
+ActuatorParams LoadActuatorParams(const std::string& yaml_file, const std::string& section, const ActuatorParams& defaults);
 
 /// The flow (joint speed the valve asks for) that a command produces: clamped to ±v_max, through
 /// the deadband (a command below deadband·v_max passes nothing unless the driver compensates by
-/// adding the deadband to every non-zero command). |flow| ≤ |command| and the sign is kept.
+/// adding the deadband to every non-zero command). |flow| ≤ |command| and the sign is kept when
+/// the driver compensates the valve's own deadband; a driver set up for a larger one than the
+/// valve has passes more (at most (driver − valve)·v_max/(1 − valve) more).
 inline double ValveFlow(double command, double v_max, const ActuatorParams& p) noexcept {
   double cmd = std::clamp(command, -v_max, v_max);
   const double db = p.deadband * v_max;
-  if (p.deadband_compensation && std::abs(cmd) > 1e-9) cmd = std::copysign(db + std::abs(cmd) * (1.0 - p.deadband), cmd);
+  const double added = std::isnan(p.driver_deadband) ? p.deadband : p.driver_deadband;
+  if (p.deadband_compensation && std::abs(cmd) > 1e-9) cmd = std::copysign(added * v_max + std::abs(cmd) * (1.0 - added), cmd);
   return std::abs(cmd) <= db ? 0.0 : std::copysign(std::abs(cmd) - db, cmd) / (1.0 - p.deadband);
 }
 

@@ -99,8 +99,10 @@ Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxControlledJoints, 3> DampedPseud
 class ApfController {
  public:
   /// `actuators` is the hydraulics the safety filter predicts stops with (the scenario's
-  /// `actuators:` section, the same the simulator integrates).
-  ApfController(const RobotModel& model, ApfParams params, const ActuatorParams& actuators = {});
+  /// `actuators:` section), `uncertainty` how far the real crane's may differ from it (the
+  /// scenario's `actuator_uncertainty:`; nothing stated: the crane is taken to be the model).
+  ApfController(const RobotModel& model, ApfParams params, const ActuatorParams& actuators = {},
+                const ActuatorUncertainty& uncertainty = {});
 
   /// One control step: the joint-velocity command (num_actuated) for the world's last update,
   /// the current q (all joints) and the goal p_WGd. RT-safe: no allocation, nothing thrown.

@@ -26,6 +26,7 @@
 #include <Eigen/Core>
 
 #include "craneguard/control/actuator_model.h"
+#include "craneguard/control/actuator_uncertainty.h"
 #include "craneguard/control/swing_allowance.h"
 #include "craneguard/world/collision_world.h"
 
@@ -71,7 +72,13 @@ class SafetyFilter {
   static constexpr int kMaxConstraints = 64;
   static constexpr int kMaxCheckpoints = 200;
 
-  SafetyFilter(const RobotModel& model, const ActuatorParams& actuators, const SafetyFilterParams& params);
+  /// `actuators` is the model the filter predicts with; `uncertainty`, when stated, the box the
+  /// real plant's parameters lie in: every stop is then also predicted with the box's two extreme
+  /// plants (ActuatorUncertainty::Extremes, each with its own state driven by the commands sent)
+  /// and each constraint takes the worst of the three, the swing the largest amplitude over the
+  /// pendulum lengths (docs/safety_filter.md, "A plant that differs from the model").
+  SafetyFilter(const RobotModel& model, const ActuatorParams& actuators, const SafetyFilterParams& params,
+               const ActuatorUncertainty& uncertainty = {});
 
   /// Filters `q_dot` (actuated joints) in place. `q` all joints, `kin` its kinematics, J_G the
   /// TCP Jacobian, N the projector onto its null space. `limit` applies the joint position and
@@ -104,11 +111,14 @@ class SafetyFilter {
   void Reset() noexcept;
 
   /// Joint displacement from now to standstill for command c sent now and the backup after it
-  /// (ramped: hard = false; zero at once: hard = true), at the checkpoints; returns their count.
+  /// (ramped: ramp_time > 0; zero at once: 0), at the checkpoints, by plant `model` (0: the
+  /// actuator model; 1, 2: the uncertainty's extremes, when stated); returns their count.
   /// Exposed for tests. RT-safe.
-  int PredictStop(const FilterVector& c, double ramp_time, std::array<FilterVector, kMaxCheckpoints>* out) const noexcept;
-  /// Predicted joint speeds (the model's state).
-  const FilterVector& predicted_velocity() const { return v_; }
+  int PredictStop(const FilterVector& c, double ramp_time, std::array<FilterVector, kMaxCheckpoints>* out, int model = 0) const noexcept;
+  /// Predicted joint speeds (the actuator model's state).
+  const FilterVector& predicted_velocity() const { return v_[0]; }
+  /// Plants each stop is predicted with: 1, or 3 with a stated uncertainty.
+  int num_models() const { return num_models_; }
 
  private:
   void Prepare(const KinematicsData& kin, const std::vector<WatchedPair>& pairs, const std::vector<PairResult>& results,
@@ -126,8 +136,13 @@ class SafetyFilter {
   SafetyFilterParams params_;
   int n_ = 0;
   FilterVector v_max_;
-  // The actuator model's state: joint speeds and the commands sent, newest first.
-  FilterVector v_;
+  // The plants predicted with: the actuator model, then the uncertainty's extremes; each one's
+  // state (joint speeds) driven by the commands sent, newest first.
+  static constexpr int kMaxModels = 3;
+  std::array<ActuatorParams, kMaxModels> models_;
+  int num_models_ = 1;
+  std::array<FilterVector, kMaxModels> v_;
+  double max_delay_ = 0, max_time_constant_ = 0;  // s, the largest over the plants
   static constexpr int kHistory = 32;
   std::array<FilterVector, kHistory> sent_;
   int sent_count_ = 0;
@@ -149,7 +164,8 @@ class SafetyFilter {
   int num_corners_ = 0;
   std::vector<std::array<Eigen::Vector3d, 8>> link_corners_;  // per model link, in L (empty mesh: none)
   std::vector<bool> swinging_;  // links under the first passive joint
-  double omega_ = 1;            // √(g/L)
+  double omega_ = 1;            // √(g/L), L the longest pendulum (the largest amplitude for an energy)
+  double omega_L_ = 1;          // ω·L = √(gL), L the shortest pendulum (the most a speed change excites)
   double swing_A_ = 0;          // energy amplitude, rad
   double tcp_speed_ = 0;        // |J_G v| now
   double last_tcp_command_speed_ = 0;  // |J_G c| of the candidate being checked

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "craneguard/control/actuator_uncertainty.h"
 #include "craneguard/control/apf_controller.h"
 #include "craneguard/control/guidance.h"
 #include "craneguard/distance/backend_config.h"
@@ -56,7 +57,18 @@ struct Scenario {
   /// moves only through space observed free (docs/perception.md). Absent: one scan before the run.
   PerceptionParams perception;
   PeopleParams people;      ///< the optional `people:` section: speed and separation, with a live map
+  /// The hydraulics the safety filter predicts with (`actuators:`); the simulated crane's too
+  /// unless `plant:` is given.
   ActuatorParams actuators;
+  /// How far the real crane's hydraulics may differ from `actuators` (`actuator_uncertainty:`):
+  /// the filter keeps d_safe for every plant inside it. Nothing stated: the crane is the model.
+  ActuatorUncertainty actuator_uncertainty;
+  /// The simulated crane's hydraulics when they differ from the filter's model (`plant:`, each
+  /// key not given the model's value); has_plant false: the plant is `actuators`.
+  bool has_plant = false;
+  ActuatorParams plant;
+  /// What the simulator integrates: `plant` when given, else `actuators`.
+  const ActuatorParams& Plant() const { return has_plant ? plant : actuators; }
   Eigen::Vector3d start_tcp = Eigen::Vector3d::Zero();
   std::vector<double> start_seed;  ///< optional actuated joint values to start the IK from
   std::vector<ScenarioGoal> goals;

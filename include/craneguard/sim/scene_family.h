@@ -93,6 +93,16 @@ struct SceneFamily {
   PeopleSpec people;  ///< none unless the family's `people:` says so (its base needs a live map)
   DrawRange time_constant{0.12, 0.12}, deadband{0.05, 0.05}, pendulum_damping{0.5, 0.5},
       max_acceleration_factor{2.0, 2.0}, command_delay{0.01, 0.01};
+  /// `hydraulics.plant_spread`: half-widths of the uncertainty around each member's drawn
+  /// hydraulics (the safety filter's model). With any > 0, a member's filter is told the box
+  /// [model − w, model + w] (within the valid values) and its simulated crane is drawn uniformly
+  /// inside it, from a stream of its own (the layouts stay those drawn without it). All 0: the
+  /// plant is the model.
+  struct PlantSpread {
+    double time_constant = 0, command_delay = 0, deadband = 0, max_acceleration_factor = 0, pendulum_damping = 0;
+    bool stated() const { return time_constant > 0 || command_delay > 0 || deadband > 0 || max_acceleration_factor > 0 || pendulum_damping > 0; }
+  };
+  PlantSpread plant_spread;
 
   /// Loads and checks a family file. @throws LoadError naming the file and key.
   static SceneFamily Load(const std::string& path);
