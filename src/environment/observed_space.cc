@@ -14,6 +14,7 @@ constexpr uint8_t kDeclaredFree = 2;
 constexpr uint8_t kFrontier = 4;
 constexpr uint8_t kSeenFree = 8;  // seen through at the lower clamp: observed free with confidence
 constexpr uint8_t kStructure = 16;  // seen occupied before it was ever seen free with confidence: what was there
+constexpr uint8_t kAtFloor = 32;  // its log-odds are at the lower clamp (read without the log-odds)
 
 }  // namespace
 
@@ -39,13 +40,14 @@ ObservedSpace::ObservedSpace(const Aabb& area, double resolution, OccupancyModel
                         static_cast<std::size_t>(bricks_.z()) << (3 * kBrickBits);
   log_odds_.assign(n, 0.0f);
   flags_.assign(n, 0);
-  stamp_.assign(n, 0);
+  in_batch_.assign((n + 63) / 64, 0);
   last_hit_s_.assign(n, std::numeric_limits<float>::quiet_NaN());
   last_hit_batch_.assign(n, 0);
   last_crossed_batch_.assign(n, 0);
   brick_seen_s_.assign(n >> (3 * kBrickBits), -std::numeric_limits<double>::infinity());
   occupied_slot_.assign(n, -1);
   frontier_slot_.assign(n, -1);
+  counted_[kCountedNone] = n;
 }
 
 bool ObservedSpace::CellOf(const Eigen::Vector3d& p_W, Eigen::Vector3i* c) const {
@@ -213,26 +215,35 @@ void ObservedSpace::Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& end, 
   constexpr double kNever = std::numeric_limits<double>::infinity();
   double tx = rx > 0 ? t_max[0] : kNever, ty = ry > 0 ? t_max[1] : kNever, tz = rz > 0 ? t_max[2] : kNever;
   const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
-  const uint32_t crossed = 2 * batch_;
-  uint32_t* const stamp = stamp_.data();
+  uint64_t* const in_batch = in_batch_.data();
+  // The cell's index follows the walk: one cell along inside a brick, or into the next brick.
+  const Index brick_x = Index{1} << (3 * kBrickBits), brick_y = brick_x * bricks_.x(), brick_z = brick_y * bricks_.y();
+  const Index into_x = sx * (brick_x - kBrickMask), along_x = sx;
+  const Index into_y = sy * (brick_y - (Index{kBrickMask} << kBrickBits)), along_y = Index{sy} << kBrickBits;
+  const Index into_z = sz * (brick_z - (Index{kBrickMask} << (2 * kBrickBits))), along_z = Index{sz} << (2 * kBrickBits);
+  const int enter_x = sx > 0 ? 0 : kBrickMask, enter_y = sy > 0 ? 0 : kBrickMask, enter_z = sz > 0 ? 0 : kBrickMask;
+  Index idx = ToIndex(cx, cy, cz);
   for (int n = 0;; ++n) {
     if (n < steps || !ends_inside) {
-      const Index idx = ToIndex(cx, cy, cz);
-      uint32_t& s = stamp[idx];
-      if (s < crossed) {  // neither hit nor crossed in this batch yet
-        s = crossed;
+      uint64_t& word = in_batch[idx >> 6];
+      const uint64_t bit = uint64_t{1} << (idx & 63);
+      if (!(word & bit)) {  // neither hit nor crossed in this batch yet
+        word |= bit;
         batch_misses_.push_back(idx);
       }
     }
     if (n == steps) break;
     if (tx <= ty && tx <= tz) {
       cx += sx;
+      idx += (cx & kBrickMask) == enter_x ? into_x : along_x;
       tx = --rx > 0 ? tx + dx : kNever;
     } else if (ty <= tz) {
       cy += sy;
+      idx += (cy & kBrickMask) == enter_y ? into_y : along_y;
       ty = --ry > 0 ? ty + dy : kNever;
     } else {
       cz += sz;
+      idx += (cz & kBrickMask) == enter_z ? into_z : along_z;
       tz = --rz > 0 ? tz + dz : kNever;
     }
   }
@@ -242,8 +253,7 @@ ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, do
   ObservedSpaceUpdate u;
   batch_time_s_ = static_cast<float>(time_s);
   batch_time_d_ = time_s;
-  if (++batch_ >= (1u << 31)) {  // the stamps would wrap: clear them so no old batch matches
-    std::fill(stamp_.begin(), stamp_.end(), 0u);
+  if (++batch_ >= (1u << 31)) {  // the batch numbers would wrap: clear them so no old batch matches
     std::fill(last_hit_batch_.begin(), last_hit_batch_.end(), 0u);
     std::fill(last_crossed_batch_.begin(), last_crossed_batch_.end(), 0u);
     batch_ = 1;
@@ -265,8 +275,10 @@ ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, do
     Eigen::Vector3i c;
     if (!CellOf(p, &c)) continue;
     const Index idx = ToIndex(c.x(), c.y(), c.z());
-    if (stamp_[static_cast<std::size_t>(idx)] != 2 * batch_ + 1) {
-      stamp_[static_cast<std::size_t>(idx)] = 2 * batch_ + 1;
+    uint64_t& word = in_batch_[static_cast<std::size_t>(idx >> 6)];
+    const uint64_t bit = uint64_t{1} << (idx & 63);
+    if (!(word & bit)) {
+      word |= bit;
       batch_hits_.push_back(idx);
     }
   }
@@ -297,6 +309,8 @@ ObservedSpaceUpdate ObservedSpace::Insert(const Scan& scan, double max_range, do
     Trace(o, o + range * dir.normalized(), &u);
   }
   Commit(&u);
+  for (Index idx : batch_hits_) in_batch_[static_cast<std::size_t>(idx >> 6)] = 0;
+  for (Index idx : batch_misses_) in_batch_[static_cast<std::size_t>(idx >> 6)] = 0;
   return u;
 }
 
@@ -307,8 +321,10 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
     const ObservedState before = State(idx);
     const float base = (flags_[s] & kObserved) ? log_odds_[s] : 0.0f;
     const float upper = (flags_[s] & kSeenFree) ? model_.clamp_max_arrived : model_.clamp_max;
+    --counted_[Counted(idx)];
     log_odds_[s] = std::clamp(base + delta, model_.clamp_min, upper);
-    flags_[s] |= kObserved;
+    flags_[s] = static_cast<uint8_t>((flags_[s] & ~kAtFloor) | kObserved | (log_odds_[s] == model_.clamp_min ? kAtFloor : 0));
+    ++counted_[Counted(idx)];
     if (State(idx) != before) changed.push_back(idx);
     else NoteKind(idx);  // a declared-free cell now observed free: the same state, another kind
   };
@@ -322,6 +338,14 @@ void ObservedSpace::Commit(ObservedSpaceUpdate* u) {
   }
   for (Index idx : batch_misses_) {
     const auto c = static_cast<std::size_t>(idx);
+    if ((flags_[c] & (kObserved | kAtFloor)) == (kObserved | kAtFloor) && model_.log_odds_miss <= 0) {
+      // Free at the lower clamp and seen through again (most of a batch's cells): it stays
+      // there, free, of the same kind; only its times change.
+      flags_[c] |= kSeenFree;
+      last_crossed_batch_[c] = batch_;
+      brick_seen_s_[static_cast<std::size_t>(idx >> (3 * kBrickBits))] = batch_time_d_;
+      continue;
+    }
     // Seen through once more where it already was at the lower clamp: 3 batches in a row with
     // the clamps as they are (a surface's edge cells, crossed by grazing beams between hits, rarely get there).
     if ((flags_[c] & kObserved) && log_odds_[c] <= model_.clamp_min) flags_[c] |= kSeenFree;
@@ -353,6 +377,10 @@ void ObservedSpace::DeclareFree(const Aabb& box_W) {
         const Index idx = ToIndex(i, j, k);
         if (flags_[static_cast<std::size_t>(idx)] & kDeclaredFree) continue;
         flags_[static_cast<std::size_t>(idx)] |= kDeclaredFree;
+        if (!(flags_[static_cast<std::size_t>(idx)] & kObserved)) {
+          --counted_[kCountedNone];
+          ++counted_[kCountedDeclaredFree];
+        }
         changed.push_back(idx);
       }
   ReclassifyAround(changed);
@@ -374,6 +402,10 @@ void ObservedSpace::DeclareFreeNear(const Eigen::Matrix3Xd& points_W, double rad
           if (flags_[static_cast<std::size_t>(idx)] & kDeclaredFree) continue;
           if ((Centre(idx).cast<double>() - x).norm() > radius) continue;
           flags_[static_cast<std::size_t>(idx)] |= kDeclaredFree;
+          if (!(flags_[static_cast<std::size_t>(idx)] & kObserved)) {
+            --counted_[kCountedNone];
+            ++counted_[kCountedDeclaredFree];
+          }
           changed.push_back(idx);
         }
   }
@@ -506,17 +538,20 @@ std::vector<Eigen::Vector3d> ObservedSpace::DeclaredFreeCentres() const {
   return c;
 }
 
+ObservedSpace::CountedAs ObservedSpace::Counted(Index idx) const {
+  const uint8_t f = flags_[static_cast<std::size_t>(idx)];
+  if (f & kObserved) return log_odds_[static_cast<std::size_t>(idx)] > 0.0f ? kCountedOccupied : kCountedFree;
+  return (f & kDeclaredFree) ? kCountedDeclaredFree : kCountedNone;
+}
+
 ObservedSpaceCounts ObservedSpace::Counts() const {
   ObservedSpaceCounts n;
   n.cells = cells_;
-  for (std::size_t s = 0; s < flags_.size(); ++s) {  // padding cells have no flags
-    if (flags_[s] & kObserved) {
-      if (log_odds_[s] > 0.0f) ++n.occupied;
-      else ++n.free;
-    } else if (flags_[s] & kDeclaredFree) {
-      ++n.declared_free;
-    }
-  }
+  // Kept as the cells change (Commit, DeclareFree): a pass over every cell at every merge was
+  // a tenth of a live map's time.
+  n.occupied = counted_[kCountedOccupied];
+  n.free = counted_[kCountedFree];
+  n.declared_free = counted_[kCountedDeclaredFree];
   n.unobserved = cells_ - n.occupied - n.free - n.declared_free;
   n.frontier = frontier_.size();
   return n;

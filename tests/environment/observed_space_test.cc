@@ -31,12 +31,13 @@ void ExpectConsistent(const ObservedSpace& m) {
   auto centre = [&](int i, int j, int k) {
     return Eigen::Vector3d(m.area().min.x() + (i + 0.5) * r, m.area().min.y() + (j + 0.5) * r, m.area().min.z() + (k + 0.5) * r);
   };
-  std::size_t occupied = 0, frontier = 0;
+  std::size_t occupied = 0, frontier = 0, free = 0;
   for (int k = 0; k < n.z(); ++k)
     for (int j = 0; j < n.y(); ++j)
       for (int i = 0; i < n.x(); ++i) {
         const ObservedState s = m.StateAt(centre(i, j, k));
         occupied += s == ObservedState::kOccupied;
+        free += s == ObservedState::kFree;
         bool border = false;
         const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
         for (const auto& e : d) {
@@ -52,8 +53,13 @@ void ExpectConsistent(const ObservedSpace& m) {
   const PointCloud cloud = m.EnvironmentCloud(&occupied_first);
   EXPECT_EQ(occupied_first, occupied);
   EXPECT_EQ(cloud.size(), occupied + frontier);
+  // The counts, kept as the cells change, are the ones a pass over every cell gives.
+  const std::size_t declared = m.DeclaredFreeCentres().size();
   EXPECT_EQ(m.Counts().frontier, frontier);
   EXPECT_EQ(m.Counts().occupied, occupied);
+  EXPECT_EQ(m.Counts().declared_free, declared);
+  EXPECT_EQ(m.Counts().free, free - declared);
+  EXPECT_EQ(m.Counts().unobserved, m.Counts().cells - occupied - free);
 }
 
 TEST(ObservedSpace, ABeamCarvesFreeCellsAndOccupiesItsEnd) {

@@ -207,6 +207,8 @@ class ObservedSpace {
   void ReclassifyAround(const std::vector<Index>& changed);  // the cells and their face neighbours
   void Commit(ObservedSpaceUpdate* u);   // applies the batch's hits and misses
   bool Dismissed(Index idx, const Eigen::Vector3i& c) const;  // an arrived cell that is a ghost (ArrivedCentres)
+  enum CountedAs { kCountedNone, kCountedFree, kCountedOccupied, kCountedDeclaredFree };
+  CountedAs Counted(Index idx) const;  // which of Counts()'s numbers the cell is in
   static void ListInsert(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
   static void ListErase(std::vector<Index>* list, std::vector<int32_t>* slot, Index idx);
 
@@ -218,8 +220,10 @@ class ObservedSpace {
   std::size_t cells_ = 0;   // in the grid, padding not counted
   std::vector<float> log_odds_;        // per cell; meaningful only once observed
   std::vector<uint8_t> flags_;         // kObserved | kDeclaredFree | kFrontier
-  // 2·b when batch b crossed the cell, 2·b + 1 when it hit it (a hit wins over a crossing).
-  std::vector<uint32_t> stamp_;
+  // One bit per cell: the batch being inserted hit or crossed it already (a hit wins over a
+  // crossing). A bit, not a batch number, so a beam's walk reads 1/32 of the memory; cleared
+  // after each batch through its lists.
+  std::vector<uint64_t> in_batch_;
   std::vector<float> last_hit_s_;      // per cell: the time of the last batch that hit it (NaN: never)
   std::vector<uint32_t> last_hit_batch_, last_crossed_batch_;  // per cell: the last batch that hit / crossed it (0: none)
   std::vector<double> brick_seen_s_;   // per brick: the time of the last batch that crossed or hit a cell of it
@@ -231,6 +235,7 @@ class ObservedSpace {
   std::vector<int32_t> occupied_slot_, frontier_slot_;  // per cell: its place in the list, -1
   std::vector<CellKind> kind_;           // per cell, the kind last recorded (empty: not recording)
   std::vector<CellKindChange> kind_changes_;
+  std::size_t counted_[4] = {0, 0, 0, 0};  // cells per CountedAs (padding cells in kCountedNone)
 };
 
 }  // namespace craneguard
