@@ -20,7 +20,13 @@ import numpy as np  # noqa: E402
 def read_csv(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else {}
+    out = {}
+    for k in rows[0] if rows else []:
+        try:
+            out[k] = np.array([float(r[k]) for r in rows])
+        except ValueError:  # a column of words (trajectory.csv's `filter`)
+            out[k] = np.array([r[k] for r in rows])
+    return out
 
 
 def read_ply(path):

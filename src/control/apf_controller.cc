@@ -178,6 +178,16 @@ void ApfController::GovernAcceleration(const PointJacobian& J_G, Limit&& limit, 
     p_dot_last_ = J_G * c;  // the APF's ramp continues from what is commanded
     return;
   }
+  // None keeps the margin's speed bound too: b still keeps every point within a margin (a link
+  // that just left its margin meets the all-directions bound beyond it at once): brake along it.
+  JointVector brake = b;
+  limit(&brake);
+  if ((J_G * (brake - q_dot_last_)).norm() <= 1.01 * most && filter_.AdmissibleWithinMargins(brake, J_G)) {
+    *q_dot = brake;
+    out->filter.margin_brake = true;
+    p_dot_last_ = J_G * brake;
+    return;
+  }
   out->acceleration_needed_for_safety = true;
 }
 

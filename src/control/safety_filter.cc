@@ -367,6 +367,17 @@ void SafetyFilter::Solve(const FilterJacobian& J_G, const FilterMatrix& N, Filte
   const FilterVector nominal = *q_dot;
   FilterVector c = nominal;
   bool ok = ProjectAll(&c, J_G, &N, false);
+  if (!ok && num_corners_ > 0) {
+    // A link beyond its margin whose stop cannot be kept within it, typically one that just left
+    // the margin at the speed its closest point allowed: brake along the last command's own ramp
+    // when that keeps every point within a margin, rather than dropping the command at once.
+    const FilterVector b = BackupStep(J_G);
+    if (AdmissibleWithinMargins(b, J_G)) {
+      c = b;
+      ok = true;
+      info->margin_brake = true;
+    }
+  }
   if (!ok) {
     c = nominal;
     ok = ProjectAll(&c, J_G, &N, true);
@@ -402,12 +413,28 @@ bool SafetyFilter::Admissible(const FilterVector& c, const FilterJacobian& J_G) 
   return worst <= 10 * kTolerance && corner_excess <= 10 * kTolerance;
 }
 
-bool SafetyFilter::Satisfied(const FilterVector& c, const FilterJacobian& J_G) noexcept {
+bool SafetyFilter::Satisfied(const FilterVector& c, const FilterJacobian& J_G, bool within_margins_only) noexcept {
   std::array<double, kMaxConstraints> e{};
   double corner_excess = 0;
   last_tcp_command_speed_ = (J_G * c).norm();
   const double worst = Violations(c, 0.0, &e, &corner_excess);
-  return worst <= 0.002 && corner_excess <= 0.002;
+  return worst <= 0.002 && (within_margins_only || corner_excess <= 0.002);
+}
+
+bool SafetyFilter::AdmissibleWithinMargins(const FilterVector& c, const FilterJacobian& J_G) noexcept {
+  if (c.size() != n_ || !c.allFinite()) return false;
+  std::array<double, kMaxConstraints> e{};
+  double corner_excess = 0;
+  last_tcp_command_speed_ = (J_G * c).norm();
+  return Violations(c, RampTime(c, J_G), &e, &corner_excess) <= 10 * kTolerance;
+}
+
+FilterVector SafetyFilter::BackupStep(const FilterJacobian& J_G) const noexcept {
+  if (sent_count_ == 0) return FilterVector::Zero(n_);
+  const FilterVector& last = sent_[0];
+  const double most = params_.p_ddot_max * params_.control_period;
+  const double speed = (J_G * last).norm();
+  return speed > most ? FilterVector(last * (1.0 - most / speed)) : FilterVector(FilterVector::Zero(n_));
 }
 
 }  // namespace craneguard

@@ -440,6 +440,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   }
 
   Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_actuated());
+  Eigen::VectorXd u_last = u;  // the last cycle's command: the commanded TCP acceleration's reference
+  RunResult::CommandedAcceleration& accel = run.commanded_acceleration;
+  accel.limit = scenario.controller.p_ddot_max;
   run.judge_min_clearance = std::numeric_limits<double>::infinity();
   KinematicsData judge_kin(model);
   judge.Evaluate(sim.q(), sim.time());
@@ -543,12 +546,30 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         }
       }
       run.mapped_boundary_cycles += at_boundary;
+      {
+        // Every cycle's commanded TCP acceleration, and why it went over the limit.
+        ComputeTcpJacobian(model, judge_kin, J_tcp);
+        const double a = (J_tcp * (u - u_last)).norm() / scenario.control_period;
+        u_last = u;
+        accel.peak = std::max(accel.peak, a);
+        const bool filter_stop = flags == 0 && !(protective_stop && flags == 0) && (info.filter.hard_brake || info.filter.safety_stop);
+        const bool ramp = flags != 0, people_stop = protective_stop && flags == 0;
+        if (!filter_stop && !ramp && !people_stop) accel.peak_outside_stops = std::max(accel.peak_outside_stops, a);
+        if (accel.limit > 0 && a > 1.01 * accel.limit) {
+          if (people_stop) ++accel.protective_stop;
+          else if (ramp) ++accel.stop_ramp;
+          else if (info.filter.safety_stop) ++accel.safety_stop;
+          else if (info.filter.hard_brake) ++accel.hard_brake;
+          else ++accel.other;
+        }
+      }
       if (flags == 0) {
         run.filter_cycles += info.filter.changed;
         run.task_altered_cycles += info.filter.task_altered;
         run.accel_governed_cycles += info.acceleration_governed;
         run.hard_brake_cycles += info.filter.hard_brake;
         run.safety_stop_cycles += info.filter.safety_stop;
+        run.margin_brake_cycles += info.filter.margin_brake;
         run.peak_commanded_tcp_acceleration = std::max(run.peak_commanded_tcp_acceleration, info.commanded_tcp_acceleration);
         if (scenario.controller.p_ddot_max > 0 && info.commanded_tcp_acceleration > 1.01 * scenario.controller.p_ddot_max)
           ++run.accel_limit_breaks;

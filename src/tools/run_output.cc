@@ -78,6 +78,18 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   }
   j["below_d_safe"] = run.judge.BelowDSafe();
   {
+    const RunResult::CommandedAcceleration& a = run.commanded_acceleration;
+    j["commanded_tcp_acceleration"] = {{"limit_m_s2", a.limit},
+                                       {"peak_m_s2", a.peak},
+                                       {"peak_outside_protective_stops_m_s2", a.peak_outside_stops},
+                                       {"cycles_over_limit", {{"hard_brake", a.hard_brake},
+                                                              {"safety_stop", a.safety_stop},
+                                                              {"stop_ramp", a.stop_ramp},
+                                                              {"protective_stop", a.protective_stop},
+                                                              {"other", a.other}}},
+                                       {"protective_stop_exceptions", a.exceptions()}};
+  }
+  {
     // The filter's actuator model, the simulated crane's, and the box the filter was told the
     // crane's lie in (null: the crane is taken to be the model).
     auto params = [](const ActuatorParams& a) {
@@ -144,6 +156,7 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
                         {"task_altered_cycles", run.task_altered_cycles},
                         {"hard_brake_cycles", run.hard_brake_cycles},
                         {"safety_stop_cycles", run.safety_stop_cycles},
+                        {"margin_brake_cycles", run.margin_brake_cycles},
                         {"accel_limit_breaks", run.accel_limit_breaks},
                         {"accel_governed_cycles", run.accel_governed_cycles},
                         {"peak_commanded_tcp_acceleration_m_s2", run.peak_commanded_tcp_acceleration},
@@ -182,6 +195,21 @@ nlohmann::json Summary(const Scenario& s, const RunResult& run) {
   return j;
 }
 
+namespace {
+// What the safety filter did on a cycle, for trajectory.csv's `filter` column: the strongest of
+// its interventions (a safety stop over a hard brake over a margin brake over the acceleration
+// limit broken for safety over a smoothed command over a changed one).
+const char* FilterEvent(const ApfStepInfo& c) {
+  if (c.filter.safety_stop || c.safety_stop) return "safety_stop";
+  if (c.filter.hard_brake) return "hard_brake";
+  if (c.filter.margin_brake) return "margin_brake";
+  if (c.acceleration_needed_for_safety) return "over_limit";
+  if (c.acceleration_governed) return "governed";
+  if (c.filter.changed) return "changed";
+  return "none";
+}
+}  // namespace
+
 void WriteLogs(const RunResult& run, const std::string& dir) {
   // Three files written side by side, each renamed into place only when all of it is written.
   AtomicOutput traj_file(dir + "/trajectory.csv"), pairs_file(dir + "/pairs.csv"), timing_file(dir + "/timing.csv");
@@ -193,7 +221,8 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
     for (Eigen::Index i = 0; i < run.log[0].q.size(); ++i) traj << ",q" << i;
     for (Eigen::Index i = 0; i < run.log[0].q_dot.size(); ++i) traj << ",qd" << i;
   }
-  traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points\n";
+  traj << ",tcp_x,tcp_y,tcp_z,judge_clearance_m,backend_min_m,swing_rad,damped_points,ee_points,body_points,"
+          "commanded_tcp_acceleration_m_s2,filter\n";
   pairs << "t";
   for (const auto& n : run.pair_names) pairs << "," << n;
   pairs << "\n";
@@ -206,7 +235,8 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
     for (Eigen::Index i = 0; i < c.q_dot.size(); ++i) traj << "," << c.q_dot[i];
     traj << "," << c.p_WG.x() << "," << c.p_WG.y() << "," << c.p_WG.z() << "," << c.judge_clearance << ","
          << (std::isfinite(c.backend_min) ? c.backend_min : -1.0) << "," << c.controller.swing_amplitude << ","
-         << c.controller.damped_points << "," << c.controller.end_effector_points << "," << c.controller.body_points << "\n";
+         << c.controller.damped_points << "," << c.controller.end_effector_points << "," << c.controller.body_points << ","
+         << c.controller.commanded_tcp_acceleration << "," << FilterEvent(c.controller) << "\n";
     pairs << c.t;
     for (double d : c.pair_distance) pairs << "," << (std::isfinite(d) ? d : -1.0);
     pairs << "\n";

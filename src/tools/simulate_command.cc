@@ -155,9 +155,25 @@ void Run(const SimulateArgs& args) {
   std::cout << "\n  peak TCP acceleration " << run.judge.peak_tcp_acceleration << " m/s^2, peak swing "
             << run.judge.peak_swing * 180 / M_PI << " deg; safety filter changed " << run.filter_cycles << " cycles ("
             << run.task_altered_cycles << " altering the TCP task, " << run.hard_brake_cycles << " braking at the hydraulic limit, "
-            << run.safety_stop_cycles << " safety stops, " << run.accel_limit_breaks << " over the TCP acceleration limit, "
-            << run.accel_governed_cycles << " smoothed to stay within it)\n"
-            << "  unknown space: " << run.environment.unknown.shadow_cells << " shadow cells filled, "
+            << run.safety_stop_cycles << " safety stops, " << run.margin_brake_cycles << " braking at the margin, "
+            << run.accel_limit_breaks << " over the TCP acceleration limit, "
+            << run.accel_governed_cycles << " smoothed to stay within it)\n";
+  {
+    const RunResult::CommandedAcceleration& a = run.commanded_acceleration;
+    std::cout << "  commanded TCP acceleration: peak " << a.peak << " m/s^2, " << a.peak_outside_stops
+              << " outside protective stops; over the " << a.limit << " m/s^2 limit on " << a.exceptions() << " protective-stop cycles ("
+              << a.hard_brake << " hard brake, " << a.safety_stop << " safety stop, " << a.stop_ramp << " stop ramp, " << a.protective_stop
+              << " people stop) and " << a.other << " others\n";
+    if (scenario.has_plant || scenario.actuator_uncertainty.stated()) {
+      const ActuatorParams& m = scenario.actuators;
+      const ActuatorParams& p = scenario.Plant();
+      std::cout << "  hydraulics: the filter's model lag " << m.time_constant << " s, delay " << m.command_delay << " s, deadband "
+                << m.deadband << ", accel x" << m.max_acceleration_factor << "; the crane's " << p.time_constant << " s, "
+                << p.command_delay << " s, " << p.deadband << ", x" << p.max_acceleration_factor << ", "
+                << (scenario.actuator_uncertainty.Contains(m, p) ? "inside" : "OUTSIDE") << " the filter's stated uncertainty\n";
+    }
+  }
+  std::cout << "  unknown space: " << run.environment.unknown.shadow_cells << " shadow cells filled, "
             << run.environment.unknown.never_observed_cells << " never-observed frontier cells left free\n"
             << "  mapped volume (the working area, nothing scanned beyond): a link within its margin of the boundary in "
             << run.mapped_boundary_cycles << " cycles";

@@ -44,6 +44,9 @@ SweepRecord RecordRun(int index, const std::string& variant, const std::string& 
   r.people_breach = run.judge.WithinSeparation();
   r.protective_stops = static_cast<int>(run.protective_stops.size());
   r.end_stop_impacts = run.end_stops.count;
+  r.accel_exceptions = run.commanded_acceleration.exceptions();
+  r.accel_over_limit_other = run.commanded_acceleration.other;
+  r.peak_commanded_tcp_acceleration_outside_stops = run.commanded_acceleration.peak_outside_stops;
   r.min_person_separation_m = run.judge.min_person_separation;
   r.stalled = run.stalled;
   r.judge_min_clearance_m = run.judge_min_clearance;

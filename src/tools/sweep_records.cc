@@ -37,6 +37,9 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"people_breach", r.people_breach},
           {"protective_stops", r.protective_stops},
           {"end_stop_impacts", r.end_stop_impacts},
+          {"accel_exceptions", r.accel_exceptions},
+          {"accel_over_limit_other", r.accel_over_limit_other},
+          {"peak_commanded_tcp_acceleration_outside_stops_m_s2", r.peak_commanded_tcp_acceleration_outside_stops},
           {"min_person_separation_m", std::isfinite(r.min_person_separation_m) ? nlohmann::json(r.min_person_separation_m) : nlohmann::json(nullptr)},
           {"stalled", r.stalled},
           {"judge_min_clearance_m", r.judge_min_clearance_m},
@@ -71,6 +74,9 @@ SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
     r.people_breach = j.value("people_breach", false);
     r.protective_stops = j.value("protective_stops", 0);
     r.end_stop_impacts = j.value("end_stop_impacts", 0);
+    r.accel_exceptions = j.value("accel_exceptions", 0);
+    r.accel_over_limit_other = j.value("accel_over_limit_other", 0);
+    r.peak_commanded_tcp_acceleration_outside_stops = j.value("peak_commanded_tcp_acceleration_outside_stops_m_s2", 0.0);
     if (j.contains("min_person_separation_m") && j["min_person_separation_m"].is_number())
       r.min_person_separation_m = j["min_person_separation_m"].get<double>();
     r.stalled = j.at("stalled").get<bool>();

@@ -44,6 +44,12 @@ struct SweepRecord {
   /// Arrivals at a joint's end stop faster than its cushioning is for (a failure); records
   /// written before it existed read 0.
   int end_stop_impacts = 0;
+  /// Cycles whose commanded TCP acceleration went over p_ddot_max: on a protective stop (the
+  /// filter's hard brake or safety stop, a stop ramp, the people separation's stop: the documented
+  /// exceptions) and on none (`other`), and the peak outside the stops (m/s²). Records written
+  /// before these existed read 0.
+  int accel_exceptions = 0, accel_over_limit_other = 0;
+  double peak_commanded_tcp_acceleration_outside_stops = 0;
   double query_median_us = 0, query_p99_us = 0;  ///< timing: the only fields that differ between reruns
   std::string failure;
   // Smoothness (GoalSmoothness over the run; the judge's peaks). Records written before these

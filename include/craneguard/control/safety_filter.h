@@ -61,6 +61,11 @@ struct SafetyFilterInfo {
   bool task_altered = false;   ///< the correction changed the TCP velocity (the null space did not suffice)
   bool hard_brake = false;     ///< the gentle backup could not be kept: relies on braking at the hydraulic limit
   bool safety_stop = false;    ///< even that failed: the task was dropped, the crane only backs away
+  /// Only the margin's speed bound (links beyond their margin) could not be kept, every point
+  /// within a margin could: the last command brakes one step down its own backup ramp (the TCP
+  /// slowing at p_ddot_max) instead of a hard brake or a safety stop. A link leaving its margin
+  /// at the speed the closest point allowed meets the all-directions bound beyond it at once.
+  bool margin_brake = false;
   bool speed_limited = false;  ///< the margin's speed bound (points beyond the margin) scaled the command
   bool slowed_for_bound = false;  ///< a pair reported only a lower bound (budget exhausted): slowed down
   double swing_amplitude = 0;  ///< rad, the grabber's swing bound from its energy (any damping)
@@ -90,7 +95,7 @@ class SafetyFilter {
     Prepare(kin, pairs, results, q, J_G, info);
     Solve(J_G, N, q_dot, info);
     limit(q_dot);
-    if (!Satisfied(*q_dot, J_G)) {
+    if (!Satisfied(*q_dot, J_G, info->margin_brake)) {
       // The limits broke it: give up the task, brake and back away only.
       q_dot->setZero();
       ProjectAll(q_dot, J_G, nullptr, /*hard=*/true);
@@ -104,6 +109,12 @@ class SafetyFilter {
   /// gentle backup ramp, keeps every constraint. The controller uses it to check a smoother
   /// command before it prefers it. RT-safe.
   bool Admissible(const FilterVector& c, const FilterJacobian& J_G) noexcept;
+  /// The same for the points within a margin only (the margin's speed bound left out): what a
+  /// margin brake must keep. RT-safe.
+  bool AdmissibleWithinMargins(const FilterVector& c, const FilterJacobian& J_G) noexcept;
+  /// The last command sent one step down its own backup ramp (the TCP slowing at p_ddot_max;
+  /// zero once that step reaches standstill). RT-safe.
+  FilterVector BackupStep(const FilterJacobian& J_G) const noexcept;
 
   /// Every command actually sent (filtered or not, e.g. a stop ramp) must be recorded, once per
   /// control period: the filter's actuator model follows the crane with it. RT-safe.
@@ -124,7 +135,7 @@ class SafetyFilter {
   void Prepare(const KinematicsData& kin, const std::vector<WatchedPair>& pairs, const std::vector<PairResult>& results,
                const Eigen::Ref<const Eigen::VectorXd>& q, const FilterJacobian& J_G, SafetyFilterInfo* info) noexcept;
   void Solve(const FilterJacobian& J_G, const FilterMatrix& N, FilterVector* q_dot, SafetyFilterInfo* info) noexcept;
-  bool Satisfied(const FilterVector& c, const FilterJacobian& J_G) noexcept;
+  bool Satisfied(const FilterVector& c, const FilterJacobian& J_G, bool within_margins_only = false) noexcept;
   double RampTime(const FilterVector& c, const FilterJacobian& J_G) const noexcept;
   // Violations (m, > 0 violated) of every constraint for c; returns the largest.
   double Violations(const FilterVector& c, double ramp_time, std::array<double, kMaxConstraints>* e, double* corner_excess) noexcept;

@@ -153,9 +153,25 @@ struct RunResult {
   int task_altered_cycles = 0;         ///< of them, cycles it had to change the TCP velocity
   int hard_brake_cycles = 0;           ///< cycles relying on braking at the hydraulic limit (TCP acceleration limit broken)
   int safety_stop_cycles = 0;          ///< cycles the filter dropped the task and only backed away
+  int margin_brake_cycles = 0;         ///< cycles only the margin's speed bound failed: braked along the backup ramp (SafetyFilterInfo::margin_brake)
   int accel_limit_breaks = 0;          ///< cycles whose commanded TCP acceleration exceeded p_ddot_max
   int accel_governed_cycles = 0;       ///< cycles a smoother admissible command replaced the filter's (within p_ddot_max)
   double peak_commanded_tcp_acceleration = 0;  ///< m/s²
+  /// The commanded TCP acceleration |J_G(u − u_last)|/T on every cycle, the stop ramps' too, and
+  /// the cycles over p_ddot_max (by more than 1 %) by why. The documented exceptions are the
+  /// protective stops: the filter's hard brake and safety stop (braking harder is what keeps the
+  /// crane out of d_safe), the stop ramp on untrusted distances and the people separation's stop
+  /// (controller.stop_ramp_time, not p_ddot_max, sets their deceleration). Any other cycle over
+  /// the limit is counted in `other`: what the controller must not do.
+  struct CommandedAcceleration {
+    double limit = 0;               ///< m/s², p_ddot_max (0: no limit, nothing counted)
+    double peak = 0;                ///< m/s², over every cycle
+    double peak_outside_stops = 0;  ///< m/s², over the cycles that are no protective stop
+    int hard_brake = 0, safety_stop = 0, stop_ramp = 0, protective_stop = 0;  ///< the exceptions, cycles
+    int other = 0;                  ///< cycles over the limit on no protective stop
+    int exceptions() const { return hard_brake + safety_stop + stop_ramp + protective_stop; }
+  };
+  CommandedAcceleration commanded_acceleration;
   double path_length = 0;              ///< m of TCP travel
   int cycles = 0;
   std::vector<double> query_us, controller_us;
