@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <sstream>
 
 #include "common/input_file.h"
@@ -12,14 +13,47 @@ namespace craneguard::internal {
 
 YamlReader YamlReader::LoadFile(const std::string& path) { return Load(InputFile::Open(path, kMaxYamlBytes, "a YAML file")); }
 
+namespace {
+
+// A key given twice in one map: yaml-cpp keeps both and a lookup finds the first, so the second
+// (a value added below an old one, say) was ignored in silence. Walked without recursion, and each
+// map or list once however many aliases name it (an anchor named 10 times on each of 10 levels
+// would otherwise be walked 10¹⁰ times).
+void RefuseRepeatedKeys(const YAML::Node& root, const std::string& path) {
+  std::vector<YAML::Node> stack{root};
+  std::set<int> walked;  // containers by where their text starts: an alias shares its anchor's
+  while (!stack.empty()) {
+    const YAML::Node n = stack.back();
+    stack.pop_back();
+    if (!n.IsMap() && !n.IsSequence()) continue;
+    if (!walked.insert(n.Mark().pos).second) continue;
+    if (n.IsSequence()) {
+      for (const YAML::Node& child : n) stack.push_back(child);
+      continue;
+    }
+    std::set<std::string> keys;
+    for (const auto& kv : n) {
+      if (kv.first.IsScalar() && !keys.insert(kv.first.Scalar()).second)
+        throw LoadError(path + ":" + std::to_string(kv.first.Mark().line + 1),
+                        "key '" + kv.first.Scalar() + "' given twice in one map (only the first would be read)");
+      stack.push_back(kv.second);
+    }
+  }
+}
+
+}  // namespace
+
 YamlReader YamlReader::Load(const InputFile& file) {
   const std::string& path = file.path();
   const std::string text = file.ReadAll();
+  YAML::Node root;
   try {
-    return YamlReader(YAML::Load(text), path, "");
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw LoadError(path + ":" + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
   }
+  RefuseRepeatedKeys(root, path);
+  return YamlReader(root, path, "");
 }
 
 std::string YamlReader::Where(const std::string& key) const {

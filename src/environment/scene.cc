@@ -3,6 +3,8 @@
 #include "craneguard/environment/unknown_space.h"
 
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
@@ -12,6 +14,13 @@ namespace craneguard {
 namespace {
 
 using internal::YamlReader;
+
+// How far from W's origin a scene's objects and its fixed scanner may reach (10 km, as a moving
+// body's path): the ray caster and the distance backends work in float, and a box of 1e300 m cast
+// no ray at all (its corners became infinite) or, as the scanner's pose, aborted the ray caster.
+constexpr double kMaxSceneReach_m = 1e4;
+// The optical centre's offset from the tilt axis: a scanner's head, not a boom.
+constexpr double kMaxOpticalOffset_m = 10.0;
 
 double Positive(const YamlReader& r, const std::string& key, double fallback) {
   const double v = r.Double(key, fallback);
@@ -84,6 +93,20 @@ SceneObject ReadObject(const YamlReader& r, int index) {
   } else {
     throw LoadError(r.Where("type"), "unknown primitive '" + o.type + "' (expected box, cylinder, plane or mesh)");
   }
+  // Sizes, poses and scales are each finite, but together they may still place a corner where a
+  // float is infinite: the posed surface itself must lie within the scene's reach.
+  const Eigen::Matrix3Xd& v = o.mesh_W.vertices;
+  if (v.cols() > 0 && !(v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSceneReach_m)) {
+    std::ostringstream what;
+    what << "object '" << o.name << "' reaches ";
+    if (v.allFinite())
+      what << std::scientific << std::setprecision(3) << v.cwiseAbs().maxCoeff() << " m";
+    else
+      what << "infinity";
+    what << " from W's origin; a scene's objects lie within " << std::fixed << std::setprecision(0) << kMaxSceneReach_m
+         << " m of it (check its size, pose and scale)";
+    throw LoadError(r.Where(), what.str());
+  }
   return o;
 }
 
@@ -107,6 +130,13 @@ ScannerConfig ReadScanner(const YamlReader& r) {
   s.dropout_probability = r.Double("dropout", 0.0, 0.0, 0.5);
   s.outlier_probability = r.Double("outliers", 0.0, 0.0, 0.1);
   s.seed = static_cast<uint64_t>(r.Int("seed", 1));
+  // The optical centre is where every ray starts: far away or infinite, the ray caster aborted.
+  if (!(s.X_WS.translation().allFinite() && s.X_WS.translation().cwiseAbs().maxCoeff() <= kMaxSceneReach_m))
+    throw LoadError(r.Where("pose"), "the scanner must stand within " + std::to_string(static_cast<int>(kMaxSceneReach_m)) +
+                                         " m of W's origin, as the scene's objects");
+  if (!(s.p_SO_tilted.allFinite() && s.p_SO_tilted.norm() <= kMaxOpticalOffset_m))
+    throw LoadError(r.Where("optical_offset"), "the optical centre must lie within " + std::to_string(static_cast<int>(kMaxOpticalOffset_m)) +
+                                                   " m of the tilt axis");
   if (!(s.angular_resolution > 0)) throw LoadError(r.Where("angular_resolution_deg"), "must be > 0");
   if (!(s.field_of_view > 0 && s.field_of_view <= 2 * M_PI)) throw LoadError(r.Where("field_of_view_deg"), "must be in (0, 360]");
   if (!(s.tilt_rate > 0)) throw LoadError(r.Where("tilt_rate_deg_s"), "must be > 0");

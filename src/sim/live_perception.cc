@@ -9,11 +9,16 @@
 #include "common/yaml_reader.h"
 #include "craneguard/common/error.h"
 #include "craneguard/environment/cloud_filters.h"
+#include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/judge.h"
 #include "geometry/cloud_kd_tree.h"
 
 namespace craneguard {
 namespace {
+
+// Rays a second one crane-mounted lidar may cast: above the densest real spinning lidars (128
+// beams × 2048 firings × 20 Hz is 5.2·10⁶).
+constexpr double kMaxLidarRaysPerSecond = 1e7;
 
 double Degrees(const internal::YamlReader& r, const std::string& key, double fallback_rad, double lo_deg, double hi_deg) {
   return r.Double(key, fallback_rad * 180 / M_PI, lo_deg, hi_deg, "deg") * M_PI / 180;
@@ -38,6 +43,15 @@ SpinningLidarConfig ReadLidar(const internal::YamlReader& r) {
   c.range_resolution = r.Double("range_resolution", c.range_resolution, 0, 1, "m");
   c.dropout_probability = r.Double("dropout", c.dropout_probability, 0, 0.5);
   c.seed = static_cast<uint64_t>(r.Int("seed", static_cast<int>(c.seed), 0, 1 << 30));
+  // Each key within its range, together they could still ask for 256 beams every 0.01° at 50 Hz:
+  // 460 million rays a second, a run that never got past its first merge.
+  const double rays_per_s = c.beams * (2 * M_PI / c.azimuth_step) * c.rotation_rate_hz;
+  if (rays_per_s > kMaxLidarRaysPerSecond) {
+    std::ostringstream what;
+    what << "beams × 360° / azimuth_step_deg × rotation_rate_hz is " << std::scientific << std::setprecision(3) << rays_per_s
+         << " rays a second, more than " << kMaxLidarRaysPerSecond << " (fewer beams, a coarser azimuth_step_deg or a lower rotation_rate_hz)";
+    throw LoadError(r.Where(), what.str());
+  }
   return c;
 }
 
@@ -109,7 +123,13 @@ PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
       m.name = s.String("name", "lidar" + std::to_string(i));
       m.link = s.String("link");
       m.X_LS = s.Has("pose") ? s.Pose("pose") : Eigen::Isometry3d::Identity();
+      // On its link as a URDF's origins are: a sensor 1e300 m off aborted the ray caster.
+      if (!(m.X_LS.translation().cwiseAbs().maxCoeff() <= kMaxModelLength_m))
+        throw LoadError(s.Where("pose"), "the scanner must sit within " + std::to_string(static_cast<int>(kMaxModelLength_m)) +
+                                             " m of its link's origin");
       m.lidar = ReadLidar(s);
+      for (const MountedLidar& other : p.scanners)
+        if (other.name == m.name) throw LoadError(s.Where("name"), "a second scanner named '" + m.name + "'");
       p.scanners.push_back(m);
     }
   }

@@ -188,6 +188,12 @@ void AddSendScan(CLI::App* app) {
            << (args->base_pose.empty() ? "with a georeferenced cloud give --base-pose" : "check --origin and --base-pose");
       throw ArgumentError(what.str());
     }
+    // An update has at most 65535 chunks (the protocol's 16-bit count).
+    const std::size_t chunks = (cloud.size() + static_cast<std::size_t>(args->chunk) - 1) / static_cast<std::size_t>(args->chunk);
+    if (chunks > 65535)
+      throw ArgumentError("--chunk: " + args->file + "'s " + std::to_string(cloud.size()) + " points in chunks of " + std::to_string(args->chunk) +
+                          " make " + std::to_string(chunks) + " datagrams, more than the 65535 one update may have: give --chunk " +
+                          std::to_string((cloud.size() + 65534) / 65535) + " or more");
     auto client = Open(args->address, args->key, 0.2);
     const protocol::AckState state = client->SendEnvironment(cloud, origin_W,
                                                              args->replace ? protocol::ChunkMode::kReplace : protocol::ChunkMode::kMerge,

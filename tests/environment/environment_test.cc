@@ -343,6 +343,21 @@ TEST(LoadScene, BadFilesNameTheFileAndKey) {
               AllOf(HasSubstr("key.yaml"), HasSubstr("objects[0].colour")));
   EXPECT_THAT(message("yaml.yaml", "scene: [\n"), HasSubstr("yaml.yaml:"));
   EXPECT_THAT(message("none.yaml", "scene:\n  name: x\n"), AllOf(HasSubstr("none.yaml"), HasSubstr("objects")));
+  // Each number finite, together beyond the scene's reach: a box of 1e300 m cast no ray (its
+  // corners were infinite in float) and a scanner there aborted the ray caster.
+  const std::string box = "scene:\n  objects:\n    - {name: floor, type: box, size: [40, 40, 0.1]}\n";
+  EXPECT_THAT(message("huge.yaml", box + "    - {name: wall, type: box, size: [1e300, 1, 1]}\n"),
+              AllOf(HasSubstr("huge.yaml: scene.objects[1]"), HasSubstr("object 'wall' reaches 5.000e+299 m"), HasSubstr("within 10000 m")));
+  EXPECT_THAT(message("far.yaml", box + "    - {name: post, type: cylinder, radius: 1, length: 2, pose: {xyz: [2e4, 0, 1]}}\n"),
+              AllOf(HasSubstr("far.yaml: scene.objects[1]"), HasSubstr("object 'post' reaches 2.000e+04 m")));
+  EXPECT_THAT(message("plane.yaml", box + "    - {type: plane, size: 1e300}\n"), HasSubstr("plane.yaml: scene.objects[1]"));
+  EXPECT_THAT(message("scale.yaml", box + "    - {type: mesh, file: " + test::SourcePath("models/hiab_xs033/meshes/grabber.stl") +
+                                        ", scale: [1e300, 1, 1]}\n"),
+              HasSubstr("scale.yaml: scene.objects[1]"));
+  EXPECT_THAT(message("scanner.yaml", box + "  scanner:\n    pose: {xyz: [1e300, 0, 2]}\n"),
+              AllOf(HasSubstr("scanner.yaml: scene.scanner.pose"), HasSubstr("within 10000 m")));
+  EXPECT_THAT(message("offset.yaml", box + "  scanner:\n    pose: {xyz: [5, 0, 2]}\n    optical_offset: [0, 0, 1e300]\n"),
+              AllOf(HasSubstr("offset.yaml: scene.scanner.optical_offset"), HasSubstr("within 10 m of the tilt axis")));
 }
 
 TEST(LoadOctoMap, BadFilesNameTheFile) {

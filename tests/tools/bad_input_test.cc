@@ -124,6 +124,11 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/list.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float y\nproperty float z\n"
                          "end_header\n1 5 0 0\n");
   Write(d + "/twice.pcd", "FIELDS x x y z\nSIZE 4 4 4 4\nTYPE F F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n");
+  {
+    std::ostringstream xyz;
+    for (int i = 0; i < 70000; ++i) xyz << i * 1e-4 << " 0 1\n";
+    Write(d + "/70k.xyz", xyz.str());
+  }
   Write(d + "/none.ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
   Write(d + "/far_area.yaml", std::regex_replace(Read(test::SourcePath("models/scenes/paper.yaml")), std::regex("working_area: \\{[^}]*\\}"),
                                                  "working_area: {min: [100, 100, 100], max: [101, 101, 101]}"));
@@ -136,11 +141,26 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/step.yaml", Scenario("step: 0.001", "step: 1e-300"));
   Write(d + "/pairs.yaml", Scenario("allowed: [[rotator, extension]]", "allowed: [[{a: 1}, extension]]"));
   Write(d + "/malformed.yaml", "scenario: [unclosed\n");
+  // A key given twice: the first was read and the second ignored.
+  Write(d + "/twice.yaml", Scenario("time_limit: 60}", "time_limit: 60, time_limit: 120}"));
   Write(d + "/seed.yaml", Scenario("seed: [0.6, 0.5, -1.2, 0.3]", "seed: [0.6, 0.5]"));
   Write(d + "/rows.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n4 5 6\n");
   Write(d + "/refused.yaml", Scenario("- {tcp: [4.4, -0.4, 1.6], time_limit: 60}", "- {tcp: [3.3, 0.0, 1.0], time_limit: 60}"));
   std::string scene = Read(test::SourcePath("models/scenes/paper.yaml"));
   Write(d + "/scene.yaml", scene + "\n");
+  // Crane-mounted lidars: one 1e300 m off its link aborted the ray caster; 256 beams every 0.01°
+  // at 50 Hz (460 million rays a second) never got past the first merge; two of one name.
+  auto lidar_scenario = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::string text = std::regex_replace(Read(test::SourcePath("scenarios/paper_lidar.yaml")), std::regex("\\.\\./models/"), test::SourcePath("models/"));
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+    Write(d + "/" + name, text);
+  };
+  lidar_scenario("lidar_far.yaml", "pose: {xyz: [1.90, 0.0, 0.25]}", "pose: {xyz: [1e300, 0.0, 0.25]}");
+  lidar_scenario("lidar_dense.yaml", "beams: 32\n      elevation_deg: [-45, 45]\n      azimuth_step_deg: 0.7 ",
+                 "beams: 256\n      elevation_deg: [-45, 45]\n      azimuth_step_deg: 0.01\n      rotation_rate_hz: 50");
+  lidar_scenario("lidar_twice.yaml", "name: tip_lidar", "name: boom_lidar");
   const std::string server = "server:\n  scenario: " + test::SourcePath("scenarios/paper.yaml") + "\n  port: ";
   Write(d + "/port.yaml", server + "70000\n");
   Write(d + "/deadline.yaml", server + "47800\n  clients:\n    - {name: crane, roles: [controller], key_file: " +
@@ -237,6 +257,12 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/scan.ply", "is an input");
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/other_name.ply", "is an input");
   EXPECT_EQ(Read(d + "/scan.ply"), ply);
+      // More chunks than an update may have: the message named neither the option nor the file.
+      {"send-scan 127.0.0.1:9 " + d + "/70k.xyz --chunk 1 --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"),
+       "--chunk: " + d + "/70k.xyz's 70000 points in chunks of 1 make 70000 datagrams, more than the 65535 one update may have: give --chunk 2 or more"},
+      {"simulate " + d + "/lidar_far.yaml", "lidar_far.yaml: perception.scanners[0].pose: the scanner must sit within 1000 m of its link's origin"},
+      {"simulate " + d + "/lidar_dense.yaml", "lidar_dense.yaml: perception.scanners[0]: beams × 360° / azimuth_step_deg × rotation_rate_hz is 4.608e+08 rays a second"},
+      {"simulate " + d + "/lidar_twice.yaml", "lidar_twice.yaml: perception.scanners[1].name: a second scanner named 'boom_lidar'"},
   // The same for the scan formats read line by line (and a pose beside a scan is an input too).
   const std::string scan3d = "0 0 1\n1 0 1\n0 1 1\n";
   Write(d + "/scan.3d", scan3d);
@@ -244,6 +270,7 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   Write(d + "/graph.dat", "NODE 0 0 0 0 0 0\n0 0 1\n1 0 1\n0 1 1\n");
   const std::string dat = Read(d + "/graph.dat");
   ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.3d", "is an input");
+      {"simulate " + d + "/twice.yaml", "key 'time_limit' given twice in one map"},
   ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.pose", "is an input");
   ExpectOneErrorLine("scan --input " + d + "/graph.dat -o " + d + "/graph.dat", "is an input");
   EXPECT_EQ(Read(d + "/scan.3d"), scan3d);
