@@ -3,6 +3,7 @@
 #include "craneguard/environment/moving_body.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -196,8 +197,16 @@ SceneFamily SceneFamily::Load(const std::string& path) {
   SceneFamily f;
   f.file = path;
   f.name = r.String("name");
+  // The name is a folder (campaign --only K -o DIR writes DIR/NAME), a CSV field and a table
+  // row: 'a/../../x' wrote outside DIR, and a quote or '|' broke the CSV or the table.
+  const bool plain = !f.name.empty() && f.name.size() <= 64 && f.name.front() != '.' &&
+                     std::all_of(f.name.begin(), f.name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'; });
+  if (!plain)
+    throw LoadError(r.Where("name"), "'" + f.name + "' is not a plain name: 1 to 64 letters, digits, '_', '-' or '.', not starting with '.'");
   const std::string base = r.ResolvePath(r.String("base"));
   try {
+    // A family as the base (itself too) read as a scenario said only "family: unknown key".
+    if (IsSceneFamilyFile(base)) throw LoadError(base, "is a scene family; a family's base is a scenario (scenarios/*.yaml)");
     f.base = Scenario::Load(base);
     f.base_scene = LoadScene(f.base.scene);
   } catch (const LoadError& e) {

@@ -19,6 +19,7 @@ add_executable(craneguard_cli
   serve_command.cc
   client_commands.cc
   run_output.cc
+  run_folder.cc
   time_stats.cc
   object_loading.cc
   data_paths.cc

@@ -11,6 +11,7 @@
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/scene_family.h"
 #include "progress.h"
+#include "run_folder.h"
 #include "run_output.h"
 #include "sweep.h"
 #include "viewer_page.h"
@@ -23,6 +24,7 @@ struct CampaignArgs {
   std::vector<std::string> families;
   int runs = 0;
   std::string shard;
+  bool shard_given = false;  // --shard '' is an error, not the whole campaign
   std::string records;
   std::string csv;
   bool json = false;
@@ -43,7 +45,7 @@ void Campaign(const CampaignArgs& args) {
         throw LoadError(path, "family name '" + families.back().name + "' is also " + families[k].file + "'s");
   }
   if (args.only >= args.runs) throw ArgumentError("--only: must be below --runs");
-  const ShardSpec shard = args.shard.empty() ? ShardSpec{} : ShardSpec::Parse(args.shard);
+  const ShardSpec shard = args.shard_given ? ShardSpec::Parse(args.shard) : ShardSpec{};
   if (shard.count > args.runs) throw ArgumentError("--shard: more shards than runs");
   SweepMeta meta;
   meta.kind = "campaign";
@@ -58,6 +60,9 @@ void Campaign(const CampaignArgs& args) {
   // The families, their scenarios and models are read: --csv or --records naming one of them, a
   // folder, a device or a path that cannot be written is refused before the first run.
   CheckOutputsWritable({args.csv, args.records});
+  if (!args.output.empty() && args.only < 0) throw ArgumentError("-o: a campaign writes run folders only of the member --only K runs");
+  if (args.only >= 0 && !args.output.empty() && !args.list)
+    for (const SceneFamily& f : families) PrepareRunFolder(args.output + "/" + f.name);
   std::vector<SweepRecord> records;
   Progress progress("campaign", static_cast<std::size_t>(args.runs) * families.size(), args.json || args.list);
   std::size_t done = 0;
@@ -85,7 +90,6 @@ void Campaign(const CampaignArgs& args) {
       }
       if (options.record) {
         const std::string dir = args.output + "/" + families[f].name;
-        std::filesystem::create_directories(dir);
         WriteLogs(run, dir);
         WriteFileAtomically(dir + "/summary.json", [&](std::ostream& out) { out << Summary(member.scenario, run).dump(2) << "\n"; });
         PlotRun(dir);
@@ -111,7 +115,7 @@ void AddCampaignCommand(CLI::App* app) {
   CLI::App* cmd = app->add_subcommand("campaign", "Run N members of each scene family (scenarios/families/*.yaml) and print the table per family");
   cmd->add_option("families", args->families, "Scene family files (scenarios/families/*.yaml)")->required();
   cmd->add_option("--runs", args->runs, "Members of each family")->required()->check(CLI::Range(1, 1000000));
-  cmd->add_option("--shard", args->shard, "Run only slice i of K (i/K, 1-based; member j is in slice j mod K + 1); merge with merge-sweep");
+  CLI::Option* shard = cmd->add_option("--shard", args->shard, "Run only slice i of K (i/K, 1-based; member j is in slice j mod K + 1); merge with merge-sweep");
   cmd->add_option("--records", args->records, "Write every run as mergeable JSON (craneguard merge-sweep)");
   cmd->add_option("--csv", args->csv, "One row per run");
   cmd->add_flag("--json", args->json, "Print the table as JSON");
@@ -119,7 +123,10 @@ void AddCampaignCommand(CLI::App* app) {
   cmd->add_option("-o,--output", args->output, "With --only: the run folders' parent");
   cmd->add_flag("--list", args->list, "Print what each member draws, run nothing");
   cmd->add_flag("--no-guidance", args->no_guidance, "No path search above the APF, even where the family's base scenario enables it");
-  cmd->callback([args] { Campaign(*args); });
+  cmd->callback([args, shard] {
+    args->shard_given = shard->count() > 0;
+    Campaign(*args);
+  });
 }
 
 }  // namespace craneguard::tools

@@ -46,31 +46,33 @@ void Merge(const MergeArgs& args) {
   std::set<std::pair<int, std::string>> seen;
   for (const std::string& path : args.shards) {
     const nlohmann::json doc = ReadDocument(path);
-    try {
-      // Shards of one sweep agree on everything that decides the variations.
-      const nlohmann::json key = {doc.value("kind", "sweep"), doc.at("scenario"), doc.at("runs"), doc.at("seed"), doc.at("backends"), doc.at("variants"),
-                                  doc.at("shard").at("count"), doc.at("redrawn_infeasible_goals")};
-      if (first.is_null()) {
-        first = key;
-        meta.kind = doc.value("kind", std::string("sweep"));
-        meta.scenario = doc.at("scenario").get<std::string>();
-        meta.runs = doc.at("runs").get<int>();
-        meta.seed = doc.at("seed").get<uint64_t>();
-        meta.backends = doc.at("backends").get<std::string>();
-        meta.variants = doc.at("variants").get<std::vector<std::string>>();
-        meta.redrawn_infeasible_goals = doc.at("redrawn_infeasible_goals").get<int>();
-      } else if (key != first) {
-        throw LoadError(path, "belongs to another sweep than " + args.shards.front() +
-                                  " (scenario, runs, seed, backends, variants or shard count differ)");
-      }
-    } catch (const nlohmann::json::exception& e) {
-      throw LoadError(path, std::string("incomplete sweep record file: ") + e.what());
+    const SweepMeta doc_meta = SweepMetaFromJson(doc, path);
+    const nlohmann::json* shard = doc.contains("shard") && doc["shard"].is_object() && doc["shard"].contains("count") ? &doc["shard"]["count"] : nullptr;
+    if (!shard || !shard->is_number_unsigned() || shard->get<uint64_t>() < 1 || shard->get<uint64_t>() > 100000)
+      throw LoadError(path + ": shard.count", "expected a whole number in [1, 100000]");
+    // Shards of one sweep agree on everything that decides the variations.
+    const nlohmann::json key = {doc_meta.kind, doc_meta.scenario, doc_meta.runs, doc_meta.seed, doc_meta.backends, doc_meta.variants,
+                                *shard, doc_meta.redrawn_infeasible_goals};
+    if (first.is_null()) {
+      first = key;
+      meta = doc_meta;
+    } else if (key != first) {
+      throw LoadError(path, "belongs to another sweep than " + args.shards.front() +
+                                " (scenario, runs, seed, backends, variants or shard count differ)");
     }
-    for (const auto& r : doc.at("records")) {
-      SweepRecord rec = RecordFromJson(r, path);
-      if (rec.run < 0 || rec.run >= meta.runs) throw LoadError(path, "run " + std::to_string(rec.run) + " outside the sweep");
+    if (!doc.contains("records") || !doc["records"].is_array())
+      throw LoadError(path + ": records", "expected the list of the shard's runs");
+    const nlohmann::json& list = doc["records"];
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string where = path + ": records[" + std::to_string(i) + "]";
+      SweepRecord rec = RecordFromJson(list[i], where);
+      if (rec.run >= meta.runs) throw LoadError(where, "run " + std::to_string(rec.run) + " outside the sweep (runs: " + std::to_string(meta.runs) + ")");
+      // A record of a variant the sweep does not have would count towards the runs present but
+      // appear in no row of the table.
+      if (std::find(meta.variants.begin(), meta.variants.end(), rec.variant) == meta.variants.end())
+        throw LoadError(where, "variant '" + rec.variant + "' is not one of the sweep's variants");
       if (!seen.insert({rec.run, rec.variant}).second)
-        throw LoadError(path, "run " + std::to_string(rec.run) + " (" + rec.variant + ") appears twice: a shard merged twice?");
+        throw LoadError(where, "run " + std::to_string(rec.run) + " (" + rec.variant + ") appears twice: a shard merged twice?");
       records.push_back(std::move(rec));
     }
   }

@@ -20,6 +20,7 @@
 #include "craneguard/server/protocol.h"
 #include "craneguard/sim/scenario.h"
 #include "craneguard/sim/scene_family.h"
+#include "run_folder.h"
 #include "run_output.h"
 #include "sweep.h"
 #include "viewer_page.h"
@@ -45,6 +46,7 @@ struct SimulateArgs {
   std::string csv;
   int sweep_only = -1;
   std::string shard;
+  bool shard_given = false;  // --shard '' is an error, not the whole sweep
   std::string records;
   std::string server;
   std::string server_key;
@@ -68,11 +70,13 @@ void Run(const SimulateArgs& args) {
     sweep.json = args.json;
     sweep.only = args.sweep_only;
     sweep.output = args.output;
-    if (!args.shard.empty()) sweep.shard = ShardSpec::Parse(args.shard);
+    if (args.shard_given) sweep.shard = ShardSpec::Parse(args.shard);
     RunSweep(scenario, sweep);
     return;
   }
-  if (!args.shard.empty() || !args.records.empty()) throw ArgumentError("--shard and --records: only with --sweep N");
+  if (args.shard_given || !args.records.empty()) throw ArgumentError("--shard and --records: only with --sweep N");
+  // Without --sweep they were ignored in silence: a run with no --csv written, not variation K.
+  if (args.sweep_only >= 0 || !args.csv.empty()) throw ArgumentError("--sweep-only and --csv: only with --sweep N");
   if (args.no_safety) scenario.controller.safety_layer = false;
   RunOptions options;
   options.avoidance = !args.no_avoidance;
@@ -82,14 +86,13 @@ void Run(const SimulateArgs& args) {
   options.server_key = args.server_key;
   options.server_scan_key = args.server_scan_key;
   options.realtime = args.realtime;
+  // The scenario and what it names are read: the run folder is checked before the run.
+  if (!args.output.empty()) PrepareRunFolder(args.output);
   const RunResult run = RunScenario(scenario, options);
   nlohmann::json summary = Summary(scenario, run);
   summary["avoidance"] = options.avoidance;
   summary["safety_layer"] = scenario.controller.safety_layer;
   if (!args.output.empty()) {
-    std::error_code ec;
-    fs::create_directories(args.output, ec);
-    if (ec) throw LoadError(args.output, "cannot create the run folder: " + ec.message());
     WriteLogs(run, args.output);
     WriteFileAtomically(args.output + "/summary.json", [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
     if (!args.no_plots) PlotRun(args.output);
@@ -234,10 +237,13 @@ void AddSimulateCommand(CLI::App* app) {
                   "crane's scans stream to the server (e.g. configs/demo_keys/scanner.key)");
   cmd->add_flag("--realtime", args->realtime, "Pace the loop to the control period on the wall clock");
   cmd->add_option("--sweep-only", args->sweep_only, "With --sweep: run only variation K (logs to -o, to study it)")->check(Within(0, 100'000));
-  cmd->add_option("--shard", args->shard,
+  CLI::Option* shard = cmd->add_option("--shard", args->shard,
                   "With --sweep: run only slice i of K (i/K, 1-based; variation j is in slice j mod K + 1); merge with merge-sweep");
   cmd->add_option("--records", args->records, "With --sweep: write every run as mergeable JSON (craneguard merge-sweep)");
-  cmd->callback([args] { Run(*args); });
+  cmd->callback([args, shard] {
+    args->shard_given = shard->count() > 0;
+    Run(*args);
+  });
 }
 
 }  // namespace craneguard::tools

@@ -11,6 +11,7 @@
 
 #include "object_loading.h"
 #include "progress.h"
+#include "run_folder.h"
 #include "run_output.h"
 #include "viewer_page.h"
 #include "viewer_run_files.h"
@@ -77,7 +78,11 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
   // The scenario and scene are read: --csv or --records naming one of them, a folder, a device or
   // a path that cannot be written is refused before the first run, not after the last.
   CheckOutputsWritable({opt.csv, opt.records});
+  if (only >= count) throw ArgumentError("--sweep-only: must be below --sweep (" + std::to_string(count) + "), got " + std::to_string(only));
+  if (!output.empty() && only < 0) throw ArgumentError("-o: a sweep writes run folders only of the variation --sweep-only K runs");
   const std::vector<Variant> variants = {{"paper + safety layer", true}, {"paper only", false}};
+  if (only >= 0 && !output.empty())
+    for (const Variant& v : variants) PrepareRunFolder(output + "/" + (v.safety_layer ? "safety" : "paper_only"));
   SweepMeta meta;
   meta.scenario = base.name;
   meta.runs = count;
@@ -147,7 +152,6 @@ void RunSweep(const Scenario& base, const SweepOptions& opt) {
       }
       if (options.record) {
         const std::string dir = output + "/" + (variants[v].safety_layer ? "safety" : "paper_only");
-        std::filesystem::create_directories(dir);
         WriteLogs(run, dir);
         WriteFileAtomically(dir + "/summary.json", [&](std::ostream& out) { out << Summary(s, run).dump(2) << "\n"; });
         PlotRun(dir);

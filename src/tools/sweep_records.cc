@@ -58,46 +58,136 @@ nlohmann::json ToJson(const SweepRecord& r) {
           {"description", r.description}};
 }
 
-SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
-  try {
-    SweepRecord r;
-    r.run = j.at("run").get<int>();
-    r.variant = j.at("variant").get<std::string>();
-    r.backend = j.at("backend").get<std::string>();
-    r.obstacle_dx = j.at("obstacle_dx").get<double>();
-    r.obstacle_dy = j.at("obstacle_dy").get<double>();
-    r.obstacle_scale = j.at("obstacle_scale").get<double>();
-    r.reached = j.at("reached").get<bool>();
-    r.collided = j.at("collided").get<bool>();
-    r.below_d_safe = j.value("below_d_safe", false);
-    r.time_below_d_safe_s = j.value("time_below_d_safe_s", 0.0);
-    r.people_breach = j.value("people_breach", false);
-    r.protective_stops = j.value("protective_stops", 0);
-    r.end_stop_impacts = j.value("end_stop_impacts", 0);
-    r.accel_exceptions = j.value("accel_exceptions", 0);
-    r.accel_over_limit_other = j.value("accel_over_limit_other", 0);
-    r.peak_commanded_tcp_acceleration_outside_stops = j.value("peak_commanded_tcp_acceleration_outside_stops_m_s2", 0.0);
-    if (j.contains("min_person_separation_m") && j["min_person_separation_m"].is_number())
-      r.min_person_separation_m = j["min_person_separation_m"].get<double>();
-    r.stalled = j.at("stalled").get<bool>();
-    r.judge_min_clearance_m = j.at("judge_min_clearance_m").get<double>();
-    r.query_median_us = j.at("query_median_us").get<double>();
-    r.query_p99_us = j.at("query_p99_us").get<double>();
-    r.failure = j.at("failure").get<std::string>();
-    r.path_ratio = j.value("path_ratio", 0.0);
-    r.joint_speed_reversals = j.value("joint_speed_reversals", 0);
-    r.approach_retreat_cycles = j.value("approach_retreat_cycles", 0);
-    r.peak_swing_rad = j.value("peak_swing_rad", 0.0);
-    r.goals = j.value("goals", 0);
-    r.goals_attempted = j.value("goals_attempted", 0);
-    r.goals_reached = j.value("goals_reached", 0);
-    r.refused = j.value("refused", false);
-    r.reason = j.value("reason", std::string());
-    r.description = j.value("description", std::string());
-    return r;
-  } catch (const nlohmann::json::exception& e) {
-    throw LoadError(where, std::string("not a sweep record: ") + e.what());
+namespace {
+
+// A record file's numbers, each checked: nlohmann's get<int> reads 0.7 as 0 and 4294967296 as 0,
+// and 1e300 as an int is undefined. A key absent from a file written before it existed reads as
+// `fallback` (a required key has none).
+struct RecordReader {
+  const nlohmann::json& j;
+  const std::string& where;
+  const char* sep = ".";  // between `where` and a key: ": " after a file's name
+
+  std::string Where(const char* key) const { return where + sep + key; }
+
+  const nlohmann::json* Find(const char* key, bool required) const {
+    if (!j.is_object()) throw LoadError(where, "expected a JSON object");
+    const auto it = j.find(key);
+    if (it == j.end()) {
+      if (required) throw LoadError(Where(key), "missing (required)");
+      return nullptr;
+    }
+    return &*it;
   }
+  int64_t Whole(const char* key, int64_t fallback, int64_t lo, int64_t hi, bool required = false) const {
+    const nlohmann::json* v = Find(key, required);
+    if (!v) return fallback;
+    // An integer, or a number with no fraction; anything else is an error naming the key.
+    const bool whole = v->is_number_integer() || (v->is_number_float() && std::floor(v->get<double>()) == v->get<double>());
+    const double d = v->is_number() ? v->get<double>() : 0.0;
+    if (!whole || !(d >= static_cast<double>(lo) && d <= static_cast<double>(hi)) ||
+        (v->is_number_unsigned() && v->get<uint64_t>() > static_cast<uint64_t>(hi)) ||
+        (v->is_number_integer() && !v->is_number_unsigned() && (v->get<int64_t>() < lo || v->get<int64_t>() > hi)))
+      throw LoadError(Where(key), "expected a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + v->dump());
+    return v->is_number_integer() ? v->get<int64_t>() : static_cast<int64_t>(d);
+  }
+  int Count(const char* key, bool required = false) const { return static_cast<int>(Whole(key, 0, 0, 1'000'000'000, required)); }
+  double Number(const char* key, double fallback, double lo, double hi, bool required = false) const {
+    const nlohmann::json* v = Find(key, required);
+    if (!v) return fallback;
+    if (!v->is_number() || !(v->get<double>() >= lo && v->get<double>() <= hi)) {
+      std::ostringstream range;
+      range << "expected a number in [" << lo << ", " << hi << "], got " << v->dump();
+      throw LoadError(Where(key), range.str());
+    }
+    return v->get<double>();
+  }
+  bool Flag(const char* key, bool fallback, bool required = false) const {
+    const nlohmann::json* v = Find(key, required);
+    if (!v) return fallback;
+    if (!v->is_boolean()) throw LoadError(Where(key), "expected true or false, got " + v->dump());
+    return v->get<bool>();
+  }
+  std::string Text(const char* key, bool required = false) const {
+    const nlohmann::json* v = Find(key, required);
+    if (!v) return "";
+    if (!v->is_string()) throw LoadError(Where(key), "expected a string, got " + v->dump());
+    return v->get<std::string>();
+  }
+};
+
+// Lengths (an obstacle's offset, a clearance, a penetration) and times in a record: a crane's
+// scale, far inside these bounds; beyond them a value is no measurement.
+constexpr double kMaxRecordLength_m = 1e6;
+constexpr double kMaxRecordTime_s = 1e9;
+
+}  // namespace
+
+SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where) {
+  const RecordReader in{j, where};
+  SweepRecord r;
+  r.run = static_cast<int>(in.Whole("run", 0, 0, 999'999, true));
+  r.variant = in.Text("variant", true);
+  r.backend = in.Text("backend", true);
+  r.obstacle_dx = in.Number("obstacle_dx", 0, -kMaxRecordLength_m, kMaxRecordLength_m, true);
+  r.obstacle_dy = in.Number("obstacle_dy", 0, -kMaxRecordLength_m, kMaxRecordLength_m, true);
+  r.obstacle_scale = in.Number("obstacle_scale", 1, 0, kMaxRecordLength_m, true);
+  r.reached = in.Flag("reached", false, true);
+  r.collided = in.Flag("collided", false, true);
+  r.below_d_safe = in.Flag("below_d_safe", false);
+  r.time_below_d_safe_s = in.Number("time_below_d_safe_s", 0.0, 0, kMaxRecordTime_s);
+  r.people_breach = in.Flag("people_breach", false);
+  r.protective_stops = in.Count("protective_stops");
+  r.end_stop_impacts = in.Count("end_stop_impacts");
+  r.accel_exceptions = in.Count("accel_exceptions");
+  r.accel_over_limit_other = in.Count("accel_over_limit_other");
+  r.peak_commanded_tcp_acceleration_outside_stops = in.Number("peak_commanded_tcp_acceleration_outside_stops_m_s2", 0.0, 0, 1e6);
+  // null: no person was there (+inf, which JSON cannot hold).
+  if (j.contains("min_person_separation_m") && !j["min_person_separation_m"].is_null())
+    r.min_person_separation_m = in.Number("min_person_separation_m", 0, -kMaxRecordLength_m, kMaxRecordLength_m);
+  r.stalled = in.Flag("stalled", false, true);
+  r.judge_min_clearance_m = in.Number("judge_min_clearance_m", 0, -kMaxRecordLength_m, kMaxRecordLength_m, true);
+  r.query_median_us = in.Number("query_median_us", 0, 0, kMaxRecordTime_s * 1e6, true);
+  r.query_p99_us = in.Number("query_p99_us", 0, 0, kMaxRecordTime_s * 1e6, true);
+  r.failure = in.Text("failure", true);
+  r.path_ratio = in.Number("path_ratio", 0.0, 0, kMaxRecordLength_m);
+  r.joint_speed_reversals = in.Count("joint_speed_reversals");
+  r.approach_retreat_cycles = in.Count("approach_retreat_cycles");
+  r.peak_swing_rad = in.Number("peak_swing_rad", 0.0, 0, kMaxRecordLength_m);
+  r.goals = in.Count("goals");
+  r.goals_attempted = in.Count("goals_attempted");
+  r.goals_reached = in.Count("goals_reached");
+  if (r.goals_reached > r.goals_attempted || r.goals_attempted > r.goals)
+    throw LoadError(where, "goals_reached (" + std::to_string(r.goals_reached) + ") ≤ goals_attempted (" + std::to_string(r.goals_attempted) +
+                               ") ≤ goals (" + std::to_string(r.goals) + ") does not hold");
+  r.refused = in.Flag("refused", false);
+  r.reason = in.Text("reason");
+  r.description = in.Text("description");
+  return r;
+}
+
+SweepMeta SweepMetaFromJson(const nlohmann::json& doc, const std::string& where) {
+  const RecordReader in{doc, where, ": "};
+  SweepMeta meta;
+  meta.kind = in.Find("kind", false) ? in.Text("kind") : std::string("sweep");
+  if (meta.kind != "sweep" && meta.kind != "campaign") throw LoadError(in.Where("kind"), "expected \"sweep\" or \"campaign\", got \"" + meta.kind + "\"");
+  meta.scenario = in.Text("scenario", true);
+  meta.runs = static_cast<int>(in.Whole("runs", 0, 1, 1'000'000, true));
+  // Any 64-bit seed (--seed takes one).
+  const nlohmann::json& seed = *in.Find("seed", true);
+  if (!seed.is_number_unsigned()) throw LoadError(in.Where("seed"), "expected a whole number ≥ 0, got " + seed.dump());
+  meta.seed = seed.get<uint64_t>();
+  meta.backends = in.Text("backends", true);
+  meta.redrawn_infeasible_goals = in.Count("redrawn_infeasible_goals", true);
+  const nlohmann::json& variants = *in.Find("variants", true);
+  if (!variants.is_array() || variants.empty()) throw LoadError(in.Where("variants"), "expected a non-empty list of names");
+  for (const nlohmann::json& v : variants) {
+    if (!v.is_string() || v.get<std::string>().empty()) throw LoadError(in.Where("variants"), "expected names, got " + v.dump());
+    if (std::find(meta.variants.begin(), meta.variants.end(), v.get<std::string>()) != meta.variants.end())
+      throw LoadError(in.Where("variants"), "'" + v.get<std::string>() + "' is named twice");
+    meta.variants.push_back(v.get<std::string>());
+  }
+  return meta;
 }
 
 nlohmann::json SweepDocument(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records) {

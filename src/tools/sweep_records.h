@@ -79,7 +79,14 @@ struct SweepMeta {
 };
 
 nlohmann::json ToJson(const SweepRecord& r);
+/// One record of a records file, `where` naming it (the file and the record's index). Every count
+/// is a whole number and every measure a finite number within its range, or a LoadError names the
+/// key: a record file is input like any other.
 SweepRecord RecordFromJson(const nlohmann::json& j, const std::string& where);
+/// What a records file says of its sweep (kind, scenario, runs, seed, backends, variants and the
+/// redrawn goals), checked as RecordFromJson checks a record: runs 1..1 000 000, variants distinct
+/// non-empty names.
+SweepMeta SweepMetaFromJson(const nlohmann::json& doc, const std::string& where);
 
 /// The mergeable document of a sweep or a shard: meta, shard and records.
 nlohmann::json SweepDocument(const SweepMeta& meta, const ShardSpec& shard, const std::vector<SweepRecord>& records);

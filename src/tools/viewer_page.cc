@@ -35,6 +35,11 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 // The run folder's files and the page's scripts, through the input gate (a FIFO or /dev/zero in
 // their place is refused, not read without end).
 constexpr std::uintmax_t kMaxRunFileBytes = std::uintmax_t{1} << 30;
+// A run's logs in W, where a float keeps 1 mm (16 km, as a scan's datagram), over at most 10⁶ s and
+// the goals a scenario may have: beyond these a value is no run's.
+constexpr double kMaxRunPosition_m = 16000.0;
+constexpr double kMaxRunTime_s = 1e6;
+constexpr double kMaxGoals = 1000;
 
 std::string ReadWholeFile(const std::string& path, const std::string& hint) {
   if (!internal::PathExists(path)) throw LoadError(path, "cannot read the file" + hint);
@@ -104,6 +109,17 @@ class Csv {
     const double v = std::strtod(s.c_str(), &end);
     if (s.empty() || end != s.c_str() + s.size() || errno == ERANGE)
       throw LoadError(where(), "column '" + header_[column] + "': '" + s + "' is not a number");
+    return v;
+  }
+  /// A number that must be finite and within ±`limit` (a time, a position, a distance): NaN, inf
+  /// or 1e300 there drew the crane's tool at infinity or left the page without a frame.
+  double Finite(const std::vector<std::string>& fields, std::size_t column, double limit) const {
+    const double v = Number(fields, column);
+    if (!(std::abs(v) <= limit)) {
+      std::ostringstream what;
+      what << "column '" << header_[column] << "': " << fields[column] << " is not a finite number within ±" << limit;
+      throw LoadError(where(), what.str());
+    }
     return v;
   }
 
@@ -274,10 +290,12 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
   std::vector<double> t, judge, backend;
   std::vector<float> tcp_all, goal_of_cycle;
   for (std::vector<std::string> f; traj.Next(&f);) {
-    t.push_back(traj.Number(f, c_t));
+    t.push_back(traj.Finite(f, c_t, kMaxRunTime_s));
     if (t.size() > 1 && !(t.back() >= t[t.size() - 2])) throw LoadError(traj.where(), "time goes backwards");
-    for (std::size_t c : {c_x, c_y, c_z}) tcp_all.push_back(static_cast<float>(traj.Number(f, c)));
-    goal_of_cycle.push_back(static_cast<float>(traj.Number(f, c_goal)));
+    for (std::size_t c : {c_x, c_y, c_z}) tcp_all.push_back(static_cast<float>(traj.Finite(f, c, kMaxRunPosition_m)));
+    const double goal = traj.Finite(f, c_goal, kMaxGoals);
+    if (goal < 0 || goal != std::floor(goal)) throw LoadError(traj.where(), "column 'goal': " + f[c_goal] + " is not a goal's index");
+    goal_of_cycle.push_back(static_cast<float>(goal));
     judge.push_back(traj.Number(f, c_judge));
     const double b = traj.Number(f, c_backend);
     backend.push_back(b < 0 ? std::numeric_limits<double>::infinity() : b);  // -1: no pair within its margin
@@ -337,8 +355,8 @@ void WriteViewerPage(const std::string& dir, const ViewerOptions& options) {
       const auto it = pair_index.find(f[c_pair]);
       if (it == pair_index.end()) throw LoadError(csv.where(), "pair '" + f[c_pair] + "' is not in run.json");
       segments.push_back(static_cast<float>(it->second));
-      segments.push_back(static_cast<float>(csv.Number(f, c_d)));
-      for (std::size_t k = 0; k < 6; ++k) segments.push_back(static_cast<float>(csv.Number(f, c_ax + k)));
+      segments.push_back(static_cast<float>(csv.Finite(f, c_d, kMaxRunPosition_m)));
+      for (std::size_t k = 0; k < 6; ++k) segments.push_back(static_cast<float>(csv.Finite(f, c_ax + k, kMaxRunPosition_m)));
     }
     while (frame < frames.size()) segment_offsets[++frame] = static_cast<uint32_t>(segments.size() / 8);
   }

@@ -180,6 +180,22 @@ TEST(SceneFamily, BadValuesAreErrorsNamingTheKey) {
     EXPECT_NE(error.find(path), std::string::npos) << error;
     EXPECT_NE(error.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << error;
   }
+  // A family as its own base, or another family's file, is no scenario.
+  {
+    const std::string path = dir + "/self.yaml";
+    std::ofstream(path) << "family:\n  name: self\n  base: self.yaml\n" << obstacles;
+    const std::string error = test::ErrorOf([&] { SceneFamily::Load(path); });
+    EXPECT_NE(error.find("self.yaml: family.base: " + path + ": is a scene family; a family's base is a scenario"), std::string::npos) << error;
+  }
+  // The name is the folder campaign --only -o writes into and a CSV field: 'a/../../x' wrote
+  // outside the folder given, '"' broke the CSV, '' wrote into the folder itself.
+  for (const std::string name : {"\"a/../../x\"", "\"\"", "\"a\\\"b\"", "\"..\"", "\"a|b\""}) {
+    const std::string path = dir + "/named.yaml";
+    std::ofstream(path) << "family:\n  name: " << name << "\n  base: " << test::SourcePath("scenarios/paper.yaml") << "\n" << obstacles;
+    const std::string error = test::ErrorOf([&] { SceneFamily::Load(path); });
+    EXPECT_NE(error.find(path + ": family.name"), std::string::npos) << name << ": " << error;
+    EXPECT_NE(error.find("not a plain name"), std::string::npos) << name << ": " << error;
+  }
 }
 
 TEST(SceneFamily, AFamilyWhoseObstaclesCannotFitSaysWhyItsDrawsFailed) {

@@ -166,6 +166,33 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
   Write(d + "/deadline.yaml", server + "47800\n  clients:\n    - {name: crane, roles: [controller], key_file: " +
                                   test::SourcePath("configs/demo_keys/crane.key") + "}\nlimits:\n  query_deadline: 1e9\n");
 
+  // Sweep record files (merge-sweep): numbers read as they are written or refused, naming the key
+  // (a run of 4294967296 or 0.7 was read as run 0, a record of a variant the sweep does not have
+  // counted as present and showed in no row, a missing list of records named no file).
+  const std::string record = "{\"run\":0,\"variant\":\"a\",\"backend\":\"eobb\",\"obstacle_dx\":0,\"obstacle_dy\":0,\"obstacle_scale\":1,"
+                             "\"reached\":true,\"collided\":false,\"stalled\":false,\"judge_min_clearance_m\":0.5,\"query_median_us\":1,"
+                             "\"query_p99_us\":2,\"failure\":\"\"}";
+  auto sweep_file = [&](const std::string& name, const std::string& runs, const std::string& variants, const std::string& records) {
+    Write(d + "/" + name, "{\"craneguard_sweep\":1,\"scenario\":\"s\",\"seed\":1,\"backends\":\"eobb\",\"redrawn_infeasible_goals\":0,"
+                          "\"shard\":{\"index\":1,\"count\":1},\"runs\":" + runs + ",\"variants\":" + variants +
+                              (records.empty() ? "" : ",\"records\":" + records) + "}");
+  };
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string r = record;
+    r.replace(r.find(from), from.size(), to);
+    return "[" + r + "]";
+  };
+  sweep_file("no_records.json", "1", "[\"a\"]", "");
+  sweep_file("records_object.json", "1", "[\"a\"]", "{\"x\":" + record + "}");
+  sweep_file("big_run.json", "1", "[\"a\"]", with("\"run\":0", "\"run\":4294967296"));
+  sweep_file("fraction_run.json", "1", "[\"a\"]", with("\"run\":0", "\"run\":0.7"));
+  sweep_file("huge_stops.json", "1", "[\"a\"]", with("\"failure\"", "\"protective_stops\":1e300,\"failure\""));
+  sweep_file("far_clearance.json", "1", "[\"a\"]", with("\"judge_min_clearance_m\":0.5", "\"judge_min_clearance_m\":-1e308"));
+  sweep_file("other_variant.json", "1", "[\"b\"]", "[" + record + "]");
+  sweep_file("twice_variant.json", "1", "[\"a\",\"a\"]", "[" + record + "]");
+  sweep_file("negative_runs.json", "-1", "[\"a\"]", "[]");
+  sweep_file("goals.json", "1", "[\"a\"]", with("\"failure\"", "\"goals\":1,\"goals_attempted\":1,\"goals_reached\":2,\"failure\""));
+
   struct Case {
     std::string args, names;
   };
@@ -185,6 +212,19 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"scan --input " + d + "/posefifo.3d", "posefifo.pose"},
       {"scan --input " + d + "/zero.3d", "zero.3d"},
       {"merge-sweep " + d + "/fifo.json", "fifo.json"},
+      // An empty --shard (a script's unset variable) ran the whole campaign in every job.
+      {"campaign " + test::SourcePath("scenarios/families/boxes.yaml") + " --runs 2 --list --shard ''", "--shard: expected i/K"},
+      {"simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " --sweep 2 --shard ''", "--shard: expected i/K"},
+      {"merge-sweep " + d + "/no_records.json", "no_records.json: records: expected the list"},
+      {"merge-sweep " + d + "/records_object.json", "records_object.json: records: expected the list"},
+      {"merge-sweep " + d + "/big_run.json", "big_run.json: records[0].run: expected a whole number in [0, 999999], got 4294967296"},
+      {"merge-sweep " + d + "/fraction_run.json", "fraction_run.json: records[0].run: expected a whole number"},
+      {"merge-sweep " + d + "/huge_stops.json", "huge_stops.json: records[0].protective_stops: expected a whole number"},
+      {"merge-sweep " + d + "/far_clearance.json", "far_clearance.json: records[0].judge_min_clearance_m: expected a number in"},
+      {"merge-sweep " + d + "/other_variant.json", "other_variant.json: records[0]: variant 'a' is not one of the sweep's variants"},
+      {"merge-sweep " + d + "/twice_variant.json", "twice_variant.json: variants: 'a' is named twice"},
+      {"merge-sweep " + d + "/negative_runs.json", "negative_runs.json: runs: expected a whole number in [1, 1000000], got -1"},
+      {"merge-sweep " + d + "/goals.json", "goals.json: records[0]: goals_reached (2)"},
       {"sample " + d + "/fifo_mtl.obj", "fifo.mtl: not a regular file"},
       {"sample " + d + "/zero_mtl.obj", "zero.mtl: not a regular file"},
       {"query " + d + "/folder_mtl.obj " + test::SourcePath("models/hiab_xs033/meshes/grabber.stl"), "folder.mtl: is a folder"},
@@ -217,6 +257,12 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"scan --input " + d + "/none.ply --units 5000", "--units"},
       {"scan " + d + "/far_area.yaml -o " + d + "/far_env.ply", "processing.working_area"},
       {"send-scan 127.0.0.1:9 " + d + "/none.ply --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"), "none.ply"},
+      // More chunks than an update may have: the message named neither the option nor the file.
+      {"send-scan 127.0.0.1:9 " + d + "/70k.xyz --chunk 1 --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"),
+       "--chunk: " + d + "/70k.xyz's 70000 points in chunks of 1 make 70000 datagrams, more than the 65535 one update may have: give --chunk 2 or more"},
+      {"simulate " + d + "/lidar_far.yaml", "lidar_far.yaml: perception.scanners[0].pose: the scanner must sit within 1000 m of its link's origin"},
+      {"simulate " + d + "/lidar_dense.yaml", "lidar_dense.yaml: perception.scanners[0]: beams × 360° / azimuth_step_deg × rotation_rate_hz is 4.608e+08 rays a second"},
+      {"simulate " + d + "/lidar_twice.yaml", "lidar_twice.yaml: perception.scanners[1].name: a second scanner named 'boom_lidar'"},
       {"simulate " + d + "/time.yaml", "time_limit"},
       {"simulate " + d + "/period.yaml", "control_period"},
       {"simulate " + d + "/points.yaml", "points_per_link"},
@@ -224,6 +270,7 @@ TEST(BadInput, EveryCommandGivesOneErrorLineAndStatusOne) {
       {"simulate " + d + "/step.yaml", "step"},
       {"simulate " + d + "/pairs.yaml", "collision.allowed"},
       {"simulate " + d + "/malformed.yaml", "malformed.yaml:"},
+      {"simulate " + d + "/twice.yaml", "key 'time_limit' given twice in one map"},
       // A seed of two values for four actuated joints left the others at 0; rows beyond a header's count were left out.
       {"simulate " + d + "/seed.yaml", "scenario.start.seed: has 2 values; the crane has 4 actuated joints"},
       {"scan --input " + d + "/rows.ply", "rows.ply: holds values after its last element"},
@@ -257,12 +304,6 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/scan.ply", "is an input");
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/other_name.ply", "is an input");
   EXPECT_EQ(Read(d + "/scan.ply"), ply);
-      // More chunks than an update may have: the message named neither the option nor the file.
-      {"send-scan 127.0.0.1:9 " + d + "/70k.xyz --chunk 1 --origin 0 0 0 --key " + test::SourcePath("configs/demo_keys/scanner.key"),
-       "--chunk: " + d + "/70k.xyz's 70000 points in chunks of 1 make 70000 datagrams, more than the 65535 one update may have: give --chunk 2 or more"},
-      {"simulate " + d + "/lidar_far.yaml", "lidar_far.yaml: perception.scanners[0].pose: the scanner must sit within 1000 m of its link's origin"},
-      {"simulate " + d + "/lidar_dense.yaml", "lidar_dense.yaml: perception.scanners[0]: beams × 360° / azimuth_step_deg × rotation_rate_hz is 4.608e+08 rays a second"},
-      {"simulate " + d + "/lidar_twice.yaml", "lidar_twice.yaml: perception.scanners[1].name: a second scanner named 'boom_lidar'"},
   // The same for the scan formats read line by line (and a pose beside a scan is an input too).
   const std::string scan3d = "0 0 1\n1 0 1\n0 1 1\n";
   Write(d + "/scan.3d", scan3d);
@@ -270,7 +311,6 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   Write(d + "/graph.dat", "NODE 0 0 0 0 0 0\n0 0 1\n1 0 1\n0 1 1\n");
   const std::string dat = Read(d + "/graph.dat");
   ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.3d", "is an input");
-      {"simulate " + d + "/twice.yaml", "key 'time_limit' given twice in one map"},
   ExpectOneErrorLine("scan --input " + d + "/scan.3d -o " + d + "/scan.pose", "is an input");
   ExpectOneErrorLine("scan --input " + d + "/graph.dat -o " + d + "/graph.dat", "is an input");
   EXPECT_EQ(Read(d + "/scan.3d"), scan3d);
@@ -308,6 +348,20 @@ TEST(BadInput, NoCommandOverwritesItsInputOrLeavesAPartialFile) {
   // An output that cannot be written (its folder does not exist) is found before any is written.
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o " + d + "/keep.ply --octomap " + d + "/no_such_folder/map.bt", "map.bt");
   EXPECT_EQ(Read(d + "/keep.ply"), "keep me");
+  // A run folder is checked before the run: a folder in the place of one of its files, or a
+  // file in the place of the folder, was found after the run, with the logs already replaced.
+  std::filesystem::create_directories(d + "/run/summary.json");
+  Write(d + "/run/trajectory.csv", "old run");
+  ExpectOneErrorLine("simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " -o " + d + "/run", "run/summary.json: is a folder");
+  EXPECT_EQ(Read(d + "/run/trajectory.csv"), "old run");
+  ExpectOneErrorLine("simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " -o " + d + "/keep.ply", "keep.ply: cannot create the run folder");
+  const std::string boxes = test::SourcePath("scenarios/families/boxes.yaml");
+  std::filesystem::create_directories(d + "/study/boxes/run.json");
+  ExpectOneErrorLine("campaign " + boxes + " --runs 2 --only 1 -o " + d + "/study", "study/boxes/run.json: is a folder");
+  ExpectOneErrorLine("campaign " + boxes + " --runs 2 -o " + d + "/study", "-o: a campaign writes run folders only of the member --only K runs");
+  ExpectOneErrorLine("simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " --sweep 3 --sweep-only 5", "--sweep-only: must be below --sweep (3)");
+  ExpectOneErrorLine("simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " --sweep-only 1", "--sweep-only and --csv: only with --sweep N");
+  ExpectOneErrorLine("simulate " + test::SourcePath("scenarios/paper_fast.yaml") + " --csv " + d + "/runs.csv", "--sweep-only and --csv: only with --sweep N");
   // Devices are never replaced.
   ExpectOneErrorLine("scan --input " + d + "/scan.ply -o /dev/full", "/dev/full");
   // A full disk (file size limit: writes fail with EFBIG as they fail with ENOSPC).

@@ -222,6 +222,23 @@ TEST_F(RunFolder, ErrorsNameTheFileAndLine) {
   Write(10);
   Corrupt("link_poses.csv", 1, "t,arm.x");
   EXPECT_THAT(WriteError(), HasSubstr("link_poses.csv:1: 2 columns, expected 1 + 7 per link of run.json (15)"));
+  // Numbers that are no run's: the page drew the tool at infinity (NaN, 1e300), or had no frame
+  // after a time of NaN ("time goes backwards").
+  Write(10);
+  Corrupt("trajectory.csv", 3, "0.01,0,0,nan,0,1,0.5,0.2");
+  EXPECT_THAT(WriteError(), HasSubstr("trajectory.csv:3: column 'tcp_x': nan is not a finite number within ±16000"));
+  Write(10);
+  Corrupt("trajectory.csv", 3, "0.01,0,0,1e300,0,1,0.5,0.2");
+  EXPECT_THAT(WriteError(), HasSubstr("trajectory.csv:3: column 'tcp_x': 1e300 is not a finite number"));
+  Write(10);
+  Corrupt("trajectory.csv", 3, "nan,0,0,0.1,0,1,0.5,0.2");
+  EXPECT_THAT(WriteError(), HasSubstr("trajectory.csv:3: column 't': nan is not a finite number"));
+  Write(10);
+  Corrupt("trajectory.csv", 3, "0.01,0.5,0,0.1,0,1,0.5,0.2");
+  EXPECT_THAT(WriteError(), HasSubstr("trajectory.csv:3: column 'goal': 0.5 is not a goal's index"));
+  Write(10);
+  Corrupt("closest_points.csv", 2, "0.01,arm/environment,inf,0,0,0,0,0,0");
+  EXPECT_THAT(WriteError(), HasSubstr("closest_points.csv:2: column 'distance_m': inf is not a finite number"));
   Write(10);
   fs::remove(dir_ + "/trajectory.csv");
   EXPECT_THAT(WriteError(), HasSubstr("trajectory.csv: cannot read the file"));
