@@ -49,8 +49,8 @@ add_custom_command(
           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc -P ${PROJECT_SOURCE_DIR}/cmake/embed_viewer.cmake
   DEPENDS ${PROJECT_SOURCE_DIR}/viewer/viewer.html ${PROJECT_SOURCE_DIR}/viewer/viewer.js ${PROJECT_SOURCE_DIR}/cmake/embed_viewer.cmake
   COMMENT "Embedding the viewer page")
-# The viewer's writers and the progress line, a library so tests/ can link them.
-add_library(craneguard_tools_common STATIC viewer_run_files.cc viewer_page.cc progress.cc ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc)
+# The viewer's writers, the progress line and starting other programs, a library so tests/ can link them.
+add_library(craneguard_tools_common STATIC viewer_run_files.cc viewer_page.cc progress.cc child_process.cc ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc)
 target_link_libraries(craneguard_tools_common PUBLIC craneguard nlohmann_json::nlohmann_json)
 target_include_directories(craneguard_tools_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(craneguard_tools_common PRIVATE -Wall -Wextra)

@@ -16,6 +16,7 @@
 #include "craneguard/io/atomic_output.h"
 #include "craneguard/io/cloud_io.h"
 #include "json_util.h"
+#include "child_process.h"
 
 namespace craneguard::tools {
 
@@ -249,9 +250,10 @@ void WriteLogs(const RunResult& run, const std::string& dir) {
 }
 
 void PlotRun(const std::string& dir) {
-  const std::string script = DefaultDataPath("scripts/plot_run.py");
-  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' > /dev/null";
-  if (std::system(cmd.c_str()) != 0) std::cerr << "craneguard: warning: plotting failed (" << cmd << ")\n";
+  // No shell: a run folder named with a quote and a ';' ran what followed it as a command.
+  const std::vector<std::string> argv = {"/usr/bin/python3", DefaultDataPath("scripts/plot_run.py"), dir};
+  if (RunProgram(argv, /*quiet=*/true) != 0)
+    std::cerr << "craneguard: warning: plotting failed (" << argv[0] << " " << argv[1] << " " << argv[2] << ")\n";
 }
 
 }  // namespace craneguard::tools

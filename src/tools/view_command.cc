@@ -10,6 +10,7 @@
 #include "common/input_file.h"
 #include "commands.h"
 #include "craneguard/common/error.h"
+#include "child_process.h"
 #include "viewer_page.h"
 
 namespace fs = std::filesystem;
@@ -45,8 +46,8 @@ void Run(const ViewArgs& args) {
   }
   const bool desktop = std::getenv("DISPLAY") != nullptr || std::getenv("WAYLAND_DISPLAY") != nullptr;
   if (!args.no_open && desktop) {
-    const std::string cmd = "xdg-open '" + page + "' > /dev/null 2>&1 &";
-    if (std::system(cmd.c_str()) == 0) {
+    // No shell: a folder named with a quote and a ';' ran what followed it as a command.
+    if (StartProgram({"xdg-open", page})) {
       std::cout << "opened " << page << "\n";
       return;
     }
