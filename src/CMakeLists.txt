@@ -58,6 +58,11 @@ add_library(craneguard SHARED
   server/protocol.cc
   server/server_config.cc
   server/collision_service.cc
+  server/request_handling.cc
+  server/chunk_assembly.cc
+  server/redundancy_monitor.cc
+  server/world_builder.cc
+  server/log_ring.cc
   server/udp_server.cc
   server/message_auth.cc
   client/server_client.cc

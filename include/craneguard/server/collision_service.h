@@ -107,6 +107,9 @@ class CollisionService {
   bool ShouldLog(uint64_t count) const noexcept;
   /// Runs the queries for q_ and fills report_; `request` identifies what it answers.
   void Query(double now, uint64_t request_sequence, uint64_t request_time_ns) noexcept;
+  /// The monitor's share of the pairs this cycle against the primary's `results`: counts checks
+  /// and disagreements, keeps disagreeing_ per pair (redundancy_monitor.cc).
+  void CheckWithMonitor(WorldSet& set, const std::vector<PairResult>& results) noexcept;
   void Reject(protocol::Reject reason, uint64_t sender, const char* detail) noexcept;
   void AdoptBuiltWorld() noexcept;
   uint32_t CurrentFlags(double now) const noexcept;
