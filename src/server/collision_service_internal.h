@@ -1,7 +1,7 @@
 #pragma once
 // What the collision service's files share (collision_service.cc, request_handling.cc,
 // chunk_assembly.cc, redundancy_monitor.cc, world_builder.cc, log_ring.cc): one environment
-// version's worlds, and the small helpers more than one of them uses.
+// version's worlds, and the small functions more than one of them uses.
 
 #include <chrono>
 #include <cstddef>
