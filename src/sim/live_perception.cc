@@ -138,8 +138,8 @@ PerceptionParams LoadPerceptionParams(const std::string& yaml_file) {
 
 LivePerception::LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
                                const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
-                               const Eigen::VectorXd& q0, bool keep_raw_batches)
-    : params_(params), model_(&model), kin_(model), kin_t_(model), keep_raw_(keep_raw_batches) {
+                               const Eigen::VectorXd& q0, bool keep_raw_batches, bool keep_history)
+    : params_(params), model_(&model), kin_(model), kin_t_(model), keep_raw_(keep_raw_batches), keep_history_(keep_history) {
   std::vector<TriangleMesh> meshes;
   for (int l = 0; l < model.num_links(); ++l) {
     if (model.link(l).collision_mesh.empty()) continue;
@@ -188,8 +188,10 @@ LivePerception::LivePerception(const PerceptionParams& params, const RobotModel&
   }
   next_merge_t_ = params.merge_period;
   Rebuild();
-  map_->space().RecordKindChanges();
-  RecordHistory(0.0);
+  if (keep_history_) {
+    map_->space().RecordKindChanges();
+    RecordHistory(0.0);
+  }
 }
 
 void LivePerception::RecordHistory(double t) {
@@ -283,7 +285,7 @@ bool LivePerception::Advance(double t0, double t1, const Eigen::VectorXd& q_a, c
   }
   stats_.merge_seconds.push_back(SteadySeconds() - start);
   ++stats_.merges;
-  RecordHistory(t1);  // the viewer's record, not part of the merge
+  if (keep_history_) RecordHistory(t1);  // the viewer's record, not part of the merge
   return true;
 }
 

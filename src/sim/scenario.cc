@@ -343,7 +343,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       std::vector<int> watched;
       for (const WatchedPair& p : world->pairs())
         if (p.link_b < 0) watched.push_back(p.link_a);
-      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0);
+      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0, /*keep_raw_batches=*/false,
+                                                    /*keep_history=*/options.map_history);
       run.environment = perception->Environment();
       if (scenario.people.enabled) {
         run.separation = ScenarioSeparation(scenario);
@@ -383,7 +384,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       std::vector<int> watched;
       for (const WatchedPair& p : remote->pairs())
         if (p.link_b < 0) watched.push_back(p.link_a);
-      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0, /*keep_raw_batches=*/true);
+      perception = std::make_unique<LivePerception>(scenario.perception, model, scene, clouds, watched, q0, /*keep_raw_batches=*/true,
+                                                    /*keep_history=*/options.map_history);
       if (scenario.people.enabled) {
         run.separation = ScenarioSeparation(scenario);
         run.separation_kept = true;

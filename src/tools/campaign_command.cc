@@ -80,6 +80,7 @@ void Campaign(const CampaignArgs& args) {
       }
       RunOptions options;
       options.record = args.only >= 0 && !args.output.empty();
+      options.map_history = options.record;  // the viewer's, written only with --only
       options.scene = &member.scene;
       options.guidance = !args.no_guidance;
       RunResult run;

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "craneguard/common/error.h"
+#include "craneguard/model/surface_sampler.h"
 #include "craneguard/model/urdf_loader.h"
 #include "craneguard/sim/scenario.h"
 #include "test_paths.h"
@@ -165,6 +166,33 @@ TEST(LivePerception, APersonWalkingPastIsSeenWhereTheyAreAndForgottenWhereTheyWe
   EXPECT_LE(median, 10 * s.perception.merge_period + 0.1 + 1e-6);
   EXPECT_LT(kept, ghosts.size() / 4);
   EXPECT_GT(seen, 100) << "cells seen occupied where the worker stood at the time";
+}
+
+// The history is bookkeeping beside the map: without it the map merges to the same cells.
+TEST(LivePerception, WithoutItsHistoryTheMapIsTheSame) {
+  const Scenario s = LoadAt("scenarios/paper_person.yaml");
+  const RobotModel model = LoadUrdf(s.model);
+  const Scene scene = LoadScene(s.scene);
+  SamplerOptions sampling;
+  sampling.num_points = 200;
+  const std::vector<LinkCloud> clouds = SampleRobot(model, sampling);
+  std::vector<const LinkCloud*> ptrs;
+  for (const LinkCloud& c : clouds) ptrs.push_back(&c);
+  const Eigen::VectorXd q0 = ScenarioStartConfiguration(s, model);
+  LivePerception kept(s.perception, model, scene, ptrs, {}, q0, false, /*keep_history=*/true);
+  LivePerception skipped(s.perception, model, scene, ptrs, {}, q0, false, /*keep_history=*/false);
+  int merges = 0;
+  for (double t = 0; t < 0.5; t += s.control_period) {
+    const bool a = kept.Advance(t, t + s.control_period, q0, q0), b = skipped.Advance(t, t + s.control_period, q0, q0);
+    ASSERT_EQ(a, b);
+    merges += a;
+  }
+  ASSERT_GE(merges, 3);
+  EXPECT_FALSE(kept.history().empty());
+  EXPECT_TRUE(skipped.history().empty());
+  EXPECT_TRUE(kept.Environment().cloud.points == skipped.Environment().cloud.points);
+  EXPECT_EQ(kept.stats().counts.frontier, skipped.stats().counts.frontier);
+  EXPECT_EQ(kept.stats().counts.free, skipped.stats().counts.free);
 }
 
 TEST(LivePerception, MovingBodiesNeedScannersOnTheCrane) {

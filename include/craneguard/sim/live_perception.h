@@ -98,9 +98,11 @@ class LivePerception {
   /// against the environment; the base and column stand on the ground).
   /// `keep_raw_batches`: keep each merge's scans as the scanners gave them, before the
   /// self-filter (raw_batch()), for a collision server that keeps its own map of them.
+  /// `keep_history`: keep every cell's kinds over time (history(), the viewer's); a run nobody
+  /// will view (a campaign's, a sweep's) skips that bookkeeping, the map is the same.
   LivePerception(const PerceptionParams& params, const RobotModel& model, const Scene& scene,
                  const std::vector<const LinkCloud*>& link_clouds, const std::vector<int>& start_free_links,
-                 const Eigen::VectorXd& q0, bool keep_raw_batches = false);
+                 const Eigen::VectorXd& q0, bool keep_raw_batches = false, bool keep_history = true);
 
   /// Fires every lidar over [t0, t1) with the links moving from q_a (at t0) to q_b (at t1),
   /// linearly in joint space, and merges when a merge period has passed. True when the map
@@ -119,7 +121,7 @@ class LivePerception {
   const std::vector<Scan>& raw_batches() const { return raw_batches_; }
   double raw_batch_time() const { return raw_batch_time_; }
   const PerceptionStats& stats() const { return stats_; }
-  /// Every cell's kinds over time since the start (see MapInterval).
+  /// Every cell's kinds over time since the start (see MapInterval); empty without keep_history.
   const std::vector<MapInterval>& history() const { return history_; }
   /// The caller's time to hand the new environment to its distance backend, for the stats.
   void RecordBackendUpdate(double seconds) { stats_.backend_update_seconds.push_back(seconds); }
@@ -145,6 +147,7 @@ class LivePerception {
   KinematicsData kin_, kin_t_;
   Scan pending_;
   bool keep_raw_ = false;
+  bool keep_history_ = true;
   Scan raw_pending_;
   std::vector<Scan> raw_batches_;
   double raw_batch_time_ = 0;

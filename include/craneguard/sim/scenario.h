@@ -98,6 +98,8 @@ struct RunOptions {
   bool guidance = true;      ///< false: no guidance above the APF whatever the scenario says
   std::string backend;       ///< overrides the scenario's backend when set
   bool record = true;        ///< keep the per-cycle log
+  /// keep the live map's history (RunResult::map_history, the viewer's); the map is the same without
+  bool map_history = true;
   const Scene* scene = nullptr;  ///< use this scene instead of loading the scenario's (sweeps)
   /// Use this environment instead of building it (sweeps that vary only the crane): it must be
   /// what BuildScenarioEnvironment gives for the scenario and scene.
