@@ -52,6 +52,7 @@ add_library(craneguard SHARED
   sim/judge.cc
   sim/scene_family.cc
   sim/live_perception.cc
+  sim/scanner_views.cc
   sim/people_separation.cc
   sim/failure_reason.cc
   sim/motion_smoothness.cc

@@ -22,6 +22,7 @@ void GuidanceParams::Validate(const std::string& where) const {
   check("max_evaluations", max_evaluations, 10, 1000000);
   check("max_plans", max_plans, 0, 10);
   check("self_clearance", self_clearance, 0, 1);
+  check("max_looks", max_looks, 0, 50);
 }
 
 GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
@@ -30,7 +31,7 @@ GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
   if (!root.Has("guidance")) return p;
   const auto r = root.Child("guidance");
   r.CheckKeys({"enabled", "plan_at_start", "stall_window", "stall_progress", "cell", "clearance", "lookahead", "max_evaluations",
-               "max_plans", "self_clearance"});
+               "max_plans", "self_clearance", "max_looks"});
   p.enabled = r.Bool("enabled", p.enabled);
   p.plan_at_start = r.Bool("plan_at_start", p.plan_at_start);
   p.stall_window = r.Double("stall_window", p.stall_window, 0.5, 60, "s");
@@ -41,6 +42,7 @@ GuidanceParams LoadGuidanceParams(const std::string& yaml_file) {
   p.max_evaluations = r.Int("max_evaluations", p.max_evaluations, 10, 1000000);
   p.max_plans = r.Int("max_plans", p.max_plans, 0, 10);
   p.self_clearance = r.Double("self_clearance", p.self_clearance, 0, 1, "m");
+  p.max_looks = r.Int("max_looks", p.max_looks, 0, 50);
   return p;
 }
 
@@ -139,6 +141,26 @@ bool Guidance::Plan(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, doubl
   Follow(r.path_W);
   ResetWatch();
   return true;
+}
+
+TcpViewpointResult Guidance::Look(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const ViewScore& score, int enough,
+                                  const std::string& what) {
+  const TcpViewpointResult r = SearchTcpViewpoint(p_WG, q, bounds_, SearchParams(params_, end_clearance_), clearance_at_, score, enough);
+  if (!r.found) {
+    Log(t, what + "; " + r.why);
+    ResetWatch();
+    return r;
+  }
+  double length = 0;
+  for (std::size_t i = 1; i < r.path_W.size(); ++i) length += (r.path_W[i] - r.path_W[i - 1]).norm();
+  const Eigen::Vector3d& v = r.path_W.back();
+  Log(t,
+      what + "; looking from (" + Fmt(v.x()) + ", " + Fmt(v.y()) + ", " + Fmt(v.z()) + "), " + Fmt(length) + " m away: it would see " +
+          std::to_string(r.score) + " of " + std::to_string(enough) + "; " + std::to_string(r.evaluations) + " positions judged",
+      std::vector<Eigen::Vector3d>(r.path_W.begin() + 1, r.path_W.end()));
+  Follow(r.path_W);
+  ResetWatch();
+  return r;
 }
 
 void Guidance::Follow(std::vector<Eigen::Vector3d> path) {

@@ -61,6 +61,14 @@ class Search {
          const ClearanceAt& clearance_at)
       : start_(start), goal_(goal), bounds_(bounds), params_(params), clearance_at_(clearance_at) {}
 
+  /// Viewpoint mode: no goal to head for (Dijkstra); the position with the best score is the end.
+  void SeekView(const ViewScore* score, int enough) {
+    score_ = score;
+    enough_ = enough;
+  }
+  const Eigen::VectorXd& end_q() const { return end_q_; }
+  int end_score() const { return end_score_; }
+
   Eigen::Vector3d Position(const Cell& c) const { return start_ + params_.cell * Eigen::Vector3d(c.i, c.j, c.k); }
 
   bool Judge(const Eigen::Vector3d& p, Eigen::VectorXd* q) {
@@ -80,8 +88,10 @@ class Search {
     s.g = 0;
     s.clear = true;
     s.q = q_start;
-    open.emplace((goal_ - start_).norm(), order++, Key(Cell{}));
-    int64_t reached = -1;
+    const auto heuristic = [this](const Eigen::Vector3d& p) { return score_ ? 0.0 : (p - goal_).norm(); };
+    open.emplace(heuristic(start_), order++, Key(Cell{}));
+    int64_t reached = -1, best = -1;
+    int best_score = 0;
     while (!open.empty() && evaluations_ < params_.max_evaluations) {
       const int64_t key = std::get<2>(open.top());
       open.pop();
@@ -89,7 +99,17 @@ class Search {
       if (n.closed) continue;
       n.closed = true;
       const Eigen::Vector3d p = Position(n.cell);
-      if ((p - goal_).norm() <= params_.cell) {
+      if (score_) {
+        if (key != Key(Cell{})) {
+          ++evaluations_;
+          const int v = (*score_)(p, n.q);
+          if (v > best_score) {
+            best_score = v;
+            best = key;
+          }
+          if (v >= enough_) break;
+        }
+      } else if ((p - goal_).norm() <= params_.cell) {
         reached = key;
         break;
       }
@@ -133,12 +153,24 @@ class Search {
               }
               nm.g = gm;
               nm.parent = key;
-              open.emplace(gm + (pm - goal_).norm(), order++, mk);
+              open.emplace(gm + heuristic(pm), order++, mk);
             }
           }
     }
+    if (score_ && best >= 0) {
+      reached = best;
+      end_q_ = nodes.at(best).q;
+      end_score_ = best_score;
+    }
     if (reached < 0) {
       std::ostringstream why;
+      if (score_) {
+        why << "no position reachable keeping " << params_.clearance << " m clearance on a " << params_.cell << " m grid sees it ("
+            << evaluations_ << " positions judged" << (open.empty() ? ", every reachable one" : ", max_evaluations reached") << ")";
+        result.why = why.str();
+        result.evaluations = evaluations_;
+        return result;
+      }
       why << (open.empty() ? "no path keeps " : "no path found within max_evaluations ")
           << (open.empty() ? "" : std::to_string(params_.max_evaluations) + " positions keeping ") << params_.clearance
           << " m clearance on a " << params_.cell << " m grid (" << evaluations_ << " positions judged)";
@@ -156,8 +188,10 @@ class Search {
       raw.push_back(Position(n.cell));
       raw_q.push_back(&n.q);
     }
-    raw.push_back(goal_);
-    raw_q.push_back(raw_q.back());
+    if (!score_) {
+      raw.push_back(goal_);
+      raw_q.push_back(raw_q.back());
+    }
     // Shortened: from each kept point, as far along the chain as a straight segment stays clear.
     result.path_W.push_back(raw.front());
     std::size_t i = 0;
@@ -178,6 +212,10 @@ class Search {
   TcpPathSearchParams params_;
   const ClearanceAt& clearance_at_;
   int evaluations_ = 0;
+  const ViewScore* score_ = nullptr;
+  int enough_ = 1;
+  Eigen::VectorXd end_q_;
+  int end_score_ = 0;
 };
 
 }  // namespace
@@ -200,6 +238,29 @@ TcpPathSearchResult SearchTcpPath(const Eigen::Vector3d& start_W, const Eigen::V
     return result;
   }
   return Search(start_W, goal_W, bounds, params, clearance_at).Run(q_start);
+}
+
+TcpViewpointResult SearchTcpViewpoint(const Eigen::Vector3d& start_W, const Eigen::VectorXd& q_start, const Aabb& bounds,
+                                      const TcpPathSearchParams& params, const ClearanceAt& clearance_at, const ViewScore& score,
+                                      int enough) {
+  TcpViewpointResult result;
+  if (!(params.cell > 0) || !std::isfinite(params.cell) || params.max_evaluations < 1 || !start_W.allFinite() || !score) {
+    result.why = "bad search input (cell must be > 0, max_evaluations ≥ 1, the start finite, a score function)";
+    return result;
+  }
+  // The start is both ends: near it the clearance relaxes, as a path's does near its start.
+  Search search(start_W, start_W, bounds, params, clearance_at);
+  search.SeekView(&score, std::max(1, enough));
+  const TcpPathSearchResult path = search.Run(q_start);
+  result.found = path.found;
+  result.path_W = path.path_W;
+  result.evaluations = path.evaluations;
+  result.why = path.why;
+  if (path.found) {
+    result.q = search.end_q();
+    result.score = search.end_score();
+  }
+  return result;
 }
 
 }  // namespace craneguard

@@ -1,5 +1,6 @@
 #include "craneguard/sim/scenario.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "craneguard/environment/scanner_simulation.h"
 #include "craneguard/kinematics/inverse_kinematics.h"
 #include "craneguard/model/urdf_loader.h"
+#include "craneguard/sim/scanner_views.h"
 
 namespace craneguard {
 
@@ -155,6 +157,47 @@ std::string WhyGoalUnreachable(const Scenario& scenario, const RobotModel& model
     return why.str();
   }
   return "";
+}
+
+// Space no scanner has observed within `within` (certified) of a watched link with the crane at
+// q: the nearest such point of each link, what the crane must see before it goes there. Points
+// closer than a cell to one already listed are left out.
+void AddUnobservedNear(const EnvironmentModel& environment, CollisionWorld* world, const Eigen::VectorXd& q, double within,
+                       double cell, std::vector<Eigen::Vector3d>* out) {
+  if (world->Update(q) != WorldStatus::kOk) return;
+  const std::size_t seen = environment.cloud.size() - std::min(environment.cloud.size(), environment.unknown.shadow_cells);
+  for (std::size_t i = 0; i < world->pairs().size(); ++i) {
+    const PairResult& r = world->results()[i];
+    if (world->pairs()[i].link_b >= 0 || !r.within_margin() || !(FilterClearance(r) < within)) continue;
+    if (r.index_b < 0 || static_cast<std::size_t>(r.index_b) < seen || (r.clearance_terms & kTermMappedBoundary)) continue;
+    const bool listed = std::any_of(out->begin(), out->end(), [&](const Eigen::Vector3d& p) { return (p - r.p_WCb).norm() < cell; });
+    if (!listed) out->push_back(r.p_WCb);
+  }
+}
+
+// What blocks the way to a goal that the crane has not observed: near the crane at the goal
+// (within d_safe), where the straight way first fails and where the crane stands (within the
+// guidance's clearance: what holds it).
+std::vector<Eigen::Vector3d> LookTargets(const Scenario& scenario, const RobotModel& model, const Eigen::VectorXd& q_now,
+                                         const Eigen::Vector3d& goal, const Eigen::Vector3d* blocked_at,
+                                         const EnvironmentModel& environment, CollisionWorld* world) {
+  std::vector<Eigen::Vector3d> targets;
+  const double cell = scenario.perception.resolution;
+  const double hold = std::max(scenario.guidance.clearance, scenario.controller.d_safe);
+  Eigen::VectorXd q = q_now;
+  if (SolveTcpPosition(model, goal, &q) <= 0.02) {
+    SetPlumbPassiveAngles(model, &q);
+    AddUnobservedNear(environment, world, q, scenario.controller.d_safe, cell, &targets);
+  }
+  if (blocked_at) {
+    q = q_now;
+    if (SolveTcpPosition(model, *blocked_at, &q) <= 0.02) {
+      SetPlumbPassiveAngles(model, &q);
+      AddUnobservedNear(environment, world, q, hold, cell, &targets);
+    }
+  }
+  AddUnobservedNear(environment, world, q_now, hold, cell, &targets);
+  return targets;
 }
 
 // A watched link that starts outside the mapped volume has nothing known around it: refuse the
@@ -441,6 +484,15 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
                                           });
   }
 
+  // Looking before entering: what the crane's own lidars would see from where guidance could take it.
+  std::unique_ptr<ScannerViews> views;
+  double look_dwell = 0;  // s at a viewpoint: a revolution of the slowest lidar, then its merge
+  if (guidance && perception && !scanner && !scenario.perception.scanners.empty() && scenario.guidance.max_looks > 0) {
+    views = std::make_unique<ScannerViews>(model, scenario.perception.scanners);
+    for (const MountedLidar& l : scenario.perception.scanners) look_dwell = std::max(look_dwell, 1.0 / l.lidar.rotation_rate_hz);
+    look_dwell += 2 * scenario.perception.merge_period;
+  }
+
   Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_actuated());
   Eigen::VectorXd u_last = u;  // the last cycle's command: the commanded TCP acceleration's reference
   RunResult::CommandedAcceleration& accel = run.commanded_acceleration;
@@ -469,6 +521,11 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     if (guidance && !failure_context.goal_unreachable)
       guidance->Start(goal.p_WG, static_cast<int>(g), TcpPosition(model, judge_kin), sim.q(), sim.time());
     smoothness.Start(TcpPosition(model, judge_kin), goal.p_WG);
+    int looks = 0;
+    bool looking = false, look_refused = false;
+    double look_arrived = -1;  // s, when the crane came to the viewpoint (-1: not yet)
+    std::vector<Eigen::Vector3d> looked_from;  // this goal's viewpoints
+    const double look_reach = std::max(2 * scenario.controller.goal_tolerance, 0.1);
     // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
     // knows of its surroundings) is refused at once rather than tried for its time limit.
     while (!failure_context.goal_unreachable && sim.time() - goal_start < goal.time_limit) {
@@ -619,7 +676,57 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         outcome.reached = true;
         break;
       }
-      if (guidance && guidance->Observe(p_WG)) guidance->Plan(p_WG, sim.q(), sim.time(), "stalled");
+      if (guidance) {
+        const bool stalled = guidance->Observe(p_WG);
+        if (looking) {
+          // At the viewpoint (or as near as the crane gets): wait for the lidars, then plan again.
+          if (look_arrived < 0 && (stalled || (p_WG - guidance->path().back()).norm() < look_reach)) look_arrived = sim.time();
+          if (look_arrived >= 0 && sim.time() - look_arrived >= look_dwell) {
+            looking = false;
+            look_arrived = -1;
+            bool still_unobserved = false;
+            const std::string why = WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get(), &still_unobserved);
+            if (!why.empty() && !still_unobserved) {
+              // What the look saw makes the goal one the crane cannot reach (an obstacle there).
+              unreachable = why;
+              failure_context.goal_unreachable = look_refused = true;
+            } else {
+              guidance->Start(goal.p_WG, static_cast<int>(g), p_WG, sim.q(), sim.time());
+            }
+          }
+        } else if (stalled && !guidance->Plan(p_WG, sim.q(), sim.time(), "stalled") && views && looks < scenario.guidance.max_looks) {
+          Eigen::Vector3d blocked = goal.p_WG;
+          const bool straight = guidance->StraightWayClear(p_WG, sim.q(), &blocked);
+          const std::vector<Eigen::Vector3d> targets =
+              LookTargets(scenario, model, sim.q(), goal.p_WG, straight ? nullptr : &blocked, run.environment, world.get());
+          if (!targets.empty()) {
+            ++looks;
+            const ObservedSpace& space = perception->map();
+            const ScannerViews& v = *views;
+            const double near = 0.5 * scenario.guidance.cell;
+            const ViewScore score = [&v, &targets, &space, &looked_from, near](const Eigen::Vector3d& p, const Eigen::VectorXd& q_view) {
+              // A place the crane has looked from already did not show what was predicted there.
+              for (const Eigen::Vector3d& f : looked_from)
+                if ((p - f).norm() < near) return 0;
+              return v.Seen(q_view, targets, space);
+            };
+            std::ostringstream what;
+            what << "stalled before " << targets.size() << " unobserved point" << (targets.size() == 1 ? "" : "s") << ":";
+            for (std::size_t i = 0; i < targets.size() && i < 6; ++i) what << " " << Xyz(targets[i]);
+            if (targets.size() > 6) what << " …";
+            const TcpViewpointResult view = guidance->Look(p_WG, sim.q(), sim.time(), score, static_cast<int>(targets.size()), what.str());
+            if (view.found) {
+              looking = true;
+              looked_from.push_back(view.path_W.back());
+            } else {
+              std::ostringstream why;
+              why << "space no scanner has observed at " << Xyz(targets.front()) << " blocks the way, and " << view.why;
+              unreachable = why.str();
+              failure_context.goal_unreachable = look_refused = true;
+            }
+          }
+        }
+      }
       const double t_a = sim.time();
       const Eigen::VectorXd q_a = sim.q();
       sim.Advance(u, scenario.control_period, &judge);
@@ -633,7 +740,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         if (people) people->SetFromMap(perception->map(), scenario.people);
       }
     }
-    if (!outcome.reached && deferred && world) {
+    if (!outcome.reached && deferred && world && !look_refused) {
       // Still not reached: refused if what blocks it is still unobserved (or now seen occupied).
       unreachable = WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get());
       failure_context.goal_unreachable = !unreachable.empty();

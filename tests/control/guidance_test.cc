@@ -141,6 +141,73 @@ TEST(TcpPathSearch, AvoidsPositionsOutOfReachAndStaysInItsBounds) {
   EXPECT_LT(r.path_W[1].y(), 0.5) << "under the block's near end, inside the reach";
 }
 
+// Whether the straight line a→b crosses a box (sampled 1 cm apart): the test's own line of sight.
+bool LineBlocked(const BoxWorld& w, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const int n = std::max(1, static_cast<int>((b - a).norm() / 0.01));
+  for (int i = 1; i < n; ++i)
+    if (w.Clearance(a + (b - a) * (static_cast<double>(i) / n)) == 0) return true;
+  return false;
+}
+
+TEST(TcpViewpoint, TheNearestReachablePositionThatSeesTheTargetKeepingTheClearanceOnTheWay) {
+  // A wall between the TCP and a target on the floor behind it; the "sensor" is the TCP itself,
+  // with a 3 m range. The crane must come round the wall's end or over it to see the target.
+  BoxWorld w{{Box({-0.2, -4, 0}, {0.2, 1.0, 1.6})}};
+  const Eigen::Vector3d start(-1.2, -0.5, 1.0), target(0.8, -0.5, 0.1);
+  auto sees = [&](const Eigen::Vector3d& p) { return (p - target).norm() <= 3.0 && !LineBlocked(w, p, target); };
+  ASSERT_FALSE(sees(start));
+  const ViewScore score = [&](const Eigen::Vector3d& p, const Eigen::VectorXd&) { return sees(p) ? 1 : 0; };
+  TcpPathSearchParams params;
+  const TcpViewpointResult r = SearchTcpViewpoint(start, Eigen::VectorXd::Zero(1), kBounds, params, w.Function(), score, 1);
+  ASSERT_TRUE(r.found) << r.why;
+  EXPECT_EQ(r.score, 1);
+  EXPECT_EQ(r.path_W.front(), start);
+  EXPECT_TRUE(sees(r.path_W.back())) << "the viewpoint sees the target, by the test's own line of sight";
+  EXPECT_GE(WorstInterior(w, r.path_W, params.end_radius), params.clearance - 0.25 * params.cell);
+  EXPECT_EQ(r.q.size(), 1);
+  // Nearest: no grid position much nearer in a clear straight line sees it.
+  const double travel = Length(r.path_W);
+  for (int i = -14; i <= 14; ++i)
+    for (int j = -14; j <= 14; ++j)
+      for (int k = -3; k <= 10; ++k) {
+        const Eigen::Vector3d p = start + params.cell * Eigen::Vector3d(i, j, k);
+        if (!kBounds.Contains(p) || (p - start).norm() > travel - 2 * params.cell) continue;
+        if (!sees(p) || w.Clearance(p) < params.clearance) continue;
+        Eigen::VectorXd q = Eigen::VectorXd::Zero(1);
+        EXPECT_FALSE(StraightTcpPathClear(start, q, p, params, w.Function()))
+            << "(" << p.transpose() << ") sees it " << (p - start).norm() << " m away in a clear line; the search went " << travel << " m";
+      }
+  // The same answer every time.
+  const TcpViewpointResult again = SearchTcpViewpoint(start, Eigen::VectorXd::Zero(1), kBounds, params, w.Function(), score, 1);
+  EXPECT_EQ(again.path_W, r.path_W);
+}
+
+TEST(TcpViewpoint, TheBestScoreWhenNoPositionSeesAllAndTheReasonWhenNoneSeesAny) {
+  const BoxWorld empty;
+  const Eigen::Vector3d start(0, 0, 1);
+  // Two targets no position sees both of: the one ahead (+x) is seen beyond x > 1, the other
+  // never. The viewpoint sees one, and the search judged every reachable position for the other.
+  TcpPathSearchParams params;
+  params.cell = 0.5;
+  params.max_evaluations = 20000;
+  const ViewScore one = [](const Eigen::Vector3d& p, const Eigen::VectorXd&) { return p.x() > 1.0 ? 1 : 0; };
+  const Aabb room = Box({-2, -2, 0.5}, {2, 2, 1.5});
+  const TcpViewpointResult r = SearchTcpViewpoint(start, Eigen::VectorXd::Zero(1), room, params, empty.Function(), one, 2);
+  ASSERT_TRUE(r.found) << r.why;
+  EXPECT_EQ(r.score, 1);
+  EXPECT_GT(r.path_W.back().x(), 1.0);
+  EXPECT_NEAR(r.path_W.back().x(), 1.5, 1e-9) << "the nearest such grid position";
+  const ViewScore none = [](const Eigen::Vector3d&, const Eigen::VectorXd&) { return 0; };
+  const TcpViewpointResult n = SearchTcpViewpoint(start, Eigen::VectorXd::Zero(1), room, params, empty.Function(), none, 1);
+  EXPECT_FALSE(n.found);
+  EXPECT_THAT(n.why, HasSubstr("no position reachable keeping 0.25 m"));
+  EXPECT_THAT(n.why, HasSubstr("every reachable one"));
+  // A position seen only behind a closed wall is not reachable: not a viewpoint.
+  BoxWorld closed{{Box({0.9, -5, -1}, {1.1, 5, 5})}};
+  const TcpViewpointResult shut = SearchTcpViewpoint(start, Eigen::VectorXd::Zero(1), room, params, closed.Function(), one, 1);
+  EXPECT_FALSE(shut.found) << shut.path_W.back().transpose();
+}
+
 // Guidance with the BoxWorld as its crane.
 Guidance MakeGuidance(const BoxWorld& w, GuidanceParams params = {}) {
   params.enabled = true;

@@ -36,6 +36,11 @@ struct GuidanceParams {
   /// the crane can fold without its own links meeting; the executor (the self pairs' repulsion
   /// and safety filter) then holds it short of the path.
   double self_clearance = 0;
+  /// Looks before entering, per goal, [0, 50]: with lidars on the crane, when the way to a goal
+  /// is blocked by space no scanner has observed and no path is found, guidance moves the crane
+  /// (through what it knows) to where its lidars would see that space, waits there for the map,
+  /// and plans again. 0: never (the goal is then tried as today and refused at its time limit).
+  int max_looks = 6;
 
   /// @throws LoadError naming `where` and the key when a value is outside its range.
   void Validate(const std::string& where) const;
@@ -79,6 +84,13 @@ class Guidance {
   /// Searches a path from the TCP at p_WG (configuration q) to the goal and follows it when one is
   /// found. Returns whether a path was set; either way the decision is logged in events().
   bool Plan(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const char* because);
+
+  /// Looking before entering: from the TCP at p_WG (configuration q), the nearest position
+  /// reachable through what the crane knows where `score` counts the most of what is to be seen
+  /// (SearchTcpViewpoint), followed when one is found; logged either way with `what`. The caller
+  /// ends the look with Start (the goal again, planned on the map the look filled).
+  TcpViewpointResult Look(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const ViewScore& score, int enough,
+                          const std::string& what);
 
   /// Whether the straight segment from p_WG to the goal keeps the clearance (samples every cell/2).
   bool StraightWayClear(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, Eigen::Vector3d* blocked_at) const;

@@ -53,4 +53,26 @@ bool StraightTcpPathClear(const Eigen::Vector3d& start_W, const Eigen::VectorXd&
 TcpPathSearchResult SearchTcpPath(const Eigen::Vector3d& start_W, const Eigen::VectorXd& q_start, const Eigen::Vector3d& goal_W,
                                   const Aabb& bounds, const TcpPathSearchParams& params, const ClearanceAt& clearance_at);
 
+/// How much of what is to be seen the crane would see with its TCP at p_WG in configuration q
+/// (a count, ≥ 0).
+using ViewScore = std::function<int(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q)>;
+
+struct TcpViewpointResult {
+  bool found = false;                 ///< a position with a score ≥ 1 was reached
+  std::vector<Eigen::Vector3d> path_W;  ///< from the start to the viewpoint, shortened as SearchTcpPath's
+  Eigen::VectorXd q;                  ///< the configuration at the viewpoint
+  int score = 0;                      ///< its score
+  int evaluations = 0;                ///< positions judged (clearance and score each count once)
+  std::string why;                    ///< when not found
+};
+
+/// A viewpoint: over the same grid, every position reachable from the start through positions
+/// that keep the clearance, nearest first (Dijkstra, travel along the grid), the one with the
+/// highest score; ties go to the nearer. Stops at the first position scoring `enough`, or when
+/// max_evaluations are used. The start itself is not a viewpoint (the crane is already there).
+/// Near the start the clearance relaxes to end_clearance, as a path's.
+TcpViewpointResult SearchTcpViewpoint(const Eigen::Vector3d& start_W, const Eigen::VectorXd& q_start, const Aabb& bounds,
+                                      const TcpPathSearchParams& params, const ClearanceAt& clearance_at, const ViewScore& score,
+                                      int enough);
+
 }  // namespace craneguard
