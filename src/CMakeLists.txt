@@ -72,6 +72,7 @@ add_library(craneguard SHARED
   c_api/c_api.cc
   io/atomic_output.cc
   common/input_file.cc
+  common/input_tracking.cc
 )
 add_library(craneguard::craneguard ALIAS craneguard)
 target_include_directories(craneguard PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "craneguard/common/error.h"
-#include "craneguard/io/atomic_output.h"
+#include "craneguard/common/input_tracking.h"
 
 namespace craneguard::internal {
 

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "craneguard/common/input_tracking.h"
+
 namespace craneguard {
 
 /// One output file being written. Not thread-safe; not copyable.
@@ -52,23 +54,4 @@ void CheckOutputsWritable(const std::vector<std::string>& paths);
 
 /// Writes `path` atomically with `write`, which fills the stream (and may throw: then nothing is written).
 void WriteFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& write);
-
-/// From now on every file the library's readers open (clouds, meshes, URDF, YAML, OctoMaps) is
-/// remembered by identity (device, inode and, where the file system keeps it, the inode's birth
-/// time, taken from the descriptor the reader opened), and an AtomicOutput over any of them is refused: a command never
-/// overwrites its own input, whatever name either is given by (`./x.ply`, a hard link, a
-/// symlink). The craneguard command and the Python module turn this on; a library user may.
-/// TrackInputs(false) stops it and forgets every file remembered. Thread-safe.
-void TrackInputs(bool enabled = true);
-
-/// The files remembered since tracking was turned on, by the name each was opened by (the last
-/// 65536; a process that reads more forgets the oldest).
-std::vector<std::string> TrackedInputs();
-
-namespace internal {
-/// Called by the input gate with each file it opens, by its open descriptor (a no-op unless
-/// TrackInputs is on).
-void RecordInput(const std::string& path, int fd);
-}  // namespace internal
-
 }  // namespace craneguard
