@@ -165,7 +165,11 @@ TEST(GeoreferencedSite, ACraneAtAUtmPositionMeasuresTheSiteScanToATenthOfAMillim
       test::RunCli("send-scan 127.0.0.1:" + std::to_string(config.port) + " " + dir + "/lifted_utm.xyz --replace --origin " + origin +
                    " --base-pose 512345.6789 6712345.4321 87.1234 0 0 0.7 --key " + test::SourcePath("configs/demo_keys/scanner.key"));
   ASSERT_EQ(sent.exit_code, 0) << sent.out;
-  for (int tries = 0; tries < 200 && report->environment_version == version; ++tries) {
+  // The builder merges in the background: on a loaded machine under a sanitizer that took longer
+  // than the 10 s this waited (the ASan stage failed here); it is waited for up to 120 s, and
+  // returns as soon as the update is in.
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (report->environment_version == version && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     ASSERT_EQ(crane.Query(q0, 0, report.get()), 0u);
   }
