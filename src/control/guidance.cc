@@ -145,7 +145,11 @@ bool Guidance::Plan(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, doubl
 
 TcpViewpointResult Guidance::Look(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const ViewScore& score, int enough,
                                   const std::string& what) {
-  const TcpViewpointResult r = SearchTcpViewpoint(p_WG, q, bounds_, SearchParams(params_, end_clearance_), clearance_at_, score, enough);
+  // A look is a short move the executor makes keeping d_safe: positions keeping end_clearance are
+  // reachable for it, where a path's `clearance` would leave a crane near unobserved space none.
+  TcpPathSearchParams look = SearchParams(params_, end_clearance_);
+  look.clearance = end_clearance_;
+  const TcpViewpointResult r = SearchTcpViewpoint(p_WG, q, bounds_, look, clearance_at_, score, enough);
   if (!r.found) {
     Log(t, what + "; " + r.why);
     ResetWatch();

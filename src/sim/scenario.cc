@@ -525,6 +525,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     bool looking = false, look_refused = false;
     double look_arrived = -1;  // s, when the crane came to the viewpoint (-1: not yet)
     std::vector<Eigen::Vector3d> looked_from;  // this goal's viewpoints
+    std::string last_look_why;                 // why the last look found no viewpoint ("": it found one)
     const double look_reach = std::max(2 * scenario.controller.goal_tolerance, 0.1);
     // A goal the crane cannot reach (out of reach, or where the crane would be inside what it
     // knows of its surroundings) is refused at once rather than tried for its time limit.
@@ -714,15 +715,17 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
             what << "stalled before " << targets.size() << " unobserved point" << (targets.size() == 1 ? "" : "s") << ":";
             for (std::size_t i = 0; i < targets.size() && i < 6; ++i) what << " " << Xyz(targets[i]);
             if (targets.size() > 6) what << " …";
+            last_look_why.clear();
             const TcpViewpointResult view = guidance->Look(p_WG, sim.q(), sim.time(), score, static_cast<int>(targets.size()), what.str());
             if (view.found) {
               looking = true;
               looked_from.push_back(view.path_W.back());
             } else {
+              // Nothing to look from now; the fixed scanner's sweeps and what moves may still
+              // open a way, so the goal keeps its time, and its refusal says why.
               std::ostringstream why;
               why << "space no scanner has observed at " << Xyz(targets.front()) << " blocks the way, and " << view.why;
-              unreachable = why.str();
-              failure_context.goal_unreachable = look_refused = true;
+              last_look_why = why.str();
             }
           }
         }
@@ -741,9 +744,12 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       }
     }
     if (!outcome.reached && deferred && world && !look_refused) {
-      // Still not reached: refused if what blocks it is still unobserved (or now seen occupied).
-      unreachable = WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get());
+      // Still not reached: refused if what blocks it is still unobserved (or now seen occupied),
+      // with why no look could see it when that was the last look's answer.
+      bool still_unobserved = false;
+      unreachable = WhyGoalUnreachable(scenario, model, sim.q(), goal.p_WG, run.environment, world.get(), &still_unobserved);
       failure_context.goal_unreachable = !unreachable.empty();
+      if (failure_context.goal_unreachable && still_unobserved && !last_look_why.empty()) unreachable += "; " + last_look_why;
     }
     outcome.time_s = sim.time() - goal_start;
     outcome.smoothness = smoothness.goal();

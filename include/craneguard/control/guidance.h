@@ -86,7 +86,8 @@ class Guidance {
   bool Plan(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const char* because);
 
   /// Looking before entering: from the TCP at p_WG (configuration q), the nearest position
-  /// reachable through what the crane knows where `score` counts the most of what is to be seen
+  /// reachable through what the crane knows, every position on the way keeping end_clearance
+  /// (d_safe: the executor's own margin), where `score` counts the most of what is to be seen
   /// (SearchTcpViewpoint), followed when one is found; logged either way with `what`. The caller
   /// ends the look with Start (the goal again, planned on the map the look filled).
   TcpViewpointResult Look(const Eigen::Vector3d& p_WG, const Eigen::VectorXd& q, double t, const ViewScore& score, int enough,
