@@ -108,8 +108,16 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
   sluggish.deadband = 0.15;
   sluggish.deadband_compensation = false;
   ApfController slow(crane, ApfParams{}, sluggish);
-  Eigen::VectorXd q(6), u(4), u_slow(4);
-  int filtered = 0;
+  // And told that the crane's hydraulics lie in a box around those (three stop predictions).
+  ActuatorUncertainty spread;
+  spread.time_constant = {0.3, 0.6};
+  spread.command_delay = {0.0, 0.06};
+  spread.deadband = {0.1, 0.2};
+  spread.max_acceleration_factor = {0.7, 1.5};
+  spread.pendulum_length = {0.5, 0.7};
+  ApfController told(crane, ApfParams{}, sluggish, spread);
+  Eigen::VectorXd q(6), u(4), u_slow(4), u_told(4);
+  int filtered = 0, filtered_told = 0;
   q << 0.6, 0.675, -1.35, 0.1, -0.676, 0.0;
   int near = 0, walls = 0;
   const std::size_t before = test::AllocationCount();
@@ -121,6 +129,8 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
     slow.Step(world, q, Eigen::Vector3d(4.4, -0.4, 1.6), true, u_slow, &info);
     filtered += info.filter.changed;
     if (cycle % 50 == 0) slow.StopStep(u_slow);
+    told.Step(world, q, Eigen::Vector3d(4.4, -0.4, 1.6), true, u_told, &info);
+    filtered_told += info.filter.changed;
     near += world.MinDistance() < 0.3;
     for (const PairResult& r : world.results()) walls += (r.clearance_terms & kTermMappedBoundary) != 0;
   }
@@ -128,6 +138,7 @@ TEST(NoAllocation, WorldUpdateAndControllerStep) {
   EXPECT_GT(near, 10);
   EXPECT_GT(walls, 0) << "the mapped-volume path must be exercised";
   EXPECT_GT(filtered, 0) << "the filter's correction path must be exercised";
+  EXPECT_GT(filtered_told, 0) << "the uncertain plants' path must be exercised";
 }
 
 // The server's cycle: a joint-state datagram in, the primary world's queries and the monitor's
