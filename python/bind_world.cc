@@ -255,7 +255,8 @@ void BindRulesAndScenario(py::module_& m) {
       .def_readwrite("pendulum_length", &ActuatorParams::pendulum_length)
       .def_readwrite("pendulum_damping", &ActuatorParams::pendulum_damping)
       .def("validate", &ActuatorParams::Validate, py::arg("where") = "actuators", "Raises LoadError naming `where` and the key for bad values.");
-  m.def("load_actuator_params", &LoadActuatorParams, py::arg("path"), py::arg("section") = "actuators",
+  m.def("load_actuator_params", py::overload_cast<const std::string&, const std::string&>(&LoadActuatorParams), py::arg("path"),
+        py::arg("section") = "actuators",
         "Reads an `actuators:` section. Raises LoadError naming the file and key.");
 
   py::class_<ScenarioGoal>(m, "ScenarioGoal", "A TCP target in W (m) and the time to reach it (s).")
