@@ -37,7 +37,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   ApfParams p;
   if (!root.Has(section)) return p;
   const auto r = root.Child(section);
-  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time", "goal_fade", "joint_limit_gain", "joint_limit_band"});
+  r.CheckKeys({"k_v", "mu", "rho_o", "p_dot_max", "damping", "goal_tolerance", "safety_layer", "d_safe", "control_period", "p_ddot_max", "max_recovery_speed", "stop_ramp_time", "goal_fade", "joint_limit_gain", "joint_limit_band", "margin_brake"});
   p.k_v = r.Double("k_v", p.k_v);
   p.mu = r.Double("mu", p.mu);
   p.rho_o = r.Double("rho_o", p.rho_o);
@@ -53,6 +53,7 @@ ApfParams LoadApfParams(const std::string& yaml_file, const std::string& section
   p.goal_fade = r.Double("goal_fade", p.goal_fade);
   p.joint_limit_gain = r.Double("joint_limit_gain", p.joint_limit_gain);
   p.joint_limit_band = r.Double("joint_limit_band", p.joint_limit_band);
+  p.margin_brake = r.Bool("margin_brake", p.margin_brake);
   p.Validate(r.Where());
   return p;
 }
@@ -81,6 +82,7 @@ SafetyFilterParams FilterParams(const ApfParams& p) {
   f.max_recovery_speed = p.max_recovery_speed;
   f.p_ddot_max = p.p_ddot_max > 0 ? p.p_ddot_max : 0.5;
   f.control_period = p.control_period;
+  f.margin_brake = p.margin_brake;
   return f;
 }
 }  // namespace

@@ -367,7 +367,7 @@ void SafetyFilter::Solve(const FilterJacobian& J_G, const FilterMatrix& N, Filte
   const FilterVector nominal = *q_dot;
   FilterVector c = nominal;
   bool ok = ProjectAll(&c, J_G, &N, false);
-  if (!ok && num_corners_ > 0) {
+  if (!ok && params_.margin_brake && num_corners_ > 0) {
     // A link beyond its margin whose stop cannot be kept within it, typically one that just left
     // the margin at the speed its closest point allowed: brake along the last command's own ramp
     // when that keeps every point within a margin, rather than dropping the command at once.

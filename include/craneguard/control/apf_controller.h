@@ -55,6 +55,8 @@ struct ApfParams {
   double joint_limit_gain = 0;
   /// The band, as a fraction of each joint's range (lower to upper), in (0, 0.5).
   double joint_limit_band = 0.1;
+  /// The safety filter's margin brake (SafetyFilterParams::margin_brake), off by default.
+  bool margin_brake = false;
 
   /// @throws LoadError naming `where` and the key for non-positive or inconsistent values.
   void Validate(const std::string& where) const;

@@ -51,6 +51,11 @@ struct SafetyFilterParams {
   double max_recovery_speed = 0.2;   ///< m/s a point may be pushed back out when inside d_safe
   double p_ddot_max = 0.5;           ///< m/s², TCP deceleration of the backup ramp (> 0)
   double control_period = 0.01;      ///< s
+  /// Brake a link that leaves its margin one step down the last command's ramp when that keeps
+  /// every point within a margin (SafetyFilterInfo::margin_brake). Off by default: it keeps the
+  /// paper run's commanded TCP acceleration within its limit, and it also leaves the faster
+  /// paper run (paper_fast.yaml) held short of its second goal.
+  bool margin_brake = false;
 };
 
 struct SafetyFilterInfo {
