@@ -19,7 +19,6 @@ ScannerViews::ScannerViews(const RobotModel& model, const std::vector<MountedLid
     m.max_range = s.lidar.max_range;
     m.beams = s.lidar.beams;
     mounts_.push_back(m);
-    links_.push_back(m.link);
   }
 }
 

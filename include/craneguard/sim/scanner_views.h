@@ -28,8 +28,6 @@ class ScannerViews {
   /// the caller looks again after the crane has been there.
   int Seen(const Eigen::VectorXd& q, const std::vector<Eigen::Vector3d>& targets_W, const ObservedSpace& space) const;
 
-  bool empty() const { return links_.empty(); }
-
  private:
   struct Mount {
     int link = -1;
@@ -40,7 +38,6 @@ class ScannerViews {
   bool Sees(const Mount& m, const Eigen::Isometry3d& X_WS, const Eigen::Vector3d& p_W, const ObservedSpace& space) const;
 
   const RobotModel* model_;
-  std::vector<int> links_;
   std::vector<Mount> mounts_;
   mutable KinematicsData kin_;
 };
